@@ -1,0 +1,47 @@
+"""The package's exceptions.
+
+`AssemblyError` subclasses mark user mistakes (a bad file, a bad image, an unreachable target, a
+missing optional dependency): the CLI prints their message as one line and exits with code 2.
+Their messages name the thing that is wrong and, where there is one, the fix.
+"""
+
+from __future__ import annotations
+
+
+class AssemblyError(Exception):
+    """Base class of every error caused by the user's input or setup."""
+
+
+class StructureError(AssemblyError):
+    """A structure file or definition is invalid."""
+
+
+class ImageError(AssemblyError):
+    """An image could not be read or is not usable."""
+
+
+class CalibrationError(AssemblyError):
+    """A calibration file or demonstration set is invalid."""
+
+
+class ConfigError(AssemblyError):
+    """A command-line option or configuration value is invalid."""
+
+
+class MissingDependencyError(AssemblyError):
+    """An optional dependency is not installed."""
+
+    def __init__(self, package: str, extra: str) -> None:
+        super().__init__(
+            f"{package} is not installed; install it with: pip install 'assemblyrl[{extra}]'"
+        )
+
+
+def require(module: str, extra: str):
+    """Import an optional module, or raise `MissingDependencyError` naming the extra."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise MissingDependencyError(module, extra) from exc

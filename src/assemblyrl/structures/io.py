@@ -1,0 +1,324 @@
+"""Load and save structures as YAML or JSON, with errors that name the file, slot and field.
+
+The format (lengths in metres, in the build frame; yaw in degrees, or ``yaw`` in radians)::
+
+    name: gate
+    block: {size: [0.075, 0.025, 0.015], mass: 0.05}   # default for every slot (optional)
+    slots:
+      - {id: left, position: [0.0, -0.03, 0.0075], yaw_deg: 0}
+      - {id: right, position: [0.0, 0.03, 0.0075], yaw_deg: 0}
+      - {id: top, position: [0.0, 0.0, 0.0225], yaw_deg: 90, block: {mass: 0.05}}
+    after: [[right, left]]                               # optional: right after left
+
+A block given in a slot overrides the default block field by field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import tempfile
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from assemblyrl.errors import StructureError
+from assemblyrl.structures.library import BUILTINS, JENGA, get_builtin
+from assemblyrl.structures.spec import Structure, validate
+from assemblyrl.types import BlockSpec, Slot
+
+SUFFIXES = (".yaml", ".yml", ".json")
+
+_TOP_KEYS = ("name", "block", "slots", "after")
+_SLOT_KEYS = ("id", "position", "yaw_deg", "yaw", "block")
+_BLOCK_KEYS = ("size", "mass")
+
+
+class _Loader(yaml.SafeLoader):
+    """Safe YAML loader that reads 1e-3 as a number (as YAML 1.2 does) and refuses
+    duplicate keys, which plain PyYAML would silently overwrite."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        self.flatten_mapping(node)  # resolve << merge keys first, as SafeLoader does
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if not isinstance(key, (str, int, float)):
+                continue  # SafeLoader reports unhashable keys itself
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def _mapping(value: Any, where: str, what: str, allowed: tuple[str, ...]) -> dict[str, Any]:
+    """Check that a value is a mapping (its keys are checked by `_check_keys`)."""
+    if not isinstance(value, dict):
+        raise StructureError(
+            f"{where}: {what} must be a mapping with keys {', '.join(allowed)}, got {value!r}"
+        )
+    return value
+
+
+def _check_keys(value: dict[str, Any], where: str, allowed: tuple[str, ...]) -> None:
+    unknown = [key for key in value if key not in allowed]
+    if unknown:
+        raise StructureError(
+            f"{where}: unknown key {unknown[0]!r}; allowed keys: {', '.join(allowed)}"
+        )
+
+
+def _required(mapping: dict[str, Any], key: str, where: str) -> Any:
+    if key not in mapping:
+        raise StructureError(f"{where}: missing required field '{key}'")
+    return mapping[key]
+
+
+def _number(value: Any, where: str, field: str) -> float:
+    """A finite int or float (not a bool, not a string) as a float."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise StructureError(f"{where}: field '{field}' must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise StructureError(f"{where}: field '{field}' must be finite, got {value!r}")
+    return float(value)
+
+
+def _vector(value: Any, length: int, where: str, field: str) -> tuple[float, ...]:
+    if not isinstance(value, list) or len(value) != length:
+        raise StructureError(
+            f"{where}: field '{field}' must be a list of {length} numbers, got {value!r}"
+        )
+    return tuple(_number(v, where, f"{field}[{i}]") for i, v in enumerate(value))
+
+
+def load_structure(path: str | os.PathLike[str]) -> Structure:
+    """Read a structure file (JSON for ``.json``, YAML otherwise) and validate it.
+
+    Raises:
+        StructureError: one line naming the file, and where it applies the slot id or index
+            and the field: for a missing or broken file, a wrong key or value, or anything
+            `validate` refuses.
+    """
+    path = Path(path)
+    data = _parse(path, _read(path))
+    structure = _structure_from(path, data)
+    try:
+        validate(structure)
+    except StructureError as exc:
+        raise StructureError(f"{path}: {exc}") from None
+    return structure
+
+
+def _read(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise StructureError(f"{path}: no such structure file") from None
+    except IsADirectoryError:
+        raise StructureError(f"{path}: is a directory, not a structure file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise StructureError(f"{path}: cannot read the structure file: {exc}") from None
+
+
+def _parse(path: Path, text: str) -> Any:
+    if path.suffix.lower() == ".json":
+        try:
+            return json.loads(text, object_pairs_hook=_json_object(path))
+        except json.JSONDecodeError as exc:
+            raise StructureError(
+                f"{path}: broken JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
+            ) from None
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        raise StructureError(f"{path}: broken YAML{_yaml_where(exc)}") from None
+
+
+def _json_object(path: Path):
+    """A JSON object hook that refuses duplicate keys, which `json` would overwrite."""
+
+    def build(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+        result: dict[str, Any] = {}
+        for key, value in pairs:
+            if key in result:
+                raise StructureError(f"{path}: duplicate key {key!r} in a JSON object")
+            result[key] = value
+        return result
+
+    return build
+
+
+def _yaml_where(exc: yaml.YAMLError) -> str:
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc)
+    problem = " ".join(problem.split())
+    if mark is None:
+        return f": {problem}"
+    return f" at line {mark.line + 1}, column {mark.column + 1}: {problem}"
+
+
+def _structure_from(path: Path, data: Any) -> Structure:
+    where = str(path)
+    top = _mapping(data, where, "the top level", _TOP_KEYS)
+    _check_keys(top, where, _TOP_KEYS)
+    name = top.get("name", path.stem)
+    if not isinstance(name, str) or not name:
+        raise StructureError(f"{where}: field 'name' must be a non-empty string, got {name!r}")
+    default = _block(top["block"], JENGA, f"{where}: field 'block'") if "block" in top else JENGA
+    entries = _required(top, "slots", where)
+    if not isinstance(entries, list):
+        raise StructureError(f"{where}: field 'slots' must be a list of slots, got {entries!r}")
+    slots = tuple(_slot(entry, i, default, where) for i, entry in enumerate(entries, start=1))
+    after = _after(top.get("after", []), where)
+    return Structure(name, slots, after)
+
+
+def _slot(entry: Any, number: int, default: BlockSpec, file: str) -> Slot:
+    where = f"{file}: slot #{number}"
+    entry = _mapping(entry, where, "a slot", _SLOT_KEYS)
+    slot_id = _required(entry, "id", where)
+    if not isinstance(slot_id, str) or not slot_id.strip():
+        raise StructureError(f"{where}: field 'id' must be a non-empty string, got {slot_id!r}")
+    where = f"{file}: slot '{slot_id}' (#{number})"
+    _check_keys(entry, where, _SLOT_KEYS)
+    position = _vector(_required(entry, "position", where), 3, where, "position")
+    if "yaw_deg" in entry and "yaw" in entry:
+        raise StructureError(f"{where}: give either 'yaw_deg' or 'yaw' (radians), not both")
+    if "yaw" in entry:
+        yaw = _number(entry["yaw"], where, "yaw")
+    else:
+        yaw = math.radians(_number(entry.get("yaw_deg", 0.0), where, "yaw_deg"))
+    block = (
+        _block(entry["block"], default, f"{where}: field 'block'") if "block" in entry else default
+    )
+    return Slot(slot_id, position, yaw, block)
+
+
+def _block(value: Any, default: BlockSpec, where: str) -> BlockSpec:
+    block = _mapping(value, where, "a block", _BLOCK_KEYS)
+    _check_keys(block, where, _BLOCK_KEYS)
+    size = _vector(block["size"], 3, where, "size") if "size" in block else default.size
+    mass = _number(block["mass"], where, "mass") if "mass" in block else default.mass
+    return BlockSpec(size, mass)
+
+
+def _after(value: Any, where: str) -> tuple[tuple[str, str], ...]:
+    if not isinstance(value, list):
+        raise StructureError(f"{where}: field 'after' must be a list of [later, earlier] pairs")
+    pairs = []
+    for i, pair in enumerate(value, start=1):
+        ok = isinstance(pair, list) and len(pair) == 2
+        if not ok or not all(isinstance(name, str) and name for name in pair):
+            raise StructureError(
+                f"{where}: after #{i} must be a [later, earlier] pair of slot ids, got {pair!r}"
+            )
+        pairs.append((pair[0], pair[1]))
+    return tuple(pairs)
+
+
+def save_structure(structure: Structure, path: str | os.PathLike[str]) -> None:
+    """Validate a structure and write it atomically (temp file, then rename).
+
+    Loading the file gives back an equal `Structure`.
+
+    Args:
+        structure: the structure to save.
+        path: where to write; ``.json`` writes JSON, ``.yaml`` or ``.yml`` writes YAML.
+
+    Raises:
+        StructureError: for another suffix, or an invalid structure.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in SUFFIXES:
+        raise StructureError(f"{path}: a structure file must end with {', '.join(SUFFIXES)}")
+    validate(structure)
+    data = _to_data(structure)
+    if path.suffix.lower() == ".json":
+        text = json.dumps(data, indent=2) + "\n"
+    else:
+        text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
+    _write_atomic(path, text)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    try:
+        descriptor, temporary = tempfile.mkstemp(
+            dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"
+        )
+    except OSError as exc:
+        raise StructureError(f"{path}: cannot write the structure file: {exc}") from None
+    try:
+        with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        # mkstemp creates the file private to the user; a saved structure is a normal file.
+        os.chmod(temporary, 0o644)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def _to_data(structure: Structure) -> dict[str, Any]:
+    default = Counter(slot.block for slot in structure.slots).most_common(1)[0][0]
+    data: dict[str, Any] = {"name": structure.name, "block": _block_data(default)}
+    data["slots"] = [_slot_data(slot, default) for slot in structure.slots]
+    if structure.after:
+        data["after"] = [list(pair) for pair in structure.after]
+    return data
+
+
+def _slot_data(slot: Slot, default: BlockSpec) -> dict[str, Any]:
+    data: dict[str, Any] = {"id": slot.id, "position": [float(v) for v in slot.position]}
+    degrees = math.degrees(slot.yaw)
+    # Degrees are easier to read, but only kept where they convert back to the same radians.
+    for candidate in (round(degrees, 9), degrees):
+        if math.radians(candidate) == slot.yaw:
+            data["yaw_deg"] = candidate
+            break
+    else:
+        data["yaw"] = float(slot.yaw)
+    if slot.block != default:
+        data["block"] = _block_data(slot.block)
+    return data
+
+
+def _block_data(block: BlockSpec) -> dict[str, Any]:
+    return {"size": [float(v) for v in block.size], "mass": float(block.mass)}
+
+
+def resolve_structure(spec: str) -> Structure:
+    """A structure from a command-line argument: a built-in or a structure file.
+
+    A spec ending with ``.yaml``, ``.yml`` or ``.json`` is a file; otherwise a known built-in
+    name (``tower``, ``wall:3x3``, ...) is the built-in; otherwise an existing file is loaded.
+
+    Raises:
+        StructureError: if the spec is none of these, or the structure is invalid.
+    """
+    text = spec.strip()
+    path = Path(text)
+    if path.suffix.lower() in SUFFIXES:
+        return load_structure(path)
+    if text.partition(":")[0].strip().lower() in BUILTINS:
+        return get_builtin(text)
+    if path.is_file():
+        return load_structure(path)
+    raise StructureError(
+        f"'{spec}' is neither a built-in structure ({', '.join(BUILTINS)}; e.g. tower:4, "
+        f"wall:3x3) nor a structure file (ending with {', '.join(SUFFIXES)})"
+    )

@@ -88,9 +88,15 @@ def test_save_refuses_other_suffixes_and_invalid_structures(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
-def test_save_into_a_missing_directory(tmp_path):
+def test_save_creates_missing_folders(tmp_path):
+    save_structure(tower(), tmp_path / "missing" / "tower.yaml")
+    assert load_structure(tmp_path / "missing" / "tower.yaml") == tower()
+
+
+def test_save_where_no_folder_can_be_made(tmp_path):
+    (tmp_path / "a_file").write_text("not a folder")
     with pytest.raises(StructureError, match="cannot write"):
-        save_structure(tower(), tmp_path / "missing" / "tower.yaml")
+        save_structure(tower(), tmp_path / "a_file" / "tower.yaml")
 
 
 def test_defaults_and_overrides(tmp_path):

@@ -19,7 +19,6 @@ import json
 import math
 import os
 import re
-import tempfile
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,7 @@ from typing import Any
 import yaml
 
 from assemblyrl.errors import StructureError
+from assemblyrl.outputs import atomic_write_text
 from assemblyrl.structures.library import BUILTINS, JENGA, get_builtin
 from assemblyrl.structures.spec import Structure, validate
 from assemblyrl.types import BlockSpec, Slot
@@ -255,22 +255,9 @@ def save_structure(structure: Structure, path: str | os.PathLike[str]) -> None:
 
 def _write_atomic(path: Path, text: str) -> None:
     try:
-        descriptor, temporary = tempfile.mkstemp(
-            dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"
-        )
+        atomic_write_text(path, text)
     except OSError as exc:
         raise StructureError(f"{path}: cannot write the structure file: {exc}") from None
-    try:
-        with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        # mkstemp creates the file private to the user; a saved structure is a normal file.
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 def _to_data(structure: Structure) -> dict[str, Any]:

@@ -16,6 +16,7 @@ where ``yaw`` is the long-axis angle in the image from +x towards +y (any value;
 modulo pi). Usage::
 
     python benchmarks/vision_speed.py --json
+    python benchmarks/vision_speed.py --render 30 --json
     python benchmarks/vision_speed.py --scenes runs/render/ --json
 """
 
@@ -83,6 +84,22 @@ def synthetic_scenes(n: int, seed: int, noise: float, blocks: int = 6) -> list[S
         noisy = image + rng.normal(0.0, noise, image.shape)
         scenes.append(Scene(np.clip(np.round(noisy), 0, 255).astype(np.uint8), tuple(truth)))
     return scenes
+
+
+def rendered_scenes(n: int, seed: int) -> list[Scene]:
+    """Scenes rendered by the simulator's wrist camera (3-8 blocks, noise, colours, light)."""
+    from assemblyrl.experiments.scenes import render_scenes
+
+    return [
+        Scene(
+            np.ascontiguousarray(s.rgb[..., ::-1]),
+            tuple(
+                (float(x), float(y), float(a))
+                for (x, y), a in zip(s.centers_px, s.yaws_px, strict=True)
+            ),
+        )
+        for s in render_scenes(n, seed)
+    ]
 
 
 def load_scenes(directory: Path) -> list[Scene]:
@@ -181,6 +198,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON line")
     parser.add_argument("--scenes", type=Path, help="folder of PNGs and truth.json")
+    parser.add_argument(
+        "--render", type=int, metavar="N", help="render N scenes in the simulator instead"
+    )
     parser.add_argument("--n-scenes", type=int, default=20, help="synthetic scenes")
     parser.add_argument("--noise", type=float, default=8.0, help="synthetic noise sigma")
     parser.add_argument("--seed", type=int, default=0)
@@ -189,6 +209,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.scenes:
         scenes = load_scenes(args.scenes)
         source = str(args.scenes)
+    elif args.render:
+        scenes = rendered_scenes(args.render, args.seed)
+        source = f"rendered(seed={args.seed}, noise_sigma<=8, random colours and light)"
     else:
         scenes = synthetic_scenes(args.n_scenes, args.seed, args.noise)
         source = f"synthetic(seed={args.seed}, noise_sigma={args.noise})"

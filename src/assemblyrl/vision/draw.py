@@ -89,7 +89,7 @@ def _axis_figure(pixel_coord, displacement, line_px, line_disp, axis: str, r2: f
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     ax.scatter(pixel_coord, displacement * 1000, s=14, label="demonstrations")
-    ax.plot(line_px, line_disp * 1000, color="tab:red", label=f"model fit (R² = {r2:.4f})")
+    ax.plot(line_px, line_disp * 1000, color="tab:red", label=f"model fit (R² = {r2:.6f})")
     ax.set_xlabel(f"block centre {axis} (pixels)")
     ax.set_ylabel(f"arm displacement d{axis} (mm)")
     ax.set_title(f"{axis}: displacement against pixel position")

@@ -1,0 +1,49 @@
+"""The manipulator protocol every backend (simulator, Kinova Kortex) implements.
+
+Poses are tool-point targets in the robot's world frame with the gripper pointing down; each
+call blocks until the action is over and reports the control timesteps it took.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from assemblyrl.types import ActionResult, Pose
+
+
+@runtime_checkable
+class Manipulator(Protocol):
+    """A robot arm with a parallel gripper and a wrist camera."""
+
+    #: seconds per control timestep
+    dt: float
+
+    def connect(self) -> None: ...
+
+    def close(self) -> None: ...
+
+    def __enter__(self) -> Manipulator: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+    def move_to(self, pose: Pose, speed: float, label: str) -> ActionResult:
+        """Move the tool point in a straight line to `pose` at `speed` (m/s)."""
+        ...
+
+    def grip(self, width: float, label: str, min_hold: float | None = None) -> ActionResult:
+        """Open or close the fingers to `width` (m); fail if they end under `min_hold`."""
+        ...
+
+    def wait(self, seconds: float, label: str) -> ActionResult:
+        """Hold still for `seconds`."""
+        ...
+
+    def capture(self) -> np.ndarray:
+        """An RGB image (H, W, 3, uint8) from the wrist camera."""
+        ...
+
+    def joint_state(self) -> np.ndarray:
+        """Arm joint angles (rad)."""
+        ...

@@ -1,0 +1,79 @@
+"""A two-finger parallel gripper: fingers tied together, force-limited, speed-limited.
+
+The fingers are tied by a gear constraint (ratio -1) so they close symmetrically about the tool
+point, which keeps a grasped block centred; their targets are ramped at a finger speed because
+PyBullet does not enforce the URDF's velocity limit and a snapping finger kicks the block.
+"""
+
+from __future__ import annotations
+
+import pybullet as p
+from panda_gym.pybullet import PyBullet
+
+from assemblyrl.sim.motion import Clock
+from assemblyrl.sim.robots.base import LoadedArm
+from assemblyrl.types import ActionResult
+
+STILL = 2e-5  # m per control step: fingers moving less than this have stopped
+
+
+class Gripper:
+    """Opens and closes the fingers of a loaded arm, counting every control step."""
+
+    def __init__(self, sim: PyBullet, arm: LoadedArm, clock: Clock, max_steps: int = 50) -> None:
+        self._client = sim.physics_client
+        self.arm = arm
+        self.model = arm.model
+        self.clock = clock
+        self.max_steps = max_steps
+        left, right = self.model.finger_joints
+        gear = self._client.createConstraint(
+            arm.body, left, arm.body, right, p.JOINT_GEAR, (1, 0, 0), (0, 0, 0), (0, 0, 0)
+        )
+        self._client.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50)
+        self._target = self.width()
+
+    def width(self) -> float:
+        """Distance between the fingers (m)."""
+        states = self._client.getJointStates(self.arm.body, list(self.model.finger_joints))
+        return sum(s[0] for s in states)
+
+    def reset(self, width: float) -> None:
+        for joint in self.model.finger_joints:
+            self._client.resetJointState(self.arm.body, joint, width / 2, 0.0)
+        self._target = width
+        self._drive(width)
+
+    def _drive(self, width: float) -> None:
+        joints = list(self.model.finger_joints)
+        force = [self.model.finger_force] * len(joints)
+        self.clock.command(self.arm.body, joints, [width / 2] * len(joints), force)
+
+    def move(self, width: float, label: str, min_hold: float | None = None) -> ActionResult:
+        """Ramp the fingers to `width` until they reach it or stop on an object.
+
+        Args:
+            width: target opening (m); 0 closes fully.
+            label: name used in reports.
+            min_hold: if given, the action fails when the fingers end closer than this
+                (nothing was caught between them).
+        """
+        width = min(max(width, 0.0), self.model.max_opening)
+        start = self.clock.timesteps
+        per_step = 2 * self.model.finger_speed * self.clock.dt
+        previous = self.width()
+        for _ in range(self.max_steps):
+            gap = width - self._target
+            self._target += max(-per_step, min(per_step, gap))
+            self._drive(self._target)
+            self.clock.tick()
+            current = self.width()
+            arrived = abs(current - width) < 5e-4
+            if self._target == width and (arrived or abs(current - previous) < STILL):
+                break
+            previous = current
+        current = self.width()
+        failure = None
+        if min_hold is not None and current < min_hold:
+            failure = f"{label}: the fingers closed to {current * 1000:.1f} mm, nothing was held"
+        return ActionResult(label, self.clock.timesteps - start, failure, width=current)

@@ -1,0 +1,273 @@
+"""The simulated assembly cell on panda-gym's PyBullet wrapper.
+
+A table, an arm, a pick area where loose blocks start at random non-overlapping poses, and a
+build area with translucent ghosts of the target slots. DIRECT mode unless a window is asked for.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+from panda_gym.pybullet import PyBullet
+
+from assemblyrl.errors import ConfigError
+from assemblyrl.sim.camera import (
+    Frame,
+    Intrinsics,
+    Lighting,
+    WristMount,
+    look_at_view,
+    render,
+    wrist_view,
+)
+from assemblyrl.sim.gripper import Gripper
+from assemblyrl.sim.motion import ArmController, Clock
+from assemblyrl.sim.quiet import c_output_silenced
+from assemblyrl.sim.robots import ARMS
+from assemblyrl.types import BlockPose, BlockSpec, Pose, Slot, Vec3
+
+WOOD = (0.78, 0.58, 0.34, 1.0)
+GHOST = (0.2, 0.6, 1.0, 0.25)
+BLOCK_FRICTION = 1.0
+BLOCK_SPINNING_FRICTION = 0.001
+
+
+@dataclass(frozen=True)
+class CellLayout:
+    """Where things are on the table (world frame, metres; the table top is z = 0).
+
+    Attributes:
+        pick_center: centre of the area where loose blocks start.
+        pick_size: its size along x and y.
+        build_origin: origin of the structure's build frame.
+        clearance: free space kept around each loose block for the fingers.
+        camera_height: height of the wrist camera above the table when the arm looks at the
+            pick area (0.40 m shows about 0.50 x 0.37 m at the default intrinsics).
+    """
+
+    pick_center: tuple[float, float] = (-0.2, -0.2)
+    pick_size: tuple[float, float] = (0.36, 0.27)
+    build_origin: Vec3 = (-0.2, 0.15, 0.0)
+    clearance: float = 0.025
+    camera_height: float = 0.40
+
+    def slot_pose(self, slot: Slot) -> Pose:
+        """World pose of a slot's block centre."""
+        x, y, z = (a + b for a, b in zip(slot.position, self.build_origin, strict=True))
+        return Pose(x, y, z, slot.yaw)
+
+
+def _corners(x: float, y: float, yaw: float, half: tuple[float, float]) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    local = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * np.asarray(half)
+    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def _separated(a: np.ndarray, b: np.ndarray) -> bool:
+    """True if two convex quadrilaterals do not overlap (separating axis test)."""
+    for poly in (a, b):
+        for i in range(4):
+            edge = poly[(i + 1) % 4] - poly[i]
+            axis = np.array([-edge[1], edge[0]])
+            pa, pb = a @ axis, b @ axis
+            if pa.max() < pb.min() or pb.max() < pa.min():
+                return True
+    return False
+
+
+def sample_layout(
+    specs: Sequence[BlockSpec],
+    layout: CellLayout,
+    rng: np.random.Generator,
+    restarts: int = 200,
+    tries: int = 200,
+) -> list[Pose]:
+    """Random non-overlapping block poses with random yaw inside the pick area.
+
+    Blocks keep `layout.clearance` between each other for the fingers. Sequential sampling can
+    jam, so a layout that does not fit is drawn again from scratch, up to `restarts` times.
+    """
+    for _ in range(restarts):
+        poses = _try_layout(specs, layout, rng, tries)
+        if poses is not None:
+            return poses
+    sx, sy = layout.pick_size
+    raise ConfigError(
+        f"{len(specs)} blocks do not fit in the {sx:.2f} x {sy:.2f} m pick area; "
+        "use fewer blocks or a larger pick area"
+    )
+
+
+def _try_layout(specs, layout: CellLayout, rng: np.random.Generator, tries: int):
+    placed: list[np.ndarray] = []
+    poses: list[Pose] = []
+    (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
+    for spec in specs:
+        length, width, height = spec.size
+        half = (length / 2 + layout.clearance / 2, width / 2 + layout.clearance / 2)
+        for _ in range(tries):
+            yaw = float(rng.uniform(-math.pi / 2, math.pi / 2))
+            c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+            ex, ey = half[0] * c + half[1] * s, half[0] * s + half[1] * c
+            if 2 * ex > sx or 2 * ey > sy:
+                continue
+            x = float(rng.uniform(cx - sx / 2 + ex, cx + sx / 2 - ex))
+            y = float(rng.uniform(cy - sy / 2 + ey, cy + sy / 2 - ey))
+            corners = _corners(x, y, yaw, half)
+            if all(_separated(corners, other) for other in placed):
+                placed.append(corners)
+                poses.append(Pose(x, y, height / 2, yaw))
+                break
+        else:
+            return None
+    return poses
+
+
+def expected_block_area_px(camera: Intrinsics, layout: CellLayout, spec: BlockSpec) -> float:
+    """Image area of a block's top face seen from the observation pose (pinhole model)."""
+    scale = camera.focal_px / (layout.camera_height - spec.size[2])
+    return spec.size[0] * spec.size[1] * scale**2
+
+
+class Cell:
+    """One simulated cell: physics client, table, arm (with controller and gripper), blocks."""
+
+    def __init__(
+        self,
+        robot: str = "panda",
+        gui: bool = False,
+        layout: CellLayout | None = None,
+        camera: Intrinsics | None = None,
+        mount: WristMount | None = None,
+    ):
+        if robot not in ARMS:
+            raise ConfigError(f"unknown robot {robot!r}; choose one of: {', '.join(sorted(ARMS))}")
+        self.layout = layout or CellLayout()
+        self.camera = camera or Intrinsics()
+        self.mount = mount or WristMount()
+        with c_output_silenced():
+            self.sim = PyBullet(render_mode="human" if gui else "rgb_array", renderer="Tiny")
+        self.sim.create_plane(z_offset=-0.4)
+        self.sim.create_table(length=1.1, width=1.0, height=0.4, x_offset=-0.3)
+        self.arm = ARMS[robot].load(self.sim)
+        self.clock = Clock(self.sim)
+        self.controller = ArmController(self.sim, self.arm, self.clock)
+        self.gripper = Gripper(self.sim, self.arm, self.clock)
+        self.controller.reset(np.asarray(self.arm.model.home))
+        self.gripper.reset(self.arm.model.max_opening)
+        self.blocks: dict[str, BlockSpec] = {}
+
+    @property
+    def client(self):
+        return self.sim.physics_client
+
+    def close(self) -> None:
+        self.controller.close()
+        self.sim.close()
+
+    def __enter__(self) -> Cell:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def add_block(self, block_id: str, spec: BlockSpec, pose: Pose, rgba=WOOD) -> None:
+        """Create a dynamic block resting at `pose`."""
+        name = f"block:{block_id}"
+        self.sim.create_box(
+            body_name=name,
+            half_extents=np.asarray(spec.half_extents),
+            mass=spec.mass,
+            position=np.asarray(pose.position),
+            rgba_color=np.asarray(rgba),
+            lateral_friction=BLOCK_FRICTION,
+            spinning_friction=BLOCK_SPINNING_FRICTION,
+        )
+        self.sim.set_base_pose(name, np.asarray(pose.position), np.array([0.0, 0.0, pose.yaw]))
+        self.blocks[block_id] = spec
+
+    def add_ghost(self, slot: Slot) -> None:
+        """A translucent, collision-free box showing where a slot's block goes."""
+        pose = self.layout.slot_pose(slot)
+        name = f"ghost:{slot.id}"
+        self.sim.create_box(
+            body_name=name,
+            half_extents=np.asarray(slot.block.half_extents) * 0.999,
+            mass=0.0,
+            position=np.asarray(pose.position),
+            rgba_color=np.asarray(GHOST),
+            ghost=True,
+        )
+        self.sim.set_base_pose(name, np.asarray(pose.position), np.array([0.0, 0.0, pose.yaw]))
+
+    def place_block(self, block_id: str, pose: Pose) -> None:
+        """Put a block down at rest at `pose` (calibration fixtures only; never in an episode)."""
+        name = f"block:{block_id}"
+        self.sim.set_base_pose(name, np.asarray(pose.position), np.array([0.0, 0.0, pose.yaw]))
+        self.client.resetBaseVelocity(self.sim._bodies_idx[name], (0, 0, 0), (0, 0, 0))
+
+    def remove_ghost(self, slot_id: str) -> None:
+        """Take a slot's ghost away once its block is there (TinyRenderer draws it opaque)."""
+        body = self.sim._bodies_idx.pop(f"ghost:{slot_id}", None)
+        if body is not None:
+            self.client.removeBody(body)
+
+    def block_state(self, block_id: str) -> tuple[Pose, float]:
+        """A block's true pose and its tilt (angle between its z axis and world z, rad)."""
+        body = self.sim._bodies_idx[f"block:{block_id}"]
+        position, quat = self.client.getBasePositionAndOrientation(body)
+        rotation = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+        tilt = math.acos(max(-1.0, min(1.0, rotation[2, 2])))
+        return Pose(*position, yaw), tilt
+
+    def true_poses(self) -> list[BlockPose]:
+        """Every block's pose as the simulator knows it (the `truth` state source)."""
+        return [BlockPose(b, self.block_state(b)[0], spec) for b, spec in self.blocks.items()]
+
+    def observation_pose(self) -> Pose:
+        """The fixed tool pose from which the wrist camera looks straight down at the pick area.
+
+        The gripper points down with yaw 0, so the mount's offset (x, y, z) in the tool frame
+        is (x, -y, -z) in the world; the camera ends centred above the pick area.
+        """
+        ox, oy, oz = self.mount.offset
+        (cx, cy), height = self.layout.pick_center, self.layout.camera_height
+        return Pose(cx - ox, cy + oy, height + oz, 0.0)
+
+    def wrist_view(self) -> list[float]:
+        """The wrist camera's view matrix at the arm's current pose."""
+        position, quaternion = self.controller.tool_pose()
+        return wrist_view(position, quaternion, self.mount)
+
+    def capture_frame(self, lighting: Lighting | None = None) -> Frame:
+        """RGB and depth from the wrist camera at the arm's current pose."""
+        return render(self.client, self.wrist_view(), self.camera, lighting=lighting)
+
+    def capture(self) -> np.ndarray:
+        """RGB image from the wrist camera."""
+        return self.capture_frame().rgb
+
+    def snapshot(
+        self,
+        intrinsics: Intrinsics,
+        target: Vec3 | None = None,
+        distance: float = 0.7,
+        yaw_deg: float = 0.0,
+        pitch_deg: float = -50.0,
+    ) -> np.ndarray:
+        """RGB picture from a fixed viewpoint; by default the whole cell (videos, pictures)."""
+        if target is None:
+            (cx, cy), (bx, by, _) = self.layout.pick_center, self.layout.build_origin
+            target = ((cx + bx) / 2, (cy + by) / 2, 0.05)
+        view = look_at_view(target, distance, yaw_deg, pitch_deg)
+        return render(self.client, view, intrinsics, shadows=True).rgb
+
+    def build_area_picture(self, intrinsics: Intrinsics) -> np.ndarray:
+        """A close view of the build area (what was built)."""
+        x, y, z = self.layout.build_origin
+        return self.snapshot(intrinsics, (x, y, z + 0.02), 0.32, yaw_deg=20.0, pitch_deg=-35.0)

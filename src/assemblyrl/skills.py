@@ -1,0 +1,115 @@
+"""Pick and place as lists of waypoints: pure geometry, no backend calls.
+
+A pick-and-place is: move above the block, open, descend, close, lift, move above the slot,
+descend, open, retreat. Tool-point heights are relative to the block centre; the gripper yaw is
+chosen modulo the block's symmetry so the wrist turns the short way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from assemblyrl.types import BlockSpec, Pose, wrap_angle
+
+
+class Action(Enum):
+    MOVE = "move"
+    GRIP = "grip"
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """One high-level action.
+
+    Attributes:
+        action: MOVE (straight line to `pose` at `speed`) or GRIP (fingers to `width`).
+        label: name in reports, e.g. ``"descend to block L1-a"``.
+        pose: tool-point target for MOVE (gripper pointing down, turned by pose.yaw).
+        speed: Cartesian speed for MOVE (m/s).
+        width: finger opening for GRIP (m).
+        min_hold: for a closing GRIP, the opening under which nothing was caught (m).
+    """
+
+    action: Action
+    label: str
+    pose: Pose | None = None
+    speed: float = 0.0
+    width: float = 0.0
+    min_hold: float | None = None
+
+
+@dataclass(frozen=True)
+class SkillParams:
+    """Speeds, heights and openings of pick and place (metres, m/s)."""
+
+    travel_speed: float = 0.5
+    approach_speed: float = 0.25
+    approach_height: float = 0.05  # above the block top before descending
+    # Tool point above the block centre when grasping: the fingertips reach 11 mm below the
+    # tool point, so they stay ~2 mm above the block's bottom face and clear what it rests on.
+    grasp_above_center: float = 0.006
+    place_clearance: float = 0.0005  # release the block resting on its support, not dropped
+    pregrasp_margin: float = 0.02  # opening beyond the block width before grasping
+    release_margin: float = 0.012  # opening beyond the block width to release (narrow gaps)
+    retreat_height: float = 0.05
+
+
+def grip_yaw(block_yaw: float, symmetry: float, reference: float = 0.0) -> float:
+    """Gripper yaw that closes the fingers across the block, nearest to `reference`.
+
+    The fingers close along the tool's y axis, so a tool yaw equal to the block's yaw grips the
+    block across its width; any multiple of the block's symmetry gives the same grasp.
+    """
+    return reference + wrap_angle(block_yaw - reference, symmetry)
+
+
+def pick_place(
+    block_id: str,
+    start: Pose,
+    slot_id: str,
+    target: Pose,
+    spec: BlockSpec,
+    travel_z: float = 0.0,
+    params: SkillParams | None = None,
+) -> list[Waypoint]:
+    """Waypoints carrying block `block_id` from `start` to `target` (block centres, world).
+
+    Args:
+        block_id: the block's id, for labels.
+        start: where the block is (centre and yaw).
+        slot_id: the slot's id, for labels.
+        target: where the block's centre goes and its yaw.
+        spec: the block's size, for heights and openings.
+        travel_z: lowest tool height for moves above the cell (clears what is built).
+        params: speeds, heights and openings.
+    """
+    q = params or SkillParams()
+    half_height = spec.size[2] / 2
+    width = min(spec.size[0], spec.size[1])
+    symmetry = spec.yaw_symmetry
+    pick_yaw = grip_yaw(start.yaw, symmetry)
+    # The block turns with the tool: rotate by the slot's yaw minus the block's, the short way.
+    place_yaw = pick_yaw + wrap_angle(target.yaw - start.yaw, symmetry)
+
+    def at(pose: Pose, dz: float, yaw: float) -> Pose:
+        return Pose(pose.x, pose.y, pose.z + dz, yaw)
+
+    above = half_height + q.approach_height
+    pick_above = at(start, max(above, travel_z - start.z), pick_yaw)
+    place_above = at(target, max(above, travel_z - target.z), place_yaw)
+    grasp = at(start, q.grasp_above_center, pick_yaw)
+    release = at(target, q.grasp_above_center + q.place_clearance, place_yaw)
+    retreat = at(target, q.grasp_above_center + q.retreat_height, place_yaw)
+    move, grip = Action.MOVE, Action.GRIP
+    return [
+        Waypoint(move, f"move above block {block_id}", pick_above, q.travel_speed),
+        Waypoint(grip, f"open for block {block_id}", width=width + q.pregrasp_margin),
+        Waypoint(move, f"descend to block {block_id}", grasp, q.approach_speed),
+        Waypoint(grip, f"grasp block {block_id}", width=0.0, min_hold=width * 0.5),
+        Waypoint(move, f"lift block {block_id}", pick_above, q.approach_speed),
+        Waypoint(move, f"carry block {block_id} above slot {slot_id}", place_above, q.travel_speed),
+        Waypoint(move, f"lower block {block_id} into slot {slot_id}", release, q.approach_speed),
+        Waypoint(grip, f"release block {block_id}", width=width + q.release_margin),
+        Waypoint(move, f"retreat from slot {slot_id}", retreat, q.approach_speed),
+    ]

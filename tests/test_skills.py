@@ -1,0 +1,76 @@
+import math
+
+import pytest
+
+from assemblyrl.skills import Action, SkillParams, grip_yaw, pick_place
+from assemblyrl.types import BlockSpec, Pose
+
+SPEC = BlockSpec()
+
+
+START = Pose(-0.2, -0.2, 0.0075, 0.3)
+TARGET = Pose(-0.2, 0.15, 0.0225, 1.2)
+
+
+def waypoints(start=START, target=TARGET, **kw):
+    return pick_place("B1", start, "L2-a", target, SPEC, **kw)
+
+
+def test_sequence_is_the_papers_high_level_actions():
+    labels = [w.label.split(" ")[0] for w in waypoints()]
+    assert labels == [
+        "move", "open", "descend", "grasp", "lift", "carry", "lower", "release", "retreat",
+    ]  # fmt: skip
+    actions = [w.action for w in waypoints()]
+    assert actions.count(Action.GRIP) == 3
+    assert all(w.pose is not None and w.speed > 0 for w in waypoints() if w.action is Action.MOVE)
+
+
+def test_heights_are_relative_to_block_centres():
+    params = SkillParams()
+    w = waypoints()
+    grasp, release = w[2].pose, w[6].pose
+    assert grasp.z == pytest.approx(0.0075 + params.grasp_above_center)
+    assert release.z == pytest.approx(0.0225 + params.grasp_above_center + params.place_clearance)
+    assert (grasp.x, grasp.y) == (-0.2, -0.2)
+    assert (release.x, release.y) == (-0.2, 0.15)
+    # fingertips (11.4 mm below the tool point) stay above the block's bottom face
+    assert release.z - 0.0114 > 0.0225 - SPEC.size[2] / 2
+
+
+def test_travel_height_lifts_every_move_across_the_cell():
+    w = waypoints(travel_z=0.2)
+    assert w[0].pose.z == pytest.approx(0.2)
+    assert w[5].pose.z == pytest.approx(0.2)
+    assert w[4].pose.z == pytest.approx(0.2)  # lift to the travel height before carrying
+
+
+def test_openings_follow_block_width_and_grasp_checks_hold():
+    w = waypoints()
+    assert w[1].width == pytest.approx(0.025 + SkillParams().pregrasp_margin)
+    assert w[3].width == 0.0 and w[3].min_hold == pytest.approx(0.0125)
+    assert w[7].width == pytest.approx(0.025 + SkillParams().release_margin)
+
+
+@pytest.mark.parametrize(
+    ("block_yaw", "expected"),
+    [
+        (0.3, 0.3),
+        (math.pi - 0.1, -0.1),
+        (-math.pi + 0.2, 0.2),
+        (math.pi / 2 + 0.1, -math.pi / 2 + 0.1),
+    ],
+)
+def test_grip_yaw_uses_the_blocks_symmetry(block_yaw, expected):
+    assert grip_yaw(block_yaw, math.pi) == pytest.approx(expected)
+
+
+def test_wrist_turns_the_short_way_to_the_slot():
+    # block at 80 deg, slot at -80 deg: turn +20 deg (mod 180), not -160
+    w = waypoints(start=Pose(-0.2, -0.2, 0.0075, math.radians(80)),
+                  target=Pose(-0.2, 0.15, 0.0075, math.radians(-80)))  # fmt: skip
+    pick, place = w[2].pose.yaw, w[6].pose.yaw
+    assert math.degrees(place - pick) == pytest.approx(20.0)
+    # and the block, turned with the tool, ends at the slot's yaw modulo its symmetry
+    final = math.radians(80) + (place - pick)
+    assert math.remainder(final - math.radians(-80), math.pi) == pytest.approx(0.0, abs=1e-9)

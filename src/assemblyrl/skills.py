@@ -64,6 +64,23 @@ def grip_yaw(block_yaw: float, symmetry: float, reference: float = 0.0) -> float
     return reference + wrap_angle(block_yaw - reference, symmetry)
 
 
+def grasp_yaws(block_yaw: float, slot_yaw: float, symmetry: float) -> tuple[float, float]:
+    """Tool yaws for grasping a block and for releasing it in a slot.
+
+    The yaw over a slot depends on the slot alone (its grip yaw nearest zero), so the arm
+    leaves a slot the same way whichever block it put there; the grasp takes the block's
+    symmetric twin nearest that yaw, so the wrist turns the short way in between.
+    """
+    place_yaw = grip_yaw(slot_yaw, symmetry)
+    return grip_yaw(block_yaw, symmetry, reference=place_yaw), place_yaw
+
+
+def grasp_variant(block_yaw: float, slot_yaw: float, symmetry: float) -> int:
+    """Which of a block's symmetric grasps carrying it to a slot uses (0: nearest zero yaw)."""
+    pick_yaw, _ = grasp_yaws(block_yaw, slot_yaw, symmetry)
+    return int(abs(wrap_angle(pick_yaw - grip_yaw(block_yaw, symmetry))) > 1e-9)
+
+
 def pick_place(
     block_id: str,
     start: Pose,
@@ -88,9 +105,7 @@ def pick_place(
     half_height = spec.size[2] / 2
     width = min(spec.size[0], spec.size[1])
     symmetry = spec.yaw_symmetry
-    pick_yaw = grip_yaw(start.yaw, symmetry)
-    # The block turns with the tool: rotate by the slot's yaw minus the block's, the short way.
-    place_yaw = pick_yaw + wrap_angle(target.yaw - start.yaw, symmetry)
+    pick_yaw, place_yaw = grasp_yaws(start.yaw, target.yaw, symmetry)
 
     def at(pose: Pose, dz: float, yaw: float) -> Pose:
         return Pose(pose.x, pose.y, pose.z + dz, yaw)

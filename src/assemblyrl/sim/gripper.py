@@ -44,6 +44,11 @@ class Gripper:
         self._target = width
         self._drive(width)
 
+    def hold(self) -> None:
+        """Command the fingers to stay where they are (after a simulator state was restored)."""
+        self._target = self.width()
+        self._drive(self._target)
+
     def _drive(self, width: float) -> None:
         joints = list(self.model.finger_joints)
         force = [self.model.finger_force] * len(joints)
@@ -60,6 +65,9 @@ class Gripper:
         """
         width = min(max(width, 0.0), self.model.max_opening)
         start = self.clock.timesteps
+        # Ramp from where the fingers are: after squeezing a block the target sits at 0, and
+        # ramping from there would spend steps "opening" fingers that do not move.
+        self._target = self.width()
         per_step = 2 * self.model.finger_speed * self.clock.dt
         previous = self.width()
         for _ in range(self.max_steps):

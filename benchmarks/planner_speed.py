@@ -1,18 +1,22 @@
-"""Planner speed: exact dynamic programming vs tabular Q-learning on parametric walls.
+"""Planner speed: exact dynamic programming vs tabular Q-learning on the project's walls.
 
-Walls have courses of C, C - 1, C, ... blocks (`LxC`: L courses, C in the bottom one), slot x
-at (i - (n - 1) / 2) * 0.08 within a course of n, and a slot rests on the slots of the course
-below whose x differs by less than 0.08. The loose blocks are interchangeable and scattered at
-random; the cost is `GeometricCost` (straight-line travel at 0.25 m/s plus 1 s of grasp and
-release, in 25 Hz timesteps).
+The walls are the built-in `wall:LxC` structures (`get_builtin`: L courses of C, C - 1, C, ...
+blocks, C in the bottom one), and the problem is built from them as the pipeline builds it
+(`build_problem`: slots in bottom-up order, predecessors from the structure, one block B1..Bn
+per slot, a block fitting the slots of its own BlockSpec). The cost is the synthetic
+`GeometricCost` (straight-line travel at 0.25 m/s plus 1 s of grasp and release, in 25 Hz
+timesteps) from the Panda's home tool position, over the slots' world positions (structure
+slot + the default `CellLayout` build origin), with the loose blocks scattered uniformly over
+the layout's pick area by `scatter_blocks`.
 
 For each wall the exact planner reports its reachable states and seconds (or the state cap it
 hit), and Q-learning the episodes and seconds until its greedy plan reaches the optimum
 (gamma 1) or its own discounted optimum (gamma 0.95, whose total-cost gap is reported too),
 within a time budget. Walls are run from small to large and a method that fails its budget is
-skipped on larger walls, so the run stops where each method stops being practical. Such walls
-have 2C - 1, 3C - 1, 4C - 2, ... blocks, so 12 and 16 do not occur; the default walls have
-8, 10, 11, 13, 14, 15 and 17.
+skipped on larger walls, so the run stops where each method stops being practical. These walls
+have 2C - 1, 3C - 1, 4C - 2, 5C - 2, ... blocks, so 12 and 16 blocks occur only as single-course
+walls (1x12, 1x16) with no precedence at all; the default walls have 8, 10, 11, 13, 14 (two
+shapes), 15 and 17.
 
 Usage: python benchmarks/planner_speed.py [--json] [--walls 3x3,4x3] [--seeds 1] [--budget-s 30]
 """
@@ -26,6 +30,7 @@ import time
 
 import numpy as np
 
+from assemblyrl.pipeline import block_ids, build_problem
 from assemblyrl.planning import (
     GreedyPlanner,
     PlanningError,
@@ -33,42 +38,53 @@ from assemblyrl.planning import (
     SequencingProblem,
     solve,
 )
-from assemblyrl.planning.synthetic import GeometricCost, scatter_blocks
+from assemblyrl.planning.costs import GeometricCost
+from assemblyrl.planning.synthetic import scatter_blocks
+from assemblyrl.sim.world import CellLayout
+from assemblyrl.structures import get_builtin
+from assemblyrl.types import BlockPose, Pose
 
-PITCH = 0.08
-BLOCK_HEIGHT = 0.015
-WALL_ORIGIN = (0.40, 0.15, 0.0)
-HOME_POSITION = (0.30, 0.0, 0.30)
-DEFAULT_WALLS = "3x3,4x3,3x4,5x3,4x4,6x3,3x6"
+#: The Panda's tool position at its home joint angles in the default cell (what the pipeline
+#: reads from `cell.controller.tool_pose()` before planning), metres.
+HOME_POSITION = (0.0384, 0.0, 0.1974)
+DEFAULT_WALLS = "3x3,4x3,3x4,5x3,4x4,3x5,6x3,3x6"
 GAMMAS = (0.95, 1.0)
 #: Unchanged greedy episodes at the epsilon floor that end a Q-learning run.
 PATIENCE = 500
+NOTES = [
+    "walls are get_builtin('wall:LxC'): L courses of C, C-1, C, ... blocks",
+    "wall:LxC has ceil(L/2)*C + floor(L/2)*(C-1) blocks (2C-1, 3C-1, 4C-2, 5C-2, 6C-3, ...): "
+    "12 and 16 blocks occur only as single-course walls (wall:1x12, wall:1x16), which have no "
+    "precedence constraints, so the defaults bracket 12-16 with 11, 13, 14 (4x4 and 3x5), "
+    "15 and 17",
+    "problem as assemblyrl.pipeline.build_problem makes it; GeometricCost from the Panda home "
+    "tool position to CellLayout().slot_pose(slot) positions, blocks scattered uniformly in "
+    "CellLayout's pick area (pick_center +- pick_size/2)",
+    "a method that misses its state cap or time budget on a wall is not run on larger ones",
+]
 
 
-def wall_slots(layers: int, bottom: int) -> tuple[dict[str, tuple], dict[str, list[str]]]:
-    """Slot positions and predecessors of an `LxC` wall, bottom-up."""
-    positions: dict[str, tuple] = {}
-    predecessors: dict[str, list[str]] = {}
-    below: list[tuple[str, float]] = []
-    for course in range(layers):
-        n = bottom if course % 2 == 0 else bottom - 1
-        current = []
-        for i in range(n):
-            slot, x = f"C{course + 1}-{i + 1}", (i - (n - 1) / 2) * PITCH
-            z = WALL_ORIGIN[2] + BLOCK_HEIGHT * (course + 0.5)
-            positions[slot] = (WALL_ORIGIN[0] + x, WALL_ORIGIN[1], z)
-            predecessors[slot] = [s for s, bx in below if abs(bx - x) < PITCH - 1e-9]
-            current.append((slot, x))
-        below = current
-    return positions, predecessors
+def wall_size(layers: int, bottom: int) -> int:
+    """Number of blocks of the built-in `wall:LxC`."""
+    return len(get_builtin(f"wall:{layers}x{bottom}").slots)
 
 
 def wall_problem(layers: int, bottom: int, seed: int) -> SequencingProblem:
-    """A wall with as many interchangeable blocks as slots, scattered by `seed`."""
-    positions, predecessors = wall_slots(layers, bottom)
-    blocks = [f"b{i}" for i in range(len(positions))]
-    cost = GeometricCost(HOME_POSITION, scatter_blocks(blocks, seed), positions)
-    return SequencingProblem.build(list(positions), predecessors, blocks, None, cost)
+    """The built-in `wall:LxC` as the pipeline poses it, blocks scattered by `seed`."""
+    structure = get_builtin(f"wall:{layers}x{bottom}")
+    layout = CellLayout()
+    places = {s.id: layout.slot_pose(s).position for s in structure.slots}
+    (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
+    specs = block_ids(structure)
+    picks = scatter_blocks(
+        [b for b, _ in specs],
+        seed,
+        low=(cx - sx / 2, cy - sy / 2),
+        high=(cx + sx / 2, cy + sy / 2),
+        z=structure.slots[0].block.size[2] / 2,
+    )
+    blocks = [BlockPose(b, Pose(*picks[b], 0.0), spec) for b, spec in specs]
+    return build_problem(structure, blocks, GeometricCost(HOME_POSITION, picks, places))
 
 
 def bench_exact(problem: SequencingProblem, gamma: float, max_states: int) -> dict:
@@ -168,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     walls = [tuple(int(v) for v in w.split("x")) for w in args.walls.split(",")]
     rows, skip, stopped = [], set(), {}
-    for layers, bottom in sorted(walls, key=lambda w: len(wall_slots(*w)[0])):
+    for layers, bottom in sorted(walls, key=lambda w: wall_size(*w)):
         for seed in range(args.seeds):
             row = bench_wall(layers, bottom, seed, args, skip)
             rows.append(row)
@@ -182,6 +198,7 @@ def main(argv: list[str] | None = None) -> int:
         "budget_s": args.budget_s,
         "max_states": args.max_states,
         "impractical_from": stopped,
+        "notes": NOTES,
         "results": rows,
     }
     print(json.dumps(report) if args.json else json.dumps({"impractical_from": stopped}))

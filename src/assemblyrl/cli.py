@@ -180,7 +180,124 @@ def _calibration_text(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-COMMANDS: list[Callable] = [_add_run, _add_detect, _add_calibrate]
+def _add_plan(sub) -> None:
+    plan = sub.add_parser("plan", help="plan an assembly sequence on the learned cost model")
+    plan.add_argument("--structure", default="tower")
+    plan.add_argument("--seed", type=int, default=0, help="the layout, as `run --seed`")
+    plan.add_argument("--planner", default="qlearning")
+    plan.add_argument("--robot", default="panda")
+    plan.add_argument("--json", action="store_true")
+    plan.set_defaults(handler=cmd_plan)
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from assemblyrl.experiments.sequencing import plan_report
+    from assemblyrl.structures import resolve_structure
+
+    structure = resolve_structure(args.structure)
+    with json_stdout(args.json) as out:
+        report = plan_report(structure, args.seed, args.planner, args.robot)
+        if args.json:
+            out.write(json.dumps(report) + "\n")
+        else:
+            steps = ", ".join(f"{b}->{s}" for b, s in report["order"])
+            optimum = report["optimal_cost_timesteps"]
+            out.write(
+                f"{report['planner']}: {steps}\ncost {report['cost_timesteps']:.0f} timesteps"
+                + (f", optimum {optimum:.0f} ({report['gap_percent']:+.2f}%)" if optimum else "")
+                + "\n"
+            )
+    return 0
+
+
+def _add_train(sub) -> None:
+    train = sub.add_parser("train", help="train Q-learning on the learned cost model")
+    train.add_argument("--structure", default="tower")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--episodes", type=int, default=None)
+    train.add_argument("--robot", default="panda")
+    train.add_argument("--out", type=Path, help="directory (default runs/<timestamp>/)")
+    train.add_argument("--json", action="store_true")
+    train.set_defaults(handler=cmd_train)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from assemblyrl.experiments.sequencing import TrainRequest, train
+    from assemblyrl.outputs import default_run_dir
+    from assemblyrl.structures import resolve_structure
+
+    request = TrainRequest(
+        structure=resolve_structure(args.structure),
+        seed=args.seed,
+        robot=args.robot,
+        out=args.out or default_run_dir(),
+        **({} if args.episodes is None else {"episodes": args.episodes}),
+    )
+    with json_stdout(args.json) as out:
+        report = train(request)
+        out.write(
+            json.dumps(report) + "\n"
+            if args.json
+            else f"{report['episodes']} episodes ({report['stop_reason']}): cost "
+            f"{report['cost_timesteps']:.0f}, optimum {report['optimal_cost_timesteps']}; "
+            f"Q-table, learning curve and log in {report['out']}\n"
+        )
+    return 0
+
+
+def _add_compare(sub) -> None:
+    cmp = sub.add_parser("compare", help="every planner on the same layouts, executed in sim")
+    cmp.add_argument("--structure", default="tower")
+    cmp.add_argument("--layouts", type=int, default=5)
+    cmp.add_argument("--seed", type=int, default=0, help="first layout's seed")
+    cmp.add_argument("--planners", default="optimal,qlearning,greedy,fixed,random")
+    cmp.add_argument("--robot", default="panda")
+    cmp.add_argument("--out", type=Path, help="write the JSON report here")
+    cmp.add_argument("--json", action="store_true")
+    cmp.set_defaults(handler=cmd_compare)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from assemblyrl.experiments.sequencing import compare
+    from assemblyrl.outputs import atomic_write_json
+    from assemblyrl.structures import resolve_structure
+
+    if args.layouts < 1:
+        raise ConfigError(f"--layouts must be at least 1, got {args.layouts}")
+    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    seeds = range(args.seed, args.seed + args.layouts)
+    with json_stdout(args.json) as out:
+        report = compare(resolve_structure(args.structure), seeds, planners, args.robot)
+        if args.out is not None:
+            atomic_write_json(args.out, report)
+        out.write(json.dumps(report) + "\n" if args.json else _compare_text(report))
+    return 0
+
+
+def _compare_text(report: dict) -> str:
+    lines = [f"{report['structure']}: planner, success, model / executed timesteps (means)"]
+    for planner, s in report["summary"].items():
+        extra = ""
+        if "max_gap_to_optimal_percent" in s:
+            extra = (
+                f", worst gap to optimum {s['max_gap_to_optimal_percent']:.2f}%, "
+                f"optimal saves {s['optimal_saves_percent']:.1f}% of its time"
+            )
+        lines.append(
+            f"  {planner:10s} {s['success_rate']:.2f}  {s['mean_model_timesteps']:.1f} / "
+            f"{s['mean_executed_timesteps']:.1f}{extra}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+COMMANDS: list[Callable] = [
+    _add_run,
+    _add_detect,
+    _add_calibrate,
+    _add_plan,
+    _add_train,
+    _add_compare,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

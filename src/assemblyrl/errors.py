@@ -24,6 +24,10 @@ class CalibrationError(AssemblyError):
     """A calibration file or demonstration set is invalid."""
 
 
+class PlanningError(AssemblyError):
+    """A sequencing problem, plan or planner setting is invalid."""
+
+
 class ConfigError(AssemblyError):
     """A command-line option or configuration value is invalid."""
 

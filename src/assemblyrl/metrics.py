@@ -34,6 +34,7 @@ class EpisodeRecord:
         blocks: per slot check.
         failure: the first action failure, if any.
         settle_timesteps: control timesteps waited before checking.
+        predicted_timesteps: the plan's cost on the learned cost model, where one was used.
     """
 
     seed: int
@@ -45,6 +46,7 @@ class EpisodeRecord:
     blocks: tuple[BlockCheck, ...]
     failure: str | None = None
     settle_timesteps: int = 0
+    predicted_timesteps: float | None = None
 
     @property
     def assembly_time_s(self) -> float:
@@ -59,6 +61,7 @@ class EpisodeRecord:
             "order": [list(pair) for pair in self.order],
             "failure": self.failure,
             "settle_timesteps": self.settle_timesteps,
+            "predicted_timesteps": self.predicted_timesteps,
             "steps": [asdict(step) for step in self.steps],
             "blocks": [_block_json(check) for check in self.blocks],
         }

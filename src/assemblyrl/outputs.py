@@ -48,3 +48,12 @@ def default_run_dir(root: str | os.PathLike = "runs") -> Path:
         n += 1
         candidate = Path(root) / f"{stamp}-{n}"
     return candidate
+
+
+def cache_dir() -> Path:
+    """Where fitted calibrations and measured cost tables are kept between runs.
+
+    `$ASSEMBLYRL_CACHE` if set, else ~/.cache/assemblyrl.
+    """
+    root = os.environ.get("ASSEMBLYRL_CACHE")
+    return Path(root) if root else Path.home() / ".cache" / "assemblyrl"

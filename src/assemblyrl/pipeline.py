@@ -8,19 +8,20 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from assemblyrl.backends.base import Manipulator
+from assemblyrl.backends.base import Manipulator, run_waypoints
 from assemblyrl.backends.sim import SimManipulator
-from assemblyrl.errors import ConfigError
 from assemblyrl.metrics import EpisodeRecord, StepRecord
+from assemblyrl.outputs import cache_dir
 from assemblyrl.perception import STATE_SOURCES, Perception, VisionConfig
-from assemblyrl.planning.costs import TravelCost
-from assemblyrl.planning.heuristics import FixedPlanner
+from assemblyrl.planning.costs import GeometricCost, MeasuredCost
 from assemblyrl.planning.problem import Plan, SequencingProblem
+from assemblyrl.planning.registry import make_planner
+from assemblyrl.sim.lab import MoveLab, scene_key
 from assemblyrl.sim.world import Cell, CellLayout, sample_layout
-from assemblyrl.skills import Action, SkillParams, Waypoint, pick_place
+from assemblyrl.skills import SkillParams, grasp_variant, pick_place
 from assemblyrl.structures.spec import Structure, validate
 from assemblyrl.tasks import BlockCheck, Tolerances, check_block, success
-from assemblyrl.types import BlockPose, BlockSpec
+from assemblyrl.types import BlockPose, BlockSpec, Vec3
 
 SETTLE_SECONDS = 1.0
 
@@ -39,6 +40,9 @@ class RunConfig:
     gui: bool = False
     settle_s: float = SETTLE_SECONDS
     vision: VisionConfig | None = None
+    #: cost every planner's plan on the learned model (planners that ignore costs included),
+    #: so plans can be compared; otherwise only cost-aware planners pay for measuring it
+    measure_all: bool = False
 
 
 @dataclass(frozen=True)
@@ -67,41 +71,61 @@ def build_problem(structure: Structure, blocks: Sequence[BlockPose], cost) -> Se
     )
 
 
-PLANNERS = {"fixed": FixedPlanner}
+#: planners whose plans depend on the cost get the measured model; the others a geometric prior
+COST_AWARE = frozenset({"optimal", "qlearning", "greedy"})
 
 
-def make_plan(
-    config: RunConfig, cell: Cell, blocks: Sequence[BlockPose], rng: np.random.Generator
-) -> Plan:
-    """The configured planner's plan for the estimated scene."""
-    if config.planner not in PLANNERS:
-        known = ", ".join(sorted(PLANNERS))
-        raise ConfigError(f"unknown planner {config.planner!r}; choose one of: {known}")
-    home, _ = cell.controller.tool_pose()
-    slots = {s.id: config.layout.slot_pose(s) for s in config.structure.slots}
-    cost = TravelCost(tuple(home), {b.id: b.pose for b in blocks}, slots, cell.clock.dt)
+def scene_costs(config: RunConfig, blocks: Sequence[BlockPose]) -> MeasuredCost:
+    """The learned manipulation cost of a scene: segments measured in simulation, cached.
+
+    The lab that measures them builds the scene as the robot believes it to be (the estimated
+    block poses), so the model is what the robot can learn, not what only the simulator knows.
+    """
+    slots = config.structure.slots
+    key = scene_key(config.robot, config.layout, slots, blocks, config.skills)
+    travel_z = travel_height(config.structure, config.layout)
+
+    def lab() -> MoveLab:
+        return MoveLab(config.robot, config.layout, slots, blocks, travel_z, config.skills)
+
+    by_id = {b.id: b for b in blocks}
+
+    def grasp(block: str, slot: str) -> int:
+        b = by_id[block]
+        return grasp_variant(b.pose.yaw, config.structure.slot(slot).yaw, b.spec.yaw_symmetry)
+
+    return MeasuredCost.cached(cache_dir() / f"costs-{config.robot}-{key}.json", lab, grasp)
+
+
+def plan_scene(
+    config: RunConfig,
+    blocks: Sequence[BlockPose],
+    rng: np.random.Generator,
+    home: Vec3 | None = None,
+) -> tuple[Plan, SequencingProblem]:
+    """The configured planner's plan for a scene, and the problem it was made on.
+
+    `home` (the tool position at the start) is needed only by the geometric prior.
+    """
+    if config.planner in COST_AWARE or config.measure_all or home is None:
+        cost = scene_costs(config, blocks)
+    else:
+        slots = {s.id: config.layout.slot_pose(s).position for s in config.structure.slots}
+        cost = GeometricCost(home, {b.id: b.pose.position for b in blocks}, slots)
     problem = build_problem(config.structure, blocks, cost)
-    return PLANNERS[config.planner]().plan(problem, rng)
+    try:
+        # the problem lists slots bottom-up, which is the `fixed` planner's order
+        planner = make_planner(config.planner)
+        return planner.plan(problem, rng), problem
+    finally:
+        if isinstance(cost, MeasuredCost):
+            cost.close()
 
 
 def travel_height(structure: Structure, layout: CellLayout, margin: float = 0.03) -> float:
     """Lowest tool height for moves across the cell: above the finished structure."""
     top = max(slot.position[2] + slot.block.size[2] / 2 for slot in structure.slots)
     return layout.build_origin[2] + top + margin
-
-
-def execute_step(backend: Manipulator, waypoints: Sequence[Waypoint]) -> tuple[int, str | None]:
-    """Run one pick-and-place; returns its timesteps and the first failure, if any."""
-    steps = 0
-    for waypoint in waypoints:
-        if waypoint.action is Action.MOVE:
-            result = backend.move_to(waypoint.pose, waypoint.speed, waypoint.label)
-        else:
-            result = backend.grip(waypoint.width, waypoint.label, waypoint.min_hold)
-        steps += result.timesteps
-        if not result.ok:
-            return steps, result.failure
-    return steps, None
 
 
 def verify(cell: Cell, config: RunConfig) -> tuple[BlockCheck, ...]:
@@ -133,11 +157,19 @@ def verify(cell: Cell, config: RunConfig) -> tuple[BlockCheck, ...]:
     return tuple(checks[s] for s in config.structure.ids if s in checks)
 
 
-def _set_up(cell: Cell, structure: Structure, layout: CellLayout, rng: np.random.Generator):
+def layout_blocks(
+    structure: Structure, layout: CellLayout, rng: np.random.Generator
+) -> list[BlockPose]:
+    """The loose blocks of an episode: one per slot, at random poses drawn from `rng`."""
     specs = block_ids(structure)
     poses = sample_layout([spec for _, spec in specs], layout, rng)
-    for (block_id, spec), pose in zip(specs, poses, strict=True):
-        cell.add_block(block_id, spec, pose)
+    return [BlockPose(b, pose, spec) for (b, spec), pose in zip(specs, poses, strict=True)]
+
+
+def set_up_cell(cell: Cell, structure: Structure, blocks: Sequence[BlockPose]) -> None:
+    """Put the loose blocks and the slots' ghosts into a fresh cell."""
+    for block in blocks:
+        cell.add_block(block.id, block.spec, block.pose)
     for slot in structure.slots:
         cell.add_ghost(slot)
 
@@ -166,7 +198,7 @@ def _execute(config: RunConfig, cell: Cell, backend: Manipulator, plan, blocks):
         waypoints = pick_place(
             block_id, block.pose, slot_id, target, block.spec, travel_z, config.skills
         )
-        taken, failure = execute_step(backend, waypoints)
+        taken, failure = run_waypoints(backend, waypoints)
         steps.append(StepRecord(block_id, slot_id, taken, failure))
         if failure is not None:
             return steps, failure
@@ -186,7 +218,7 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
     rng = np.random.default_rng(seed)
     with Cell(config.robot, gui=config.gui, layout=config.layout) as cell:
         validate(config.structure, cell.arm.model.reach, config.layout.build_origin)
-        _set_up(cell, config.structure, config.layout, rng)
+        set_up_cell(cell, config.structure, layout_blocks(config.structure, config.layout, rng))
         if hooks.on_cell is not None:
             hooks.on_cell(cell)
         backend = SimManipulator(cell)
@@ -194,10 +226,14 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
         perception = _perceive(config, cell, backend)
         if hooks.on_perceived is not None:
             hooks.on_perceived(perception)
-        plan, steps, failure = (), [], perception.failure
+        plan, steps, failure, predicted = (), [], perception.failure, None
         if failure is None:
             blocks = {b.id: b for b in perception.blocks}
-            plan = make_plan(config, cell, list(blocks.values()), rng).steps
+            home = tuple(cell.controller.tool_pose()[0])
+            planned, _ = plan_scene(config, list(blocks.values()), rng, home)
+            plan = planned.steps
+            measured = config.planner in COST_AWARE or config.measure_all
+            predicted = planned.cost if measured else None
             steps, failure = _execute(config, cell, backend, plan, blocks)
         timesteps = cell.clock.timesteps - start
         settle = backend.wait(config.settle_s, "settle before checking").timesteps
@@ -214,4 +250,5 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
             blocks=checks,
             failure=failure,
             settle_timesteps=settle,
+            predicted_timesteps=predicted,
         )

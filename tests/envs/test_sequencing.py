@@ -10,7 +10,8 @@ from gymnasium.utils.env_checker import check_env
 
 from assemblyrl.envs.sequencing import SequencingEnv
 from assemblyrl.planning import HOME, PlanningError, SequencingProblem, optimal_plan, plan_cost
-from assemblyrl.planning.synthetic import GeometricCost, scatter_blocks
+from assemblyrl.planning.costs import GeometricCost
+from assemblyrl.planning.synthetic import scatter_blocks
 
 SLOTS = {"s0": (0.40, 0.15, 0.0075), "s1": (0.48, 0.15, 0.0075), "s2": (0.44, 0.15, 0.0225)}
 PREDECESSORS = {"s2": ["s0", "s1"]}

@@ -6,10 +6,12 @@ call blocks until the action is over and reports the control timesteps it took.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from assemblyrl.skills import Action, Waypoint
 from assemblyrl.types import ActionResult, Pose
 
 
@@ -47,3 +49,17 @@ class Manipulator(Protocol):
     def joint_state(self) -> np.ndarray:
         """Arm joint angles (rad)."""
         ...
+
+
+def run_waypoints(backend: Manipulator, waypoints: Sequence[Waypoint]) -> tuple[int, str | None]:
+    """Carry out waypoints in order; returns the timesteps taken and the first failure."""
+    steps = 0
+    for waypoint in waypoints:
+        if waypoint.action is Action.MOVE:
+            result = backend.move_to(waypoint.pose, waypoint.speed, waypoint.label)
+        else:
+            result = backend.grip(waypoint.width, waypoint.label, waypoint.min_hold)
+        steps += result.timesteps
+        if not result.ok:
+            return steps, result.failure
+    return steps, None

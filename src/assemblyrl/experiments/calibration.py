@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from assemblyrl.errors import CalibrationError
+from assemblyrl.outputs import cache_dir
 from assemblyrl.sim.camera import Intrinsics
 from assemblyrl.sim.world import Cell, CellLayout, expected_block_area_px, sample_layout
 from assemblyrl.types import BlockSpec, Pose
@@ -97,12 +96,6 @@ def calibrate(
     demos = collect_demonstrations(setup, on_sample)
     models, report = fit_and_evaluate(demos.pixels, demos.displacements, rng=setup.seed)
     return demos, models, report
-
-
-def cache_dir() -> Path:
-    """Where fitted calibrations are kept (`$ASSEMBLYRL_CACHE`, else ~/.cache/assemblyrl)."""
-    root = os.environ.get("ASSEMBLYRL_CACHE")
-    return Path(root) if root else Path.home() / ".cache" / "assemblyrl"
 
 
 def cached_model(setup: CalibrationSetup, kind: str = "linear") -> PixelModel:

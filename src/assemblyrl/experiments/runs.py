@@ -16,7 +16,8 @@ from assemblyrl.experiments.calibration import CalibrationSetup, area_range, cac
 from assemblyrl.metrics import EpisodeRecord, summarize
 from assemblyrl.outputs import atomic_write_bytes, atomic_write_json, default_run_dir
 from assemblyrl.perception import VisionConfig
-from assemblyrl.pipeline import PLANNERS, STATE_SOURCES, Hooks, RunConfig, run_episode
+from assemblyrl.pipeline import STATE_SOURCES, Hooks, RunConfig, run_episode
+from assemblyrl.planning.registry import PLANNERS
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.world import CellLayout
 from assemblyrl.structures import resolve_structure, validate

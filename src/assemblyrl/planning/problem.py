@@ -20,17 +20,13 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from assemblyrl.errors import AssemblyError
+from assemblyrl.errors import PlanningError
 from assemblyrl.planning import _checks
 
 #: The arm's location before its first pick-and-place.
 HOME = "home"
 #: `State.location` value for `HOME`.
 HOME_INDEX = -1
-
-
-class PlanningError(AssemblyError):
-    """A sequencing problem, plan or planner setting is invalid."""
 
 
 class CostFn(Protocol):

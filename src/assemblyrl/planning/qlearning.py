@@ -10,13 +10,17 @@ Defaults follow the TSP Q-learning the paper cites (epsilon 1.0 -> 0.01, decay 0
 gamma 0.95, learning rate 0.8).
 
 With gamma < 1 the learned greedy policy minimises the discounted cost, which weights early
-steps more and can differ from the minimum total cost; gamma = 1 is sound here (episodes have
-exactly one step per slot) and targets the true optimum. `exact.solve(problem, gamma)` gives the
-plan a converged learner with that gamma follows.
+steps more and can differ from the minimum total cost. It does in practice: on 8-block walls
+the paper's gamma 0.95 converged to a plan 1-8 timesteps (mean 0.4 %) above the optimum in 117
+of 120 seeds, gamma 1 to the optimum in all. gamma = 1 is sound here (every episode has exactly
+one step per slot) and is the setting to use when the total time is what matters; 0.95 stays
+the default to match the paper. `exact.solve(problem, gamma)` gives the plan a converged
+learner with that gamma follows.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,11 +29,11 @@ from assemblyrl.planning.problem import Plan, PlanningError, SequencingProblem
 from assemblyrl.planning.qtable import QTable
 
 #: Episodes by default. Measured on 8-block walls (3 courses of 3, 2, 3) with scattered
-#: interchangeable blocks (benchmarks/planner_speed.py, 70 seeds): the greedy plan settles on
-#: its final plan by episode 19.6k at the latest (gamma 1: the optimum; gamma 0.95: the
-#: discounted optimum), because the zero-initialised table explores nearly every reachable
-#: state-action pair first. 25k leaves a margin; larger problems need about twice as many
-#: episodes as they have state-action pairs (about 95k for a 10-block wall).
+#: interchangeable blocks and a geometric cost (120 seeds): the greedy plan's cost settles for
+#: good by episode 19.9k at the latest (median about 18.5k; gamma 1: on the optimum, gamma 0.95:
+#: on the discounted optimum), because the zero-initialised table first explores nearly every
+#: reachable state-action pair. 25k leaves a margin. Larger problems need about twice as many
+#: episodes as they have state-action pairs: 95k for a 10-block wall, 880k for 11 blocks.
 DEFAULT_EPISODES = 25_000
 #: Default early stop: unchanged greedy plan for this many episodes at the epsilon floor. Before
 #: convergence the greedy plan changed at least every 100 episodes in the same measurements.
@@ -130,6 +134,7 @@ class QLearningPlanner:
         problem: SequencingProblem,
         rng: np.random.Generator | int = 0,
         table: QTable | None = None,
+        on_episode: Callable[[int], None] | None = None,
     ) -> QLearningResult:
         """Run Q-learning episodes and extract the greedy plan.
 
@@ -137,6 +142,7 @@ class QLearningPlanner:
             problem: the sequencing problem.
             rng: a Generator, or a seed; the same seed gives the same result.
             table: a table to continue training (updated in place); None starts from zeros.
+            on_episode: called with the episode number after each episode (progress bars).
 
         Returns:
             The greedy plan, the learning curve and the table.
@@ -159,6 +165,8 @@ class QLearningPlanner:
             unchanged = unchanged + 1 if at_floor and plan.steps == previous else 0
             previous = plan.steps
             reason = self._stop_reason(plan, unchanged)
+            if on_episode is not None:
+                on_episode(episode)
             if reason != "episodes":
                 break
         log = TrainingLog(tuple(costs), tuple(greedy), tuple(epsilons), reason)

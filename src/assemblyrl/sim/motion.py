@@ -115,12 +115,7 @@ class IKSolver:
         )
         return np.asarray(state[4]), state[5]
 
-    def solve(self, position, orientation, seed: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """Joints putting the tool point at `position`/`orientation`, starting from `seed`.
-
-        Returns:
-            (arm joints, position error in m, orientation error in rad) of the solution.
-        """
+    def _ik(self, position, orientation, seed: np.ndarray) -> np.ndarray:
         self._set(seed)
         solution = self._client.calculateInverseKinematics(
             self._body,
@@ -131,7 +126,15 @@ class IKSolver:
             maxNumIterations=IK_ITERATIONS,
             residualThreshold=1e-7,
         )
-        q = np.asarray([solution[i] for i in self._arm_slots])
+        return np.asarray([solution[i] for i in self._arm_slots])
+
+    def solve(self, position, orientation, seed: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """Joints putting the tool point at `position`/`orientation`, starting from `seed`.
+
+        Returns:
+            (arm joints, position error in m, orientation error in rad) of the solution.
+        """
+        q = self._ik(position, orientation, seed)
         reached, quat = self.forward(q)
         return q, float(np.linalg.norm(reached - position)), quaternion_angle(quat, orientation)
 
@@ -171,6 +174,11 @@ class ArmController:
         for joint, angle in zip(self.model.arm_joints, q, strict=True):
             self._client.resetJointState(self.arm.body, joint, float(angle), 0.0)
         self.command = np.asarray(q, dtype=float)
+        self._drive(self.command)
+
+    def hold(self) -> None:
+        """Command the arm to stay where it is (after a simulator state was restored)."""
+        self.command = self.joint_positions()
         self._drive(self.command)
 
     def tool_pose(self) -> tuple[np.ndarray, tuple[float, ...]]:

@@ -204,6 +204,20 @@ class Cell:
         )
         self.sim.set_base_pose(name, np.asarray(pose.position), np.array([0.0, 0.0, pose.yaw]))
 
+    def save(self) -> int:
+        """Save the simulator state (for measurements that start from the same state)."""
+        return self.client.saveState()
+
+    def restore(self, state: int) -> None:
+        """Go back to a saved state, with the controllers' commands matching it.
+
+        PyBullet restores bodies, not the motor targets or what the controllers remember, so
+        both are set to the restored joint positions: the next action starts from rest there.
+        """
+        self.client.restoreState(state)
+        self.controller.hold()
+        self.gripper.hold()
+
     def place_block(self, block_id: str, pose: Pose) -> None:
         """Put a block down at rest at `pose` (calibration fixtures only; never in an episode)."""
         name = f"block:{block_id}"

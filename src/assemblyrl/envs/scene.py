@@ -1,0 +1,115 @@
+"""`assemblyrl/Sequencing-v0` on a simulated scene: a structure, a robot, a layout, a cost source.
+
+Cost sources:
+    model: the learned manipulation cost (segments measured in PyBullet once per scene, cached
+        on disk); an episode costs microseconds, so learners can afford thousands.
+    simulation: every action is executed in PyBullet, in a fresh cell each episode; the reward
+        is minus the control timesteps the pick-and-place really took.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from assemblyrl.backends.base import run_waypoints
+from assemblyrl.backends.sim import SimManipulator
+from assemblyrl.envs.sequencing import SequencingEnv
+from assemblyrl.errors import ConfigError
+from assemblyrl.pipeline import (
+    RunConfig,
+    build_problem,
+    layout_blocks,
+    scene_costs,
+    set_up_cell,
+    travel_height,
+)
+from assemblyrl.planning.costs import MeasuredCost
+from assemblyrl.planning.problem import SequencingProblem
+from assemblyrl.sim.lab import FAILURE_PENALTY
+from assemblyrl.sim.world import Cell
+from assemblyrl.skills import pick_place
+from assemblyrl.structures import Structure, resolve_structure
+
+COST_SOURCES = ("model", "simulation")
+#: a masked action costs more than any pick-and-place in the cell (~70-120 timesteps)
+INVALID_PENALTY = 300.0
+
+
+class LiveScene:
+    """Problem factory for the `simulation` source: each episode executes in a fresh cell.
+
+    The cost of an action is its pick-and-place carried out now, from wherever the arm is, so
+    the problem it makes must only be stepped in order, as the environment does.
+    """
+
+    def __init__(self, config: RunConfig, blocks) -> None:
+        self.config = config
+        self.blocks = {b.id: b for b in blocks}
+        self.cell: Cell | None = None
+        self.travel_z = travel_height(config.structure, config.layout)
+
+    def __call__(self, rng: np.random.Generator) -> SequencingProblem:
+        self.close()
+        self.cell = Cell(self.config.robot, layout=self.config.layout)
+        set_up_cell(self.cell, self.config.structure, list(self.blocks.values()))
+        return build_problem(self.config.structure, list(self.blocks.values()), self._execute)
+
+    def _execute(self, location: str, block: str, slot: str) -> float:
+        b, s = self.blocks[block], self.config.structure.slot(slot)
+        target = self.config.layout.slot_pose(s)
+        waypoints = pick_place(block, b.pose, slot, target, b.spec, self.travel_z)
+        steps, failure = run_waypoints(SimManipulator(self.cell), waypoints)
+        return float(steps + (FAILURE_PENALTY if failure else 0))
+
+    def close(self) -> None:
+        if self.cell is not None:
+            self.cell.close()
+            self.cell = None
+
+
+class SceneSequencingEnv(SequencingEnv):
+    """`SequencingEnv` that also releases its simulator when closed."""
+
+    def __init__(self, problem, resource, **kwargs) -> None:
+        super().__init__(problem, **kwargs)
+        self._resource = resource
+
+    def close(self) -> None:
+        self._resource.close()
+        super().close()
+
+
+def make_sequencing_env(
+    structure: str | Structure = "tower",
+    robot: str = "panda",
+    seed: int = 0,
+    cost_source: str = "model",
+    max_steps: int | None = None,
+    invalid_penalty: float = INVALID_PENALTY,
+    render_mode: str | None = None,
+) -> SequencingEnv:
+    """The sequencing environment of episode `seed`'s layout (as `assemblyrl run` lays it out).
+
+    Args:
+        structure: a Structure, a built-in name (`tower`, `wall:3x4`, ...) or a file.
+        robot: a registered robot.
+        seed: the layout of the loose blocks.
+        cost_source: `model` or `simulation` (see the module docstring).
+        max_steps, invalid_penalty, render_mode: as `SequencingEnv`.
+    """
+    if cost_source not in COST_SOURCES:
+        raise ConfigError(f"unknown cost source {cost_source!r}; choose one of: model, simulation")
+    if isinstance(structure, str):
+        structure = resolve_structure(structure)
+    config = RunConfig(structure, robot=robot, state="truth")
+    blocks = layout_blocks(structure, config.layout, np.random.default_rng(seed))
+    kwargs = {
+        "max_steps": max_steps,
+        "invalid_penalty": invalid_penalty,
+        "render_mode": render_mode,
+    }
+    if cost_source == "model":
+        cost: MeasuredCost = scene_costs(config, blocks)
+        return SceneSequencingEnv(build_problem(structure, blocks, cost), cost, **kwargs)
+    live = LiveScene(config, blocks)
+    return SceneSequencingEnv(live, live, **kwargs)

@@ -1,0 +1,218 @@
+"""`assemblyrl plan`, `train` and `compare`: assembly sequencing on the learned cost model.
+
+Every planner of a scene is costed on the same model (segments measured in simulation for that
+scene and cached), so their costs compare; `compare` then executes each plan in full simulation
+and checks it block by block.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.progress import Progress
+
+from assemblyrl.errors import ConfigError, PlanningError
+from assemblyrl.outputs import atomic_write_bytes, atomic_write_json
+from assemblyrl.pipeline import (
+    RunConfig,
+    build_problem,
+    layout_blocks,
+    plan_scene,
+    run_episode,
+    scene_costs,
+)
+from assemblyrl.planning.exact import solve
+from assemblyrl.planning.qlearning import QLearningPlanner
+from assemblyrl.planning.registry import PLANNERS
+from assemblyrl.sim.robots import ARMS
+from assemblyrl.sim.world import CellLayout
+from assemblyrl.structures import Structure, validate
+
+
+def _check(structure: Structure, robot: str, planner: str | None = None) -> None:
+    if robot not in ARMS:
+        raise ConfigError(f"unknown robot {robot!r}; choose one of: {', '.join(sorted(ARMS))}")
+    if planner is not None and planner not in PLANNERS:
+        raise ConfigError(f"unknown planner {planner!r}; choose one of: {', '.join(PLANNERS)}")
+    validate(structure, ARMS[robot].model().reach, CellLayout().build_origin)
+
+
+def scene(structure: Structure, seed: int, layout: CellLayout):
+    """The loose blocks of episode `seed` (as `run` lays them out) and the episode's generator."""
+    rng = np.random.default_rng(seed)
+    return layout_blocks(structure, layout, rng), rng
+
+
+def _optimal(problem) -> float | None:
+    try:
+        return solve(problem).plan.cost
+    except PlanningError:  # too many states to solve exactly
+        return None
+
+
+def plan_report(structure: Structure, seed: int, planner: str, robot: str = "panda") -> dict:
+    """`assemblyrl plan`: one planner's plan, its cost and the optimum on the learned model."""
+    _check(structure, robot, planner)
+    config = RunConfig(structure, robot=robot, planner=planner, measure_all=True)
+    blocks, rng = scene(structure, seed, config.layout)
+    start = time.perf_counter()
+    with Console(stderr=True).status("measuring manipulation costs in simulation (cached)"):
+        plan, problem = plan_scene(config, blocks, rng)
+        seconds = time.perf_counter() - start
+        optimal = _optimal(problem)
+    problem.cost.close()
+    gap = None if optimal is None else 100 * (plan.cost - optimal) / optimal
+    return {
+        "structure": structure.name,
+        "seed": seed,
+        "robot": robot,
+        "planner": planner,
+        "order": [list(step) for step in plan.steps],
+        "cost_timesteps": plan.cost,
+        "cost_s": plan.cost / 25,
+        "optimal_cost_timesteps": optimal,
+        "gap_percent": gap,
+        "seconds": round(seconds, 3),
+    }
+
+
+@dataclass(frozen=True)
+class TrainRequest:
+    structure: Structure
+    seed: int = 0
+    episodes: int = QLearningPlanner().episodes
+    out: Path | None = None
+    robot: str = "panda"
+
+
+def train(request: TrainRequest) -> dict:
+    """`assemblyrl train`: Q-learning with a progress bar; Q-table, curve plot and log saved."""
+    _check(request.structure, request.robot)
+    if request.episodes < 1:
+        raise ConfigError(f"--episodes must be at least 1, got {request.episodes}")
+    config = RunConfig(request.structure, robot=request.robot, planner="qlearning")
+    blocks, rng = scene(request.structure, request.seed, config.layout)
+    cost = scene_costs(config, blocks)
+    problem = build_problem(request.structure, blocks, cost)
+    learner = QLearningPlanner(episodes=request.episodes)
+    with Progress(console=Console(stderr=True), transient=True) as progress:
+        task = progress.add_task("Q-learning", total=request.episodes)
+        result = learner.train(problem, rng, on_episode=lambda _: progress.advance(task))
+    optimal = _optimal(problem)
+    cost.close()
+    report = {
+        "structure": request.structure.name,
+        "seed": request.seed,
+        "episodes": result.log.episodes,
+        "stop_reason": result.log.stop_reason,
+        "order": [list(step) for step in result.plan.steps],
+        "cost_timesteps": result.plan.cost,
+        "optimal_cost_timesteps": optimal,
+    }
+    if request.out is not None:
+        result.table.save(request.out / "qtable.npz", problem)
+        atomic_write_json(request.out / "training.json", {**report, "log": result.log.as_dict()})
+        atomic_write_bytes(request.out / "learning_curve.png", _curve(result.log, optimal))
+        report["out"] = str(request.out)
+    return report
+
+
+def _curve(log, optimal: float | None) -> bytes:
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    window = max(1, log.episodes // 100)
+    kernel = np.ones(window) / window
+    for values, label in (
+        (log.episode_cost, "episode cost (epsilon-greedy)"),
+        (log.greedy_cost, "greedy plan cost"),
+    ):
+        smooth = np.convolve(np.asarray(values, float), kernel, mode="valid")
+        ax.plot(np.arange(len(smooth)) + window, smooth, lw=1.2, label=f"{label}, mean of {window}")
+    ax.plot(log.episodes, log.greedy_cost[-1], "o", color="tab:red", label="final greedy plan")
+    if optimal is not None:
+        ax.axhline(optimal, color="k", ls="--", lw=1, label=f"optimum ({optimal:.0f})")
+    twin = ax.twinx()
+    twin.plot(log.epsilon, color="0.6", lw=0.8)
+    twin.set_ylabel("epsilon", color="0.5")
+    ax.set(xlabel="episode", ylabel="cost (control timesteps)", title="Q-learning")
+    ax.legend()
+    buffer = io.BytesIO()
+    fig.tight_layout()
+    fig.savefig(buffer, format="png", dpi=110)
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+def compare(
+    structure: Structure,
+    seeds: Sequence[int],
+    planners: Sequence[str],
+    robot: str = "panda",
+) -> dict:
+    """Plan every layout with every planner on the learned model, execute each in simulation."""
+    for planner in planners:
+        _check(structure, robot, planner)
+    rows = []
+    with Progress(console=Console(stderr=True)) as progress:
+        task = progress.add_task(structure.name, total=len(seeds) * len(planners))
+        for seed in seeds:
+            for planner in planners:
+                config = RunConfig(structure, robot=robot, state="truth", planner=planner,
+                                   measure_all=True)  # fmt: skip
+                record = run_episode(config, seed)
+                rows.append({
+                    "seed": seed, "planner": planner, "success": record.success,
+                    "model_timesteps": record.predicted_timesteps,
+                    "executed_timesteps": record.timesteps, "failure": record.failure,
+                    "order": [list(p) for p in record.order],
+                })  # fmt: skip
+                progress.advance(task)
+    return {"structure": structure.name, "robot": robot, "runs": rows,
+            "summary": summarize(rows, planners)}  # fmt: skip
+
+
+def summarize(rows: list[dict], planners: Sequence[str]) -> dict:
+    """Per planner: success, model and executed time, gap to the optimum, time saved by it."""
+    by = {(r["seed"], r["planner"]): r for r in rows}
+    seeds = sorted({r["seed"] for r in rows})
+    out = {}
+    for planner in planners:
+        mine = [by[(s, planner)] for s in seeds]
+        errors = [
+            100 * abs(r["model_timesteps"] - r["executed_timesteps"]) / r["executed_timesteps"]
+            for r in mine
+        ]
+        entry = {
+            "success_rate": sum(r["success"] for r in mine) / len(mine),
+            "model_error_percent_mean": statistics.fmean(errors),
+            "model_error_percent_max": max(errors),
+            "mean_model_timesteps": statistics.fmean(r["model_timesteps"] for r in mine),
+            "mean_executed_timesteps": statistics.fmean(r["executed_timesteps"] for r in mine),
+        }
+        if "optimal" in planners:
+            best = [by[(s, "optimal")] for s in seeds]
+            gaps = [
+                100 * (r["model_timesteps"] / o["model_timesteps"] - 1)
+                for r, o in zip(mine, best, strict=True)
+            ]
+            saved = [
+                100 * (1 - o["executed_timesteps"] / r["executed_timesteps"])
+                for r, o in zip(mine, best, strict=True)
+            ]
+            entry.update(
+                max_gap_to_optimal_percent=max(gaps), optimal_saves_percent=statistics.fmean(saved)
+            )
+        out[planner] = entry
+    return out

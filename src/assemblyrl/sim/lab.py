@@ -1,0 +1,136 @@
+"""A simulated cell that measures pick-and-place segments for the learned cost model.
+
+The lab builds its own copy of the scene (the blocks where the estimate puts them, the
+structure's slots), executes each segment for real — IK, physics, gripper — and counts its
+control timesteps. Between measurements it restores saved simulator states, so every segment
+starts from the state it has in an assembly: the arm after the retreat from a slot (or at
+home), above a block, holding a block, above a slot holding it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from assemblyrl.backends.base import run_waypoints
+from assemblyrl.backends.sim import SimManipulator
+from assemblyrl.planning.problem import HOME
+from assemblyrl.sim.world import Cell, CellLayout
+from assemblyrl.skills import SkillParams, Waypoint, grasp_variant, pick_place
+from assemblyrl.types import BlockPose, Slot
+
+#: timesteps charged on top of what a failed segment took, so planners avoid it
+FAILURE_PENALTY = 1000
+
+# indices of each segment's waypoints in `skills.pick_place`
+REACH, PICK, CARRY, PLACE = slice(0, 2), slice(2, 5), slice(5, 6), slice(6, 9)
+
+
+class MoveLab:
+    """Measures segments in a private cell (see `planning.costs.SegmentMeasurer`)."""
+
+    def __init__(
+        self,
+        robot: str,
+        layout: CellLayout,
+        slots: Sequence[Slot],
+        blocks: Sequence[BlockPose],
+        travel_z: float,
+        skills: SkillParams | None = None,
+    ) -> None:
+        self.cell = Cell(robot, layout=layout)
+        self.backend = SimManipulator(self.cell)
+        self.slots = {s.id: s for s in slots}
+        self.blocks = {b.id: b for b in blocks}
+        self.travel_z = travel_z
+        self.skills = skills or SkillParams()
+        for block in blocks:
+            self.cell.add_block(block.id, block.spec, block.pose)
+        self._states: dict[tuple[str, ...], int] = {("at", HOME): self.cell.save()}
+        self.failures: list[str] = []
+
+    def close(self) -> None:
+        self.cell.close()
+
+    def _waypoints(self, block: str, slot: str) -> list[Waypoint]:
+        b, s = self.blocks[block], self.slots[slot]
+        target = self.cell.layout.slot_pose(s)
+        return pick_place(block, b.pose, slot, target, b.spec, self.travel_z, self.skills)
+
+    def _any_block(self, slot: str) -> str:
+        spec = self.slots[slot].block
+        return next(b for b, block in self.blocks.items() if block.spec == spec)
+
+    def grasp(self, block: str, slot: str) -> int:
+        """Which of the block's symmetric grasps carrying it to `slot` uses."""
+        b, s = self.blocks[block], self.slots[slot]
+        return grasp_variant(b.pose.yaw, s.yaw, b.spec.yaw_symmetry)
+
+    def _run(self, start: tuple, waypoints, end: tuple | None) -> int:
+        self.cell.restore(self._state(start))
+        steps, failure = run_waypoints(self.backend, waypoints)
+        if failure is not None:
+            self.failures.append(failure)
+            steps += FAILURE_PENALTY
+        if end is not None and end not in self._states:
+            self._states[end] = self.cell.save()
+        return steps
+
+    def _state(self, key: tuple) -> int:
+        """A saved state, made on demand from the states before it."""
+        if key not in self._states:
+            kind = key[0]
+            if kind == "at":  # after placing into slot key[1]: above it, fingers at release
+                waypoints = self._waypoints(self._any_block(key[1]), key[1])
+                self._run(("at", HOME), [waypoints[8], waypoints[7]], key)
+            elif kind == "above":  # above block key[1], opened for the slot key[2]
+                self.reach(HOME, key[1], key[2])
+            elif kind == "held":  # holding block key[1], grasped for the slot key[2]
+                self.pick(key[1], key[2])
+            elif kind == "carried":  # above slot key[1], holding its first block
+                self.carry(self._any_block(key[1]), key[1])
+        return self._states[key]
+
+    def reach(self, location: str, block: str, slot: str) -> int:
+        end = ("above", block, self._grasp_slot(block, slot))
+        return self._run(("at", location), self._waypoints(block, slot)[REACH], end)
+
+    def pick(self, block: str, slot: str) -> int:
+        key = self._grasp_slot(block, slot)
+        return self._run(
+            ("above", block, key), self._waypoints(block, slot)[PICK], ("held", block, key)
+        )
+
+    def carry(self, block: str, slot: str) -> int:
+        end = ("carried", slot) if block == self._any_block(slot) else None
+        start = ("held", block, self._grasp_slot(block, slot))
+        return self._run(start, self._waypoints(block, slot)[CARRY], end)
+
+    def place(self, slot: str) -> int:
+        return self._run(
+            ("carried", slot), self._waypoints(self._any_block(slot), slot)[PLACE], None
+        )
+
+    def _grasp_slot(self, block: str, slot: str) -> str:
+        """The first slot whose carry uses the same grasp of `block` as `slot` (state key)."""
+        g = self.grasp(block, slot)
+        return next(s for s in self.slots if self.grasp(block, s) == g)
+
+
+def scene_key(robot: str, layout: CellLayout, slots, blocks, skills: SkillParams) -> str:
+    """A stable name for a scene's cost table: robot, layout, slots, rounded block poses."""
+    import hashlib
+    import json
+    from dataclasses import asdict
+
+    rounded = [
+        (b.id, *np.round(b.pose.position, 4).tolist(), round(b.pose.yaw, 3), b.spec.size)
+        for b in blocks
+    ]
+    text = json.dumps(
+        [robot, asdict(layout), [asdict(s) for s in slots], rounded, asdict(skills)],
+        sort_keys=True,
+        default=str,
+    )
+    return hashlib.sha256(text.encode()).hexdigest()[:16]

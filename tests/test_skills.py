@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from assemblyrl.skills import Action, SkillParams, grip_yaw, pick_place
+from assemblyrl.skills import Action, SkillParams, grasp_yaws, grip_yaw, pick_place
 from assemblyrl.types import BlockSpec, Pose
 
 SPEC = BlockSpec()
@@ -74,3 +74,25 @@ def test_wrist_turns_the_short_way_to_the_slot():
     # and the block, turned with the tool, ends at the slot's yaw modulo its symmetry
     final = math.radians(80) + (place - pick)
     assert math.remainder(final - math.radians(-80), math.pi) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_place_yaw_depends_on_the_slot_alone():
+    target = Pose(-0.2, 0.15, 0.0075, math.radians(90))
+    yaws = {
+        pick_place("B", Pose(-0.2, -0.2, 0.0075, math.radians(a)), "s", target, SPEC)[6].pose.yaw
+        for a in (-85, -30, 0, 45, 89)
+    }
+    assert len(yaws) == 1
+
+
+@pytest.mark.parametrize("block_deg", range(-180, 180, 15))
+@pytest.mark.parametrize("slot_deg", range(-90, 91, 30))
+def test_wrist_stays_in_its_range_and_turns_at_most_a_quarter_unless_it_cannot(block_deg, slot_deg):
+    low, high = SkillParams().yaw_range
+    pick, place = grasp_yaws(math.radians(block_deg), math.radians(slot_deg), math.pi, (low, high))
+    assert low <= pick <= high and low <= place <= high
+    # the grasp is one of the block's symmetric twins
+    assert math.remainder(pick - math.radians(block_deg), math.pi) == pytest.approx(0, abs=1e-9)
+    short = abs(place - pick) <= math.pi / 2 + 1e-9
+    other = pick + math.pi if pick < place else pick - math.pi
+    assert short or not low <= other <= high  # the long way only when the short way is out

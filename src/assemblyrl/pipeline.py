@@ -92,7 +92,8 @@ def scene_costs(config: RunConfig, blocks: Sequence[BlockPose]) -> MeasuredCost:
 
     def grasp(block: str, slot: str) -> int:
         b = by_id[block]
-        return grasp_variant(b.pose.yaw, config.structure.slot(slot).yaw, b.spec.yaw_symmetry)
+        slot_yaw = config.structure.slot(slot).yaw
+        return grasp_variant(b.pose.yaw, slot_yaw, b.spec.yaw_symmetry, config.skills.yaw_range)
 
     return MeasuredCost.cached(cache_dir() / f"costs-{config.robot}-{key}.json", lab, grasp)
 

@@ -53,6 +53,9 @@ class SkillParams:
     pregrasp_margin: float = 0.02  # opening beyond the block width before grasping
     release_margin: float = 0.012  # opening beyond the block width to release (narrow gaps)
     retreat_height: float = 0.05
+    # Tool yaws the wrist reaches with a margin (the Panda's last joint spans +-2.97 rad and
+    # the tool's yaw is 0.785 - q7 when pointing down).
+    yaw_range: tuple[float, float] = (-2.0, 3.55)
 
 
 def grip_yaw(block_yaw: float, symmetry: float, reference: float = 0.0) -> float:
@@ -64,21 +67,32 @@ def grip_yaw(block_yaw: float, symmetry: float, reference: float = 0.0) -> float
     return reference + wrap_angle(block_yaw - reference, symmetry)
 
 
-def grasp_yaws(block_yaw: float, slot_yaw: float, symmetry: float) -> tuple[float, float]:
+def grasp_yaws(
+    block_yaw: float, slot_yaw: float, symmetry: float, yaw_range: tuple[float, float]
+) -> tuple[float, float]:
     """Tool yaws for grasping a block and for releasing it in a slot.
 
-    The yaw over a slot depends on the slot alone (its grip yaw nearest zero), so the arm
-    leaves a slot the same way whichever block it put there; the grasp takes the block's
-    symmetric twin nearest that yaw, so the wrist turns the short way in between.
+    The yaw over a slot depends on the slot alone (its grip yaw nearest the middle of the
+    wrist's range), so the arm leaves a slot the same way whichever block it put there. The
+    grasp takes the block's symmetric twin nearest that yaw, so the wrist turns the short way
+    in between, unless that twin lies outside the wrist's range; then it takes the other one.
     """
-    place_yaw = grip_yaw(slot_yaw, symmetry)
-    return grip_yaw(block_yaw, symmetry, reference=place_yaw), place_yaw
+    low, high = yaw_range
+    place_yaw = grip_yaw(slot_yaw, symmetry, reference=(low + high) / 2)
+    pick_yaw = grip_yaw(block_yaw, symmetry, reference=place_yaw)
+    while pick_yaw < low:
+        pick_yaw += symmetry
+    while pick_yaw > high:
+        pick_yaw -= symmetry
+    return pick_yaw, place_yaw
 
 
-def grasp_variant(block_yaw: float, slot_yaw: float, symmetry: float) -> int:
-    """Which of a block's symmetric grasps carrying it to a slot uses (0: nearest zero yaw)."""
-    pick_yaw, _ = grasp_yaws(block_yaw, slot_yaw, symmetry)
-    return int(abs(wrap_angle(pick_yaw - grip_yaw(block_yaw, symmetry))) > 1e-9)
+def grasp_variant(
+    block_yaw: float, slot_yaw: float, symmetry: float, yaw_range: tuple[float, float]
+) -> int:
+    """Which of a block's symmetric grasps a carry to a slot uses, as a small integer."""
+    pick_yaw, _ = grasp_yaws(block_yaw, slot_yaw, symmetry, yaw_range)
+    return round((pick_yaw - grip_yaw(block_yaw, symmetry)) / symmetry)
 
 
 def pick_place(
@@ -105,7 +119,7 @@ def pick_place(
     half_height = spec.size[2] / 2
     width = min(spec.size[0], spec.size[1])
     symmetry = spec.yaw_symmetry
-    pick_yaw, place_yaw = grasp_yaws(start.yaw, target.yaw, symmetry)
+    pick_yaw, place_yaw = grasp_yaws(start.yaw, target.yaw, symmetry, q.yaw_range)
 
     def at(pose: Pose, dz: float, yaw: float) -> Pose:
         return Pose(pose.x, pose.y, pose.z + dz, yaw)

@@ -65,7 +65,7 @@ class MoveLab:
     def grasp(self, block: str, slot: str) -> int:
         """Which of the block's symmetric grasps carrying it to `slot` uses."""
         b, s = self.blocks[block], self.slots[slot]
-        return grasp_variant(b.pose.yaw, s.yaw, b.spec.yaw_symmetry)
+        return grasp_variant(b.pose.yaw, s.yaw, b.spec.yaw_symmetry, self.skills.yaw_range)
 
     def _run(self, start: tuple, waypoints, end: tuple | None) -> int:
         self.cell.restore(self._state(start))

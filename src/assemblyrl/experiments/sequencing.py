@@ -10,7 +10,7 @@ from __future__ import annotations
 import statistics
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -155,6 +155,23 @@ def _curve(log, optimal: float | None) -> bytes:
     return buffer.getvalue()
 
 
+@dataclass(frozen=True)
+class Executed:
+    """One planner's plan for one layout: its cost on the model and in full simulation."""
+
+    seed: int
+    planner: str
+    success: bool
+    model_timesteps: float
+    executed_timesteps: int
+    failure: str | None
+    order: tuple[tuple[str, str], ...]
+
+    @property
+    def model_error_percent(self) -> float:
+        return 100 * abs(self.model_timesteps - self.executed_timesteps) / self.executed_timesteps
+
+
 def compare(
     structure: Structure,
     seeds: Sequence[int],
@@ -169,50 +186,49 @@ def compare(
         task = progress.add_task(structure.name, total=len(seeds) * len(planners))
         for seed in seeds:
             for planner in planners:
-                config = RunConfig(structure, robot=robot, state="truth", planner=planner,
-                                   measure_all=True)  # fmt: skip
-                record = run_episode(config, seed)
-                rows.append({
-                    "seed": seed, "planner": planner, "success": record.success,
-                    "model_timesteps": record.predicted_timesteps,
-                    "executed_timesteps": record.timesteps, "failure": record.failure,
-                    "order": [list(p) for p in record.order],
-                })  # fmt: skip
+                config = RunConfig(
+                    structure, robot=robot, state="truth", planner=planner, measure_all=True
+                )
+                r = run_episode(config, seed)
+                rows.append(
+                    Executed(
+                        seed,
+                        planner,
+                        r.success,
+                        r.predicted_timesteps,
+                        r.timesteps,
+                        r.failure,
+                        r.order,
+                    )
+                )
                 progress.advance(task)
-    return {"structure": structure.name, "robot": robot, "runs": rows,
-            "summary": summarize(rows, planners)}  # fmt: skip
+    return {
+        "structure": structure.name,
+        "robot": robot,
+        "runs": [asdict(row) for row in rows],
+        "summary": summarize(rows, planners),
+    }
 
 
-def summarize(rows: list[dict], planners: Sequence[str]) -> dict:
+def summarize(rows: Sequence[Executed], planners: Sequence[str]) -> dict:
     """Per planner: success, model and executed time, gap to the optimum, time saved by it."""
-    by = {(r["seed"], r["planner"]): r for r in rows}
-    seeds = sorted({r["seed"] for r in rows})
+    by = {(r.seed, r.planner): r for r in rows}
+    seeds = sorted({r.seed for r in rows})
     out = {}
     for planner in planners:
         mine = [by[(s, planner)] for s in seeds]
-        errors = [
-            100 * abs(r["model_timesteps"] - r["executed_timesteps"]) / r["executed_timesteps"]
-            for r in mine
-        ]
         entry = {
-            "success_rate": sum(r["success"] for r in mine) / len(mine),
-            "model_error_percent_mean": statistics.fmean(errors),
-            "model_error_percent_max": max(errors),
-            "mean_model_timesteps": statistics.fmean(r["model_timesteps"] for r in mine),
-            "mean_executed_timesteps": statistics.fmean(r["executed_timesteps"] for r in mine),
+            "success_rate": sum(r.success for r in mine) / len(mine),
+            "model_error_percent_mean": statistics.fmean(r.model_error_percent for r in mine),
+            "model_error_percent_max": max(r.model_error_percent for r in mine),
+            "mean_model_timesteps": statistics.fmean(r.model_timesteps for r in mine),
+            "mean_executed_timesteps": statistics.fmean(r.executed_timesteps for r in mine),
         }
         if "optimal" in planners:
-            best = [by[(s, "optimal")] for s in seeds]
-            gaps = [
-                100 * (r["model_timesteps"] / o["model_timesteps"] - 1)
-                for r, o in zip(mine, best, strict=True)
-            ]
-            saved = [
-                100 * (1 - o["executed_timesteps"] / r["executed_timesteps"])
-                for r, o in zip(mine, best, strict=True)
-            ]
-            entry.update(
-                max_gap_to_optimal_percent=max(gaps), optimal_saves_percent=statistics.fmean(saved)
-            )
+            pairs = [(r, by[(r.seed, "optimal")]) for r in mine]
+            gaps = [100 * (r.model_timesteps / o.model_timesteps - 1) for r, o in pairs]
+            saved = [100 * (1 - o.executed_timesteps / r.executed_timesteps) for r, o in pairs]
+            entry["max_gap_to_optimal_percent"] = max(gaps)
+            entry["optimal_saves_percent"] = statistics.fmean(saved)
         out[planner] = entry
     return out

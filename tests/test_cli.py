@@ -74,3 +74,10 @@ def test_json_report(tmp_path):
     assert report["success_rate"] == sum(r["success"] for r in report["runs"]) / 2
     assert json.loads((out / "results.json").read_text()) == report
     assert (out / "first.gif").stat().st_size > 10_000
+
+
+def test_gui_without_a_display_is_a_clear_error(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    result = cli("run", "--gui", "--state", "truth")
+    assert result.returncode == 2
+    assert "--gui needs a display" in result.stderr

@@ -7,6 +7,7 @@ import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -16,10 +17,10 @@ from assemblyrl.experiments.calibration import CalibrationSetup, area_range, cac
 from assemblyrl.metrics import EpisodeRecord, summarize
 from assemblyrl.outputs import atomic_write_bytes, atomic_write_json, default_run_dir
 from assemblyrl.perception import VisionConfig
-from assemblyrl.pipeline import STATE_SOURCES, Hooks, RunConfig, run_episode
+from assemblyrl.pipeline import STATE_SOURCES, Hooks, RunConfig, layout_blocks, run_episode
 from assemblyrl.planning.registry import PLANNERS
 from assemblyrl.sim.robots import ARMS
-from assemblyrl.sim.world import CellLayout
+from assemblyrl.sim.world import CellLayout, require_display
 from assemblyrl.structures import resolve_structure, validate
 from assemblyrl.tasks import Tolerances
 from assemblyrl.vision import DetectParams, load_model
@@ -57,6 +58,8 @@ def build_config(request: RunRequest) -> RunConfig:
     _choice("robot", request.robot, ARMS)
     _choice("state source", request.state, STATE_SOURCES)
     _choice("planner", request.planner, PLANNERS)
+    if request.gui:
+        require_display()
     if request.tolerance_mm <= 0 or request.tolerance_deg <= 0:
         raise ConfigError("tolerances must be positive")
     tolerances = Tolerances(position=request.tolerance_mm / 1000, yaw_deg=request.tolerance_deg)
@@ -64,6 +67,7 @@ def build_config(request: RunRequest) -> RunConfig:
     structure = resolve_structure(request.structure)
     layout = CellLayout()
     validate(structure, ARMS[request.robot].model().reach, layout.build_origin)
+    layout_blocks(structure, layout, np.random.default_rng(request.seed))  # do they fit?
     return RunConfig(
         structure=structure,
         layout=layout,

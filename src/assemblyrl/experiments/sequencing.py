@@ -41,6 +41,7 @@ def _check(structure: Structure, robot: str, planner: str | None = None) -> None
     if planner is not None and planner not in PLANNERS:
         raise ConfigError(f"unknown planner {planner!r}; choose one of: {', '.join(PLANNERS)}")
     validate(structure, ARMS[robot].model().reach, CellLayout().build_origin)
+    layout_blocks(structure, CellLayout(), np.random.default_rng(0))  # do the blocks fit?
 
 
 def scene(structure: Structure, seed: int, layout: CellLayout):

@@ -7,6 +7,8 @@ build area with translucent ghosts of the target slots. DIRECT mode unless a win
 from __future__ import annotations
 
 import math
+import os
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -133,6 +135,12 @@ def expected_block_area_px(camera: Intrinsics, layout: CellLayout, spec: BlockSp
     return spec.size[0] * spec.size[1] * scale**2
 
 
+def require_display() -> None:
+    """Refuse a GUI where there is no display: PyBullet would exit the process from C, mute."""
+    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+        raise ConfigError("--gui needs a display (DISPLAY is not set); run without --gui")
+
+
 class Cell:
     """One simulated cell: physics client, table, arm (with controller and gripper), blocks."""
 
@@ -146,6 +154,8 @@ class Cell:
     ):
         if robot not in ARMS:
             raise ConfigError(f"unknown robot {robot!r}; choose one of: {', '.join(sorted(ARMS))}")
+        if gui:
+            require_display()
         self.layout = layout or CellLayout()
         self.camera = camera or Intrinsics()
         self.mount = mount or WristMount()

@@ -30,7 +30,7 @@ def test_bad_structure_files_give_one_line_and_exit_2(path, tmp_path):
     ("args", "message"),
     [
         (["--structure", "nosuch.yaml"], "no such structure file"),
-        (["--structure", "castle"], "castle"),
+        (["--structure", "castle"], "neither a built-in structure"),
         (["--episodes", "0"], "--episodes"),
         (["--robot", "ur5"], "unknown robot"),
         (["--planner", "clever"], "unknown planner"),
@@ -65,12 +65,17 @@ def test_json_report(tmp_path):
                 "mean_return", "mean_timesteps", "mean_assembly_time_s", "runs"):  # fmt: skip
         assert key in report
     assert report["episodes"] == 2 and len(report["runs"]) == 2
-    assert report["mean_return"] == -report["mean_timesteps"]
+    steps = [r["timesteps"] for r in report["runs"]]
+    assert report["mean_timesteps"] == pytest.approx(sum(steps) / 2)
+    assert report["mean_return"] == pytest.approx(-sum(steps) / 2)
     run = report["runs"][0]
     assert run["seed"] == 4 and report["runs"][1]["seed"] == 5
     assert {"seed", "success", "timesteps", "assembly_time_s", "order", "blocks"} <= set(run)
     assert all(len(pair) == 2 for pair in run["order"])
     assert {"slot", "position_error_m", "yaw_error_deg", "standing"} <= set(run["blocks"][0])
+    for r in report["runs"]:
+        assert {b["slot"] for b in r["blocks"]} == {"L1-a", "L1-b"}  # one check per slot
+        assert r["success"] == all(b["ok"] for b in r["blocks"])
     assert report["success_rate"] == sum(r["success"] for r in report["runs"]) / 2
     assert json.loads((out / "results.json").read_text()) == report
     assert (out / "first.gif").stat().st_size > 10_000

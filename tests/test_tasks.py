@@ -56,6 +56,7 @@ def test_success_needs_every_slot_and_every_block():
     assert not success([good], 2)  # a slot never filled
     assert not success([good, bad], 1)
     assert not success([], 1)
+    assert not success([good, good], 2)  # two checks of one slot do not fill two slots
 
 
 def test_reward_is_minus_timesteps():

@@ -49,14 +49,14 @@ def test_plan_report_is_deterministic_and_costed_on_the_model():
 
 @pytest.mark.parametrize("source", ["model", "simulation"])
 def test_registered_env(source):
-    env = gym.make("assemblyrl/Sequencing-v0", structure="tower:1", cost_source=source, seed=2)
+    env = gym.make("assemblyrl/Sequencing-v0", structure="tower:2", cost_source=source, seed=2)
     check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=0)
-    # a masked action is penalised and changes nothing
-    masked = int(np.flatnonzero(~info["action_mask"])[0]) if (~info["action_mask"]).any() else None
-    if masked is not None:
-        obs2, reward, *_ = env.step(masked)
-        assert reward == -env.unwrapped.invalid_penalty and (obs2 == obs).all()
+    # the upper layer is not supported yet: its actions are masked, penalised, change nothing
+    masked = np.flatnonzero(~info["action_mask"])
+    assert len(masked) > 0
+    obs2, reward, terminated, _, _ = env.step(int(masked[0]))
+    assert reward == -env.unwrapped.invalid_penalty and (obs2 == obs).all() and not terminated
     total, done = 0.0, False
     while not done:
         action = int(np.flatnonzero(info["action_mask"])[0])
@@ -64,7 +64,8 @@ def test_registered_env(source):
         assert reward < -50  # a real pick-and-place takes ~70-100 control timesteps
         total += reward
         done = terminated or truncated
-    assert terminated and len(env.unwrapped.plan.steps) == 2
+    assert terminated and len(env.unwrapped.plan.steps) == 4
+    assert total == -env.unwrapped.plan.cost
     env.close()
 
 

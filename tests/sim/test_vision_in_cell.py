@@ -49,10 +49,17 @@ def test_rendered_scenes_with_noise_colours_and_light(scenes, method):
 
 
 def test_scene_files_round_trip(scenes, tmp_path):
+    from assemblyrl.vision import load_image
+
     write_scenes(scenes[:2], tmp_path)
     truth = json.loads((tmp_path / "truth.json").read_text())
     assert len(truth["scenes"]) == 2
-    assert (tmp_path / truth["scenes"][0]["image"]).exists()
+    for scene, entry in zip(scenes[:2], truth["scenes"], strict=True):
+        image = load_image(tmp_path / entry["image"])[..., ::-1]  # BGR back to RGB
+        assert np.array_equal(image, scene.rgb)
+        centres = np.array([b["center_px"] for b in entry["blocks"]])
+        assert np.allclose(centres, scene.centers_px)
+        assert np.allclose([b["yaw"] for b in entry["blocks"]], scene.yaws_px)
 
 
 def test_simulated_calibration_beats_the_papers_r2():
@@ -66,11 +73,19 @@ def test_simulated_calibration_beats_the_papers_r2():
 
 @pytest.fixture(scope="module")
 def vision(tmp_path_factory):
-    import os
+    cache = tmp_path_factory.mktemp("cache")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("ASSEMBLYRL_CACHE", str(cache))
+        model = cached_model(CalibrationSetup(samples=30))
+        assert {p.name.split("-")[2] for p in cache.glob("calibration-*.json")} == {
+            "linear",
+            "homography",
+        }
+        # a second request is answered from the cache, without the simulator
+        import assemblyrl.experiments.calibration as calibration
 
-    os.environ["ASSEMBLYRL_CACHE"] = str(tmp_path_factory.mktemp("cache"))
-    model = cached_model(CalibrationSetup(samples=30))
-    again = cached_model(CalibrationSetup(samples=30))  # now read from the cache
+        patch.setattr(calibration, "calibrate", lambda *_: pytest.fail("recalibrated"))
+        again = cached_model(CalibrationSetup(samples=30))
     assert np.allclose(model.predict(np.array([[320.0, 240.0]])), again.predict([[320.0, 240.0]]))
     return VisionConfig(model)
 

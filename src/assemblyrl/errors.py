@@ -39,13 +39,3 @@ class MissingDependencyError(AssemblyError):
         super().__init__(
             f"{package} is not installed; install it with: pip install 'assemblyrl[{extra}]'"
         )
-
-
-def require(module: str, extra: str):
-    """Import an optional module, or raise `MissingDependencyError` naming the extra."""
-    import importlib
-
-    try:
-        return importlib.import_module(module)
-    except ImportError as exc:
-        raise MissingDependencyError(module, extra) from exc

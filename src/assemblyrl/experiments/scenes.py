@@ -18,6 +18,7 @@ from assemblyrl.outputs import atomic_write_bytes, atomic_write_json
 from assemblyrl.sim.camera import Lighting, project
 from assemblyrl.sim.world import Cell, sample_layout
 from assemblyrl.types import BlockSpec, Pose
+from assemblyrl.vision.corners import wrap_half_turn
 
 #: block colours that differ from the table's grey (the detector works on grey levels)
 COLOURS = (
@@ -51,10 +52,7 @@ def _truth(cell: Cell, view, poses: list[Pose], spec: BlockSpec):
         cell.camera,
     )
     d = ends - centres
-    yaws = np.arctan2(d[:, 1], d[:, 0])
-    yaws = np.where(
-        yaws <= -np.pi / 2, yaws + np.pi, np.where(yaws > np.pi / 2, yaws - np.pi, yaws)
-    )
+    yaws = np.array([wrap_half_turn(a) for a in np.arctan2(d[:, 1], d[:, 0])])
     return centres, yaws
 
 

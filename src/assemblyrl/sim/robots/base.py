@@ -46,10 +46,6 @@ class ArmModel:
     fingertip_depth: float
     reach: Reach
 
-    @property
-    def n_arm(self) -> int:
-        return len(self.arm_joints)
-
 
 @dataclass
 class LoadedArm:

@@ -39,3 +39,21 @@ class MissingDependencyError(AssemblyError):
         super().__init__(
             f"{package} is not installed; install it with: pip install 'assemblyrl[{extra}]'"
         )
+
+
+class AssemblyWarning(UserWarning):
+    """Something harmless the user should know: an ignored option, a cache recomputed.
+
+    The CLI prints each as one line on stderr (`assemblyrl: warning: ...`).
+    """
+
+
+def warn(message: str) -> None:
+    """Issue an `AssemblyWarning` (one line; the CLI prints it on stderr)."""
+    import warnings
+
+    warnings.warn(message, AssemblyWarning, stacklevel=2)
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM stopped a command; the message says what was kept."""

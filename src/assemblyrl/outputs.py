@@ -1,12 +1,39 @@
-"""Where runs write, and how: every file is written to a temporary name, then renamed."""
+"""Where runs write, and how.
+
+Every file is written to a temporary name, then renamed, so a reader sees the old file or the
+new one. Every output location is checked before any work starts (`check_output_file`,
+`check_output_dir`, `RunDirectory`), so a path that cannot be written costs the user nothing,
+and JSON is always strict (no NaN or Infinity, which strict parsers reject).
+"""
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import shutil
 import tempfile
+from collections.abc import Iterable
 from datetime import datetime
 from pathlib import Path
+
+from assemblyrl.errors import ConfigError
+
+
+def strict_json(value: object) -> object:
+    """`value` with every non-finite float replaced by None (JSON `null`)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
+def dumps(value: object, indent: int | None = None) -> str:
+    """Standard JSON text of `value`: non-finite numbers become null, never NaN."""
+    return json.dumps(strict_json(value), indent=indent, allow_nan=False)
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -37,7 +64,123 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
 
 
 def atomic_write_json(path: str | os.PathLike, value: object) -> Path:
-    return atomic_write_text(path, json.dumps(value, indent=2) + "\n")
+    return atomic_write_text(path, dumps(value, indent=2) + "\n")
+
+
+def _nearest_existing(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _probe(folder: Path, option: str, target: Path) -> None:
+    """Create and remove a file in `folder`: the only test of writability that never lies."""
+    try:
+        with tempfile.TemporaryFile(dir=folder, prefix=".assemblyrl-probe-"):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ConfigError(f"{option} {target}: cannot write in {folder} ({reason})") from None
+
+
+def _check_parents(path: Path, option: str) -> None:
+    existing = _nearest_existing(path.parent)
+    if not existing.is_dir():
+        raise ConfigError(f"{option} {path}: {existing} is a file, not a folder")
+    _probe(existing, option, path)
+
+
+def check_output_file(path: Path, option: str, suffix: str | None = None) -> Path:
+    """Refuse an output file that could not be written, before any work starts.
+
+    Args:
+        path: the file to be written (missing parent folders will be created).
+        option: the option that named it, for the message.
+        suffix: the required extension (e.g. ".png"), if any.
+    """
+    path = Path(path)
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise ConfigError(f"{option} must name a {suffix} file, got {path}")
+    if path.is_dir():
+        raise ConfigError(f"{option} {path} is a folder; name a file")
+    if path.exists() and not path.is_file():
+        raise ConfigError(f"{option} {path} exists and is not a regular file")
+    _check_parents(path, option)
+    return path
+
+
+def check_output_dir(path: Path, option: str) -> Path:
+    """Refuse an output folder that is a file or could not be written, before work starts."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{option} {path} exists and is not a folder")
+    if path.is_dir():
+        _probe(path, option, path)
+    else:
+        _check_parents(path, option)
+    return path
+
+
+def distinct_outputs(paths: Iterable[tuple[str, Path | None]]) -> None:
+    """Refuse two options that name the same output file (one would overwrite the other)."""
+    seen: dict[Path, str] = {}
+    for option, path in paths:
+        if path is None:
+            continue
+        resolved = Path(path).resolve()
+        if resolved in seen:
+            raise ConfigError(f"{seen[resolved]} and {option} both name {path}")
+        seen[resolved] = option
+
+
+class RunDirectory:
+    """A run's output folder, checked up front and written as the run goes.
+
+    A folder that already holds files is refused unless `overwrite` is set; then the files a
+    previous run wrote there (`owned`) are removed when the run starts, and nothing else is.
+    Episode records are appended to `episodes.jsonl` as they finish, so a run that is
+    interrupted or crashes keeps every episode it finished.
+    """
+
+    def __init__(
+        self, path: Path, owned: Iterable[str], overwrite: bool = False, option: str = "--out"
+    ) -> None:
+        self.path = check_output_dir(Path(path), option)
+        self.owned = tuple(owned)
+        self.overwrite = overwrite
+        if self.path.is_dir() and any(self.path.iterdir()) and not overwrite:
+            names = sorted(p.name for p in self.path.iterdir())
+            shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
+            raise ConfigError(
+                f"{option} {self.path} already holds files ({shown}); choose a new folder "
+                "or pass --overwrite"
+            )
+
+    def start(self) -> Path:
+        """Create the folder (removing a previous run's files if overwriting)."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        if self.overwrite:
+            for name in self.owned:
+                target = self.path / name
+                if target.is_dir() and not target.is_symlink():
+                    shutil.rmtree(target)
+                elif target.exists() or target.is_symlink():
+                    target.unlink()
+        return self.path
+
+    def append_jsonl(self, name: str, value: object) -> None:
+        """Append one JSON line and flush it to disk (it survives a crash after this call)."""
+        with open(self.path / name, "a", encoding="utf-8") as handle:
+            handle.write(dumps(value) + "\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+
+    def write_json(self, name: str, value: object) -> Path:
+        return atomic_write_json(self.path / name, value)
+
+    def write_bytes(self, name: str | Path, data: bytes) -> Path:
+        """Write a file in the folder (an absolute `name` is written where it says)."""
+        return atomic_write_bytes(self.path / name, data)
 
 
 def default_run_dir(root: str | os.PathLike = "runs") -> Path:

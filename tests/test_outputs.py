@@ -1,0 +1,104 @@
+import json
+import math
+import os
+
+import pytest
+
+from assemblyrl.errors import ConfigError
+from assemblyrl.outputs import (
+    RunDirectory,
+    atomic_write_json,
+    check_output_dir,
+    check_output_file,
+    distinct_outputs,
+    dumps,
+)
+
+needs_non_root = pytest.mark.skipif(
+    hasattr(os, "geteuid") and os.geteuid() == 0, reason="root writes into read-only folders"
+)
+
+
+def test_json_is_strict_non_finite_numbers_become_null(tmp_path):
+    value = {"a": math.nan, "b": [math.inf, 1.5], "c": (-math.inf,)}
+    text = dumps(value)
+    assert "NaN" not in text and "Infinity" not in text
+    assert json.loads(text) == {"a": None, "b": [None, 1.5], "c": [None]}
+    path = atomic_write_json(tmp_path / "r.json", value)
+    json.loads(path.read_text(), parse_constant=lambda name: pytest.fail(name))
+
+
+def test_output_file_under_a_file_is_refused_naming_the_file(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(ConfigError, match="is a file, not a folder"):
+        check_output_file(blocker / "sub" / "v.gif", "--video", ".gif")
+    assert blocker.read_text() == "x"
+
+
+def test_output_file_that_is_a_folder_or_has_the_wrong_suffix_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match="is a folder"):
+        check_output_file(tmp_path, "--picture")
+    with pytest.raises(ConfigError, match=r"\.png"):
+        check_output_file(tmp_path / "a.jpg", "--picture", ".png")
+
+
+def test_output_file_in_missing_folders_is_accepted_and_nothing_is_created(tmp_path):
+    target = tmp_path / "a" / "b" / "c.png"
+    assert check_output_file(target, "--picture", ".png") == target
+    assert not (tmp_path / "a").exists()
+
+
+@needs_non_root
+def test_read_only_folder_is_refused(tmp_path):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o555)
+    try:
+        with pytest.raises(ConfigError, match="cannot write"):
+            check_output_dir(folder / "run", "--out")
+        with pytest.raises(ConfigError, match="cannot write"):
+            check_output_file(folder / "x.png", "--overlay", ".png")
+    finally:
+        folder.chmod(0o755)
+
+
+def test_output_dir_that_is_a_file_is_refused(tmp_path):
+    path = tmp_path / "f"
+    path.write_text("")
+    with pytest.raises(ConfigError, match="not a folder"):
+        check_output_dir(path, "--out")
+
+
+def test_two_options_naming_one_file_are_refused(tmp_path):
+    with pytest.raises(ConfigError, match="both name"):
+        distinct_outputs([("--video", tmp_path / "x"), ("--picture", tmp_path / "." / "x")])
+    distinct_outputs([("--video", tmp_path / "x"), ("--picture", None)])
+
+
+def test_non_empty_run_folder_is_refused_without_overwrite(tmp_path):
+    (tmp_path / "results.json").write_text("{}")
+    with pytest.raises(ConfigError, match="--overwrite"):
+        RunDirectory(tmp_path, ["results.json"])
+    assert (tmp_path / "results.json").read_text() == "{}"
+
+
+def test_overwrite_removes_the_previous_runs_files_and_nothing_else(tmp_path):
+    (tmp_path / "results.json").write_text("{}")
+    (tmp_path / "overlays").mkdir()
+    (tmp_path / "overlays" / "seed-7.png").write_bytes(b"old")
+    (tmp_path / "notes.txt").write_text("mine")
+    folder = RunDirectory(tmp_path, ["results.json", "overlays"], overwrite=True)
+    assert (tmp_path / "overlays" / "seed-7.png").exists()  # nothing removed before start
+    folder.start()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_jsonl_lines_are_appended_and_readable(tmp_path):
+    folder = RunDirectory(tmp_path / "run", [])
+    folder.start()
+    folder.append_jsonl("e.jsonl", {"seed": 1, "x": math.nan})
+    folder.append_jsonl("e.jsonl", {"seed": 2})
+    lines = (tmp_path / "run" / "e.jsonl").read_text().splitlines()
+    assert [json.loads(line)["seed"] for line in lines] == [1, 2]
+    assert json.loads(lines[0])["x"] is None

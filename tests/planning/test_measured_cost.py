@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from assemblyrl.errors import AssemblyWarning
 from assemblyrl.planning.costs import MeasuredCost
 from assemblyrl.planning.problem import HOME
 
@@ -74,7 +75,8 @@ def test_a_saved_model_needs_no_simulator(tmp_path):
 def test_a_damaged_cache_is_measured_again(tmp_path):
     path = tmp_path / "c.json"
     path.write_text("{not json")
-    model = MeasuredCost.cached(path, FakeMeasurer)
+    with pytest.warns(AssemblyWarning, match="safe to delete"):
+        model = MeasuredCost.cached(path, FakeMeasurer)
     assert model(HOME, "A", "s2") == 54
     model.close()
     assert json.loads(path.read_text())["segments"]["place"] == {"s2": 15}

@@ -14,7 +14,7 @@ import numpy as np
 from assemblyrl.backends.base import run_waypoints
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.envs.sequencing import SequencingEnv
-from assemblyrl.errors import ConfigError
+from assemblyrl.errors import ConfigError, warn
 from assemblyrl.pipeline import (
     RunConfig,
     build_problem,
@@ -23,9 +23,8 @@ from assemblyrl.pipeline import (
     set_up_cell,
     travel_height,
 )
-from assemblyrl.planning.costs import MeasuredCost
+from assemblyrl.planning.costs import FAILURE_PENALTY, MeasuredCost, SegmentFailure
 from assemblyrl.planning.problem import SequencingProblem
-from assemblyrl.sim.lab import FAILURE_PENALTY
 from assemblyrl.sim.world import Cell
 from assemblyrl.skills import pick_place
 from assemblyrl.structures import Structure, resolve_structure
@@ -39,7 +38,9 @@ class LiveScene:
     """Problem factory for the `simulation` source: each episode executes in a fresh cell.
 
     The cost of an action is its pick-and-place carried out now, from wherever the arm is, so
-    the problem it makes must only be stepped in order, as the environment does.
+    the problem it makes must only be stepped in order, as the environment does. A move that
+    fails costs what it took plus `FAILURE_PENALTY`; it is warned about and kept in `failures`
+    (segment "pick_place", key "location|block|slot").
     """
 
     def __init__(self, config: RunConfig, blocks) -> None:
@@ -47,6 +48,12 @@ class LiveScene:
         self.blocks = {b.id: b for b in blocks}
         self.cell: Cell | None = None
         self.travel_z = travel_height(config.structure, config.layout)
+        self._failures: list[SegmentFailure] = []
+
+    @property
+    def failures(self) -> tuple[SegmentFailure, ...]:
+        """Every pick-and-place that failed, over all episodes so far."""
+        return tuple(self._failures)
 
     def __call__(self, rng: np.random.Generator) -> SequencingProblem:
         self.close()
@@ -57,9 +64,21 @@ class LiveScene:
     def _execute(self, location: str, block: str, slot: str) -> float:
         b, s = self.blocks[block], self.config.structure.slot(slot)
         target = self.config.layout.slot_pose(s)
-        waypoints = pick_place(block, b.pose, slot, target, b.spec, self.travel_z)
+        waypoints = pick_place(
+            block, b.pose, slot, target, b.spec, self.travel_z, self.config.skills
+        )
         steps, failure = run_waypoints(SimManipulator(self.cell), waypoints)
-        return float(steps + (FAILURE_PENALTY if failure else 0))
+        if failure is None:
+            return float(steps)
+        record = SegmentFailure(
+            "pick_place", f"{location}|{block}|{slot}", " ".join(failure.split())
+        )
+        self._failures.append(record)
+        warn(
+            f"pick_place {record.key} failed in simulation ({record.reason}); it is charged "
+            f"{steps + FAILURE_PENALTY} timesteps as a penalty"
+        )
+        return float(steps + FAILURE_PENALTY)
 
     def close(self) -> None:
         if self.cell is not None:

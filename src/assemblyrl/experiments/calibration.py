@@ -12,19 +12,25 @@ import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from assemblyrl.errors import CalibrationError
+from assemblyrl.errors import CalibrationError, warn
+from assemblyrl.inputs import show_path
 from assemblyrl.outputs import cache_dir
 from assemblyrl.sim.camera import Intrinsics
 from assemblyrl.sim.world import Cell, CellLayout, expected_block_area_px, sample_layout
 from assemblyrl.types import BlockSpec, Pose
 from assemblyrl.vision import DetectParams, detect, fit_and_evaluate, load_model, save_model
-from assemblyrl.vision.calibrate import CalibrationReport, PixelModel
+from assemblyrl.vision.calibrate import MODEL_KINDS, CalibrationReport, PixelModel
 from assemblyrl.vision.demonstrations import Demonstrations
 
 DEFAULT_SAMPLES = 50  # the paper's 50 demonstrations
+#: What a cached calibration means. Bump it whenever the camera, the cell, the detector or
+#: the way demonstrations are collected changes what a fitted model maps: it is part of
+#: `CalibrationSetup.key`, so calibrations cached by older code are never read again.
+CALIBRATION_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -38,7 +44,8 @@ class CalibrationSetup:
     layout: CellLayout = field(default_factory=CellLayout)
 
     def key(self) -> str:
-        text = json.dumps(asdict(self), sort_keys=True)
+        """A stable name for this setup's cached models (with `CALIBRATION_VERSION`)."""
+        text = json.dumps([CALIBRATION_VERSION, asdict(self)], sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -98,12 +105,59 @@ def calibrate(
     return demos, models, report
 
 
-def cached_model(setup: CalibrationSetup, kind: str = "linear") -> PixelModel:
-    """The `kind` model for `setup`, fitted once and then loaded from the cache."""
-    path = cache_dir() / f"calibration-{setup.robot}-{kind}-{setup.key()}.json"
-    if path.exists():
-        return load_model(path)
-    _, models, _ = calibrate(setup)
+def cache_path(setup: CalibrationSetup, kind: str) -> Path:
+    """Where the `kind` model of `setup` is cached."""
+    return cache_dir() / f"calibration-{setup.robot}-{kind}-{setup.key()}.json"
+
+
+def cached_model(
+    setup: CalibrationSetup,
+    kind: str = "linear",
+    on_sample: Callable[[int], None] | None = None,
+) -> PixelModel:
+    """The `kind` model for `setup`, fitted once and then loaded from the cache.
+
+    A cached model that cannot be read or is not a valid `kind` model is fitted again, with a
+    one-line `AssemblyWarning` naming the file; a cache that cannot be written is warned
+    about and the fitted model is used all the same.
+
+    Args:
+        setup: what the calibration depends on (its cache key).
+        kind: the model kind, from `MODEL_KINDS`.
+        on_sample: called with each demonstration's index as it is collected (progress),
+            only when the cache has no valid model.
+
+    Raises:
+        CalibrationError: `kind` is unknown, or the calibration itself fails.
+    """
+    if kind not in MODEL_KINDS:
+        raise CalibrationError(f"unknown model kind {kind!r}; known: {', '.join(MODEL_KINDS)}")
+    path = cache_path(setup, kind)
+    if path.exists() or path.is_symlink():
+        model = _read_cached(path, kind)
+        if model is not None:
+            return model
+    _, models, _ = calibrate(setup, on_sample)
     for name, model in models.items():
-        save_model(model, cache_dir() / f"calibration-{setup.robot}-{name}-{setup.key()}.json")
+        try:
+            save_model(model, cache_path(setup, name))
+        except CalibrationError as exc:
+            warn(f"{exc}; the calibration is used in this run only")
+            break
     return models[kind]
+
+
+def _read_cached(path: Path, kind: str) -> PixelModel | None:
+    """The model cached at `path`; None, with a warning, if it is unusable."""
+    try:
+        model = load_model(path)
+        problem = None if model.kind == kind else f"it holds a {model.kind} model, not {kind}"
+    except CalibrationError as exc:
+        problem = str(exc).removeprefix(f"{show_path(path)}: ")
+    if problem is None:
+        return model
+    warn(
+        f"{show_path(path)}: recalibrating: the cached calibration was unusable ({problem}); "
+        "it is only a cache, safe to delete"
+    )
+    return None

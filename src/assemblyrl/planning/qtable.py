@@ -7,12 +7,15 @@ rewards and so drives every greedy choice towards untried actions.
 
 from __future__ import annotations
 
+import io
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from assemblyrl.inputs import quote, read_input_file, show_path
 from assemblyrl.planning.problem import (
     Plan,
     PlanningError,
@@ -22,6 +25,9 @@ from assemblyrl.planning.problem import (
 )
 
 _FORMAT = "assemblyrl.qtable/1"
+_ARRAYS = ("format", "blocks", "slots", "states", "offsets", "actions", "values")
+#: A table over 20 slots is tens of megabytes; anything this large is not one.
+MAX_QTABLE_BYTES = 1 << 30
 
 
 class QTable:
@@ -98,18 +104,14 @@ class QTable:
         """Read a table written by `save` for a problem with the same block and slot ids.
 
         Raises:
-            PlanningError: the file is missing, not a Q-table, or for other ids.
+            PlanningError: one line naming the file: it is missing, a folder or a pipe, not
+                a Q-table, damaged, or for other ids.
         """
-        try:
-            with np.load(Path(path), allow_pickle=False) as data:
-                arrays = {key: data[key] for key in data.files}
-        except (OSError, ValueError) as exc:
-            raise PlanningError(f"cannot read Q-table {path}: {exc}") from exc
-        if "format" not in arrays or str(arrays["format"]) != _FORMAT:
-            raise PlanningError(f"{path} is not an assemblyrl Q-table")
+        name = show_path(path)
+        arrays = _read_npz(path, name)
         if tuple(arrays["blocks"]) != problem.blocks or tuple(arrays["slots"]) != problem.slots:
             raise PlanningError(
-                f"Q-table {path} was trained for other blocks or slots; retrain it for this problem"
+                f"Q-table {name} was trained for other blocks or slots; retrain it for this problem"
             )
         rows: dict[State, dict[int, float]] = {}
         offsets, actions, values = arrays["offsets"], arrays["actions"], arrays["values"]
@@ -119,3 +121,44 @@ class QTable:
                 zip(actions[lo:hi].tolist(), values[lo:hi].tolist(), strict=True)
             )
         return cls(rows)
+
+
+def _read_npz(path: str | Path, name: str) -> dict[str, np.ndarray]:
+    """The arrays of a Q-table file, checked for the layout `QTable.save` writes."""
+    try:
+        data = read_input_file(path, "Q-table", PlanningError, MAX_QTABLE_BYTES)
+    except PlanningError as exc:
+        raise PlanningError(f"cannot read Q-table {exc}") from None
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+            arrays = {key: npz[key] for key in npz.files}
+    except (OSError, ValueError, EOFError, AttributeError, zipfile.BadZipFile) as exc:
+        # AttributeError: a plain .npy holds one array, not an archive
+        raise PlanningError(f"cannot read Q-table {name}: {quote(str(exc))}") from None
+    problem = _layout_problem(arrays)
+    if problem is not None:
+        raise PlanningError(f"{name} is not an assemblyrl Q-table ({problem})")
+    return arrays
+
+
+def _layout_problem(arrays: dict[str, np.ndarray]) -> str | None:
+    """What keeps `arrays` from being a table `QTable.save` wrote (None if nothing)."""
+    missing = [k for k in _ARRAYS if k not in arrays]
+    if missing:
+        return f"no {', '.join(missing)} array"
+    if str(arrays["format"]) != _FORMAT:
+        return f"format {quote(str(arrays['format']))}, expected {_FORMAT}"
+    if any(arrays[k].ndim != 1 or arrays[k].dtype.kind != "U" for k in ("blocks", "slots")):
+        return "block or slot ids that are not lists of names"
+    states, offsets = arrays["states"], arrays["offsets"]
+    actions, values = arrays["actions"], arrays["values"]
+    integral = all(np.issubdtype(a.dtype, np.integer) for a in (states, offsets, actions))
+    if not integral or not np.issubdtype(values.dtype, np.floating):
+        return "arrays of the wrong type"
+    if states.ndim != 2 or states.shape[1] != 3 or offsets.shape != (len(states) + 1,):
+        return "arrays of the wrong shape"
+    if actions.shape != values.shape or actions.ndim != 1 or (actions < 0).any():
+        return "arrays of the wrong shape"
+    if offsets[0] != 0 or offsets[-1] != len(actions) or (np.diff(offsets) < 0).any():
+        return "row offsets out of order"
+    return None

@@ -15,20 +15,28 @@ import numpy as np
 
 from assemblyrl.backends.base import run_waypoints
 from assemblyrl.backends.sim import SimManipulator
+from assemblyrl.planning.costs import MeasurementFailed
 from assemblyrl.planning.problem import HOME
 from assemblyrl.sim.world import Cell, CellLayout
 from assemblyrl.skills import SkillParams, Waypoint, grasp_variant, pick_place
 from assemblyrl.types import BlockPose, Slot
 
-#: timesteps charged on top of what a failed segment took, so planners avoid it
-FAILURE_PENALTY = 1000
+#: What a measured segment means. Bump it whenever the motion, gripper, skill or simulator
+#: code changes how many timesteps a move takes: it is part of every `scene_key`, so cost
+#: caches measured by older code are never read again.
+MEASUREMENT_VERSION = 1
 
 # indices of each segment's waypoints in `skills.pick_place`
 REACH, PICK, CARRY, PLACE = slice(0, 2), slice(2, 5), slice(5, 6), slice(6, 9)
 
 
 class MoveLab:
-    """Measures segments in a private cell (see `planning.costs.SegmentMeasurer`)."""
+    """Measures segments in a private cell (see `planning.costs.SegmentMeasurer`).
+
+    A segment that fails raises `MeasurementFailed`; the state it would have ended in is
+    never saved, so a segment that starts there fails too instead of starting from the
+    wreck (a block not held, say) and being measured as if all were well.
+    """
 
     def __init__(
         self,
@@ -48,7 +56,8 @@ class MoveLab:
         for block in blocks:
             self.cell.add_block(block.id, block.spec, block.pose)
         self._states: dict[tuple[str, ...], int] = {("at", HOME): self.cell.save()}
-        self.failures: list[str] = []
+        #: states `_make` could not make, with the failure that prevented them
+        self._unreachable: dict[tuple[str, ...], str] = {}
 
     def close(self) -> None:
         self.cell.close()
@@ -71,26 +80,38 @@ class MoveLab:
         self.cell.restore(self._state(start))
         steps, failure = run_waypoints(self.backend, waypoints)
         if failure is not None:
-            self.failures.append(failure)
-            steps += FAILURE_PENALTY
+            raise MeasurementFailed(failure, steps)
         if end is not None and end not in self._states:
             self._states[end] = self.cell.save()
         return steps
 
     def _state(self, key: tuple) -> int:
-        """A saved state, made on demand from the states before it."""
+        """A saved state, made on demand from the states before it.
+
+        Raises:
+            MeasurementFailed: a move needed to make it failed (now or before).
+        """
+        if key not in self._states and key not in self._unreachable:
+            try:
+                self._make(key)
+            except MeasurementFailed as exc:
+                self._unreachable[key] = exc.root
         if key not in self._states:
-            kind = key[0]
-            if kind == "at":  # after placing into slot key[1]: above it, fingers at release
-                waypoints = self._waypoints(self._any_block(key[1]), key[1])
-                self._run(("at", HOME), [waypoints[8], waypoints[7]], key)
-            elif kind == "above":  # above block key[1], opened for the slot key[2]
-                self.reach(HOME, key[1], key[2])
-            elif kind == "held":  # holding block key[1], grasped for the slot key[2]
-                self.pick(key[1], key[2])
-            elif kind == "carried":  # above slot key[1], holding its first block
-                self.carry(self._any_block(key[1]), key[1])
+            root = self._unreachable[key]
+            raise MeasurementFailed(f"the move before it failed: {root}", 0, root)
         return self._states[key]
+
+    def _make(self, key: tuple) -> None:
+        kind = key[0]
+        if kind == "at":  # after placing into slot key[1]: above it, fingers at release
+            waypoints = self._waypoints(self._any_block(key[1]), key[1])
+            self._run(("at", HOME), [waypoints[8], waypoints[7]], key)
+        elif kind == "above":  # above block key[1], opened for the slot key[2]
+            self.reach(HOME, key[1], key[2])
+        elif kind == "held":  # holding block key[1], grasped for the slot key[2]
+            self.pick(key[1], key[2])
+        elif kind == "carried":  # above slot key[1], holding its first block
+            self.carry(self._any_block(key[1]), key[1])
 
     def reach(self, location: str, block: str, slot: str) -> int:
         end = ("above", block, self._grasp_slot(block, slot))
@@ -119,7 +140,8 @@ class MoveLab:
 
 
 def scene_key(robot: str, layout: CellLayout, slots, blocks, skills: SkillParams) -> str:
-    """A stable name for a scene's cost table: robot, layout, slots, rounded block poses."""
+    """A stable name for a scene's cost table: robot, layout, slots, rounded block poses,
+    skill parameters and `MEASUREMENT_VERSION`."""
     import hashlib
     import json
     from dataclasses import asdict
@@ -129,7 +151,14 @@ def scene_key(robot: str, layout: CellLayout, slots, blocks, skills: SkillParams
         for b in blocks
     ]
     text = json.dumps(
-        [robot, asdict(layout), [asdict(s) for s in slots], rounded, asdict(skills)],
+        [
+            MEASUREMENT_VERSION,
+            robot,
+            asdict(layout),
+            [asdict(s) for s in slots],
+            rounded,
+            asdict(skills),
+        ],
         sort_keys=True,
         default=str,
     )

@@ -26,12 +26,19 @@ from typing import Any
 import yaml
 
 from assemblyrl.errors import StructureError
+from assemblyrl.inputs import quote, read_input_file, show_path
 from assemblyrl.outputs import atomic_write_text
 from assemblyrl.structures.library import BUILTINS, JENGA, get_builtin
 from assemblyrl.structures.spec import Structure, validate
 from assemblyrl.types import BlockSpec, Slot
 
 SUFFIXES = (".yaml", ".yml", ".json")
+
+#: A structure file is a few kilobytes; anything this large is not one (and would be slow).
+MAX_STRUCTURE_BYTES = 4 << 20
+#: Names and slot ids appear in every message and report, so they are kept short and printable.
+MAX_NAME_CHARS = 80
+MAX_ID_CHARS = 64
 
 _TOP_KEYS = ("name", "block", "slots", "after")
 _SLOT_KEYS = ("id", "position", "yaw_deg", "yaw", "block")
@@ -68,7 +75,7 @@ def _mapping(value: Any, where: str, what: str, allowed: tuple[str, ...]) -> dic
     """Check that a value is a mapping (its keys are checked by `_check_keys`)."""
     if not isinstance(value, dict):
         raise StructureError(
-            f"{where}: {what} must be a mapping with keys {', '.join(allowed)}, got {value!r}"
+            f"{where}: {what} must be a mapping with keys {', '.join(allowed)}, got {_got(value)}"
         )
     return value
 
@@ -77,8 +84,26 @@ def _check_keys(value: dict[str, Any], where: str, allowed: tuple[str, ...]) -> 
     unknown = [key for key in value if key not in allowed]
     if unknown:
         raise StructureError(
-            f"{where}: unknown key {unknown[0]!r}; allowed keys: {', '.join(allowed)}"
+            f"{where}: unknown key {quote(unknown[0])}; allowed keys: {', '.join(allowed)}"
         )
+
+
+def _got(value: Any) -> str:
+    return "nothing (the file is empty)" if value is None else quote(value)
+
+
+def _label(value: Any, where: str, field: str, limit: int) -> str:
+    """A name or slot id: a non-empty string of printable characters, at most `limit` long."""
+    if not isinstance(value, str) or not value.strip():
+        raise StructureError(
+            f"{where}: field '{field}' must be a non-empty string, got {quote(value)}"
+        )
+    if not value.isprintable() or len(value) > limit:
+        raise StructureError(
+            f"{where}: field '{field}' must be at most {limit} printable characters (no tabs "
+            f"or line breaks), got {quote(value)}"
+        )
+    return value
 
 
 def _required(mapping: dict[str, Any], key: str, where: str) -> Any:
@@ -90,16 +115,20 @@ def _required(mapping: dict[str, Any], key: str, where: str) -> Any:
 def _number(value: Any, where: str, field: str) -> float:
     """A finite int or float (not a bool, not a string) as a float."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise StructureError(f"{where}: field '{field}' must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise StructureError(f"{where}: field '{field}' must be finite, got {value!r}")
-    return float(value)
+        raise StructureError(f"{where}: field '{field}' must be a number, got {quote(value)}")
+    try:
+        number = float(value)  # an int with hundreds of digits overflows here
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise StructureError(f"{where}: field '{field}' must be finite, got {quote(value)}")
+    return number
 
 
 def _vector(value: Any, length: int, where: str, field: str) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != length:
         raise StructureError(
-            f"{where}: field '{field}' must be a list of {length} numbers, got {value!r}"
+            f"{where}: field '{field}' must be a list of {length} numbers, got {quote(value)}"
         )
     return tuple(_number(v, where, f"{field}[{i}]") for i, v in enumerate(value))
 
@@ -118,43 +147,47 @@ def load_structure(path: str | os.PathLike[str]) -> Structure:
     try:
         validate(structure)
     except StructureError as exc:
-        raise StructureError(f"{path}: {exc}") from None
+        raise StructureError(f"{show_path(path)}: {exc}") from None
     return structure
 
 
 def _read(path: Path) -> str:
+    data = read_input_file(path, "structure file", StructureError, MAX_STRUCTURE_BYTES)
     try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise StructureError(f"{path}: no such structure file") from None
-    except IsADirectoryError:
-        raise StructureError(f"{path}: is a directory, not a structure file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise StructureError(f"{path}: cannot read the structure file: {exc}") from None
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise StructureError(
+            f"{show_path(path)}: not a text file (byte {exc.start} is not UTF-8); a structure "
+            "file is YAML or JSON text"
+        ) from None
 
 
 def _parse(path: Path, text: str) -> Any:
-    if path.suffix.lower() == ".json":
-        try:
-            return json.loads(text, object_pairs_hook=_json_object(path))
-        except json.JSONDecodeError as exc:
-            raise StructureError(
-                f"{path}: broken JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
-            ) from None
+    where = show_path(path)
     try:
+        if path.suffix.lower() == ".json":
+            return json.loads(text, object_pairs_hook=_json_object(where))
         return yaml.load(text, Loader=_Loader)
+    except json.JSONDecodeError as exc:
+        raise StructureError(
+            f"{where}: broken JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
+        ) from None
     except yaml.YAMLError as exc:
-        raise StructureError(f"{path}: broken YAML{_yaml_where(exc)}") from None
+        raise StructureError(f"{where}: broken YAML{_yaml_where(exc)}") from None
+    except RecursionError:
+        raise StructureError(f"{where}: nested too deeply to be a structure file") from None
+    except (ValueError, OverflowError) as exc:  # a 5000-digit number, a 30th of February
+        raise StructureError(f"{where}: unreadable value: {quote(str(exc))}") from None
 
 
-def _json_object(path: Path):
+def _json_object(where: str):
     """A JSON object hook that refuses duplicate keys, which `json` would overwrite."""
 
     def build(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
         result: dict[str, Any] = {}
         for key, value in pairs:
             if key in result:
-                raise StructureError(f"{path}: duplicate key {key!r} in a JSON object")
+                raise StructureError(f"{where}: duplicate key {quote(key)} in a JSON object")
             result[key] = value
         return result
 
@@ -164,23 +197,23 @@ def _json_object(path: Path):
 def _yaml_where(exc: yaml.YAMLError) -> str:
     mark = getattr(exc, "problem_mark", None)
     problem = getattr(exc, "problem", None) or str(exc)
-    problem = " ".join(problem.split())
+    problem = quote(" ".join(problem.split()))[1:-1]
     if mark is None:
         return f": {problem}"
     return f" at line {mark.line + 1}, column {mark.column + 1}: {problem}"
 
 
 def _structure_from(path: Path, data: Any) -> Structure:
-    where = str(path)
+    where = show_path(path)
     top = _mapping(data, where, "the top level", _TOP_KEYS)
     _check_keys(top, where, _TOP_KEYS)
-    name = top.get("name", path.stem)
-    if not isinstance(name, str) or not name:
-        raise StructureError(f"{where}: field 'name' must be a non-empty string, got {name!r}")
+    name = _label(top.get("name", path.stem[:MAX_NAME_CHARS]), where, "name", MAX_NAME_CHARS)
     default = _block(top["block"], JENGA, f"{where}: field 'block'") if "block" in top else JENGA
     entries = _required(top, "slots", where)
     if not isinstance(entries, list):
-        raise StructureError(f"{where}: field 'slots' must be a list of slots, got {entries!r}")
+        raise StructureError(
+            f"{where}: field 'slots' must be a list of slots, got {quote(entries)}"
+        )
     slots = tuple(_slot(entry, i, default, where) for i, entry in enumerate(entries, start=1))
     after = _after(top.get("after", []), where)
     return Structure(name, slots, after)
@@ -189,9 +222,7 @@ def _structure_from(path: Path, data: Any) -> Structure:
 def _slot(entry: Any, number: int, default: BlockSpec, file: str) -> Slot:
     where = f"{file}: slot #{number}"
     entry = _mapping(entry, where, "a slot", _SLOT_KEYS)
-    slot_id = _required(entry, "id", where)
-    if not isinstance(slot_id, str) or not slot_id.strip():
-        raise StructureError(f"{where}: field 'id' must be a non-empty string, got {slot_id!r}")
+    slot_id = _label(_required(entry, "id", where), where, "id", MAX_ID_CHARS)
     where = f"{file}: slot '{slot_id}' (#{number})"
     _check_keys(entry, where, _SLOT_KEYS)
     position = _vector(_required(entry, "position", where), 3, where, "position")
@@ -223,7 +254,8 @@ def _after(value: Any, where: str) -> tuple[tuple[str, str], ...]:
         ok = isinstance(pair, list) and len(pair) == 2
         if not ok or not all(isinstance(name, str) and name for name in pair):
             raise StructureError(
-                f"{where}: after #{i} must be a [later, earlier] pair of slot ids, got {pair!r}"
+                f"{where}: after #{i} must be a [later, earlier] pair of slot ids, "
+                f"got {quote(pair)}"
             )
         pairs.append((pair[0], pair[1]))
     return tuple(pairs)
@@ -303,7 +335,7 @@ def resolve_structure(spec: str) -> Structure:
         return load_structure(path)
     if text.partition(":")[0].strip().lower() in BUILTINS:
         return get_builtin(text)
-    if path.is_file():
+    if path.exists():  # a folder or a pipe, too: say what is wrong with it
         return load_structure(path)
     raise StructureError(
         f"'{spec}' is neither a built-in structure ({', '.join(BUILTINS)}; e.g. tower:4, "

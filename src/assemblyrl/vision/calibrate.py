@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from numbers import Real
 from pathlib import Path
 from typing import ClassVar, Protocol
 
@@ -27,6 +28,7 @@ import cv2
 import numpy as np
 
 from assemblyrl.errors import CalibrationError
+from assemblyrl.inputs import quote, read_input_file, show_path
 from assemblyrl.outputs import atomic_write_text as write_text_atomic
 from assemblyrl.vision.corners import wrap_half_turn
 from assemblyrl.vision.demonstrations import (  # noqa: F401  (part of the calibration API)
@@ -36,6 +38,8 @@ from assemblyrl.vision.demonstrations import (  # noqa: F401  (part of the calib
 )
 
 _FORMAT_VERSION = 1
+#: A model file is a few hundred bytes; anything this large is not one.
+MAX_MODEL_BYTES = 1 << 20
 
 
 class PixelModel(Protocol):
@@ -87,15 +91,31 @@ def _predict_input(pixels: object) -> tuple[np.ndarray, bool]:
 
 
 def _matrix(data: dict, key: str, shape: tuple[int, int]) -> np.ndarray:
-    try:
-        arr = np.asarray(data[key], dtype=np.float64)
-    except KeyError:
-        raise CalibrationError(f"model JSON lacks the field {key!r}") from None
-    except (TypeError, ValueError):
-        raise CalibrationError(f"model JSON field {key!r} is not a matrix of numbers") from None
-    if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise CalibrationError(f"model JSON field {key!r} must be a finite {shape} matrix")
+    """A field holding a list of `shape[0]` rows of `shape[1]` finite numbers, as an array."""
+    if key not in data:
+        raise CalibrationError(f"model JSON lacks the field {key!r}")
+    rows, expected = data[key], f"a {shape[0]}x{shape[1]} matrix (a list of {shape[0]} rows)"
+    ok = isinstance(rows, list) and len(rows) == shape[0]
+    if not ok or not all(isinstance(row, list) and len(row) == shape[1] for row in rows):
+        raise CalibrationError(f"model JSON field {key!r} must be {expected}, got {quote(rows)}")
+    # json gives bools and strings too, which numpy would quietly turn into numbers
+    if not all(isinstance(v, Real) and not isinstance(v, bool) for row in rows for v in row):
+        raise CalibrationError(f"model JSON field {key!r} must hold numbers, got {quote(rows)}")
+    arr = np.array(rows, dtype=np.float64)
+    if not np.all(np.isfinite(arr)):
+        raise CalibrationError(f"model JSON field {key!r} holds NaN or infinite numbers")
     return arr
+
+
+def _require_invertible(jacobian: np.ndarray, key: str) -> None:
+    """Refuse a map that sends the image to a line: no block position could be recovered."""
+    with np.errstate(all="ignore"):
+        det = float(np.linalg.det(jacobian))
+    scale = float(np.abs(jacobian).max())
+    if not math.isfinite(det) or scale == 0 or abs(det) <= 1e-12 * scale ** len(jacobian):
+        raise CalibrationError(
+            f"model JSON field {key!r} is degenerate (it maps the image onto a line)"
+        )
 
 
 @dataclass(frozen=True)
@@ -146,6 +166,7 @@ class LinearPixelModel:
     def from_json(cls, data: dict) -> LinearPixelModel:
         """Inverse of `to_json`; raises CalibrationError for a malformed dict."""
         coef = _matrix(data, "coefficients", (2, 3))
+        _require_invertible(coef[:, :2], "coefficients")
         return cls(coefficients=tuple(tuple(float(v) for v in r) for r in coef))  # type: ignore[arg-type]
 
 
@@ -194,6 +215,10 @@ class HomographyModel:
     def from_json(cls, data: dict) -> HomographyModel:
         """Inverse of `to_json`; raises CalibrationError for a malformed dict."""
         h = _matrix(data, "matrix", (3, 3))
+        _require_invertible(h, "matrix")
+        if h[2, 2] == 0:
+            raise CalibrationError("model JSON field 'matrix' must have a non-zero last entry")
+        h = h / h[2, 2]  # saved models are normalised already; hand-made ones may not be
         return cls(matrix=tuple(tuple(float(v) for v in r) for r in h))
 
 
@@ -246,13 +271,26 @@ def world_yaw(model: PixelModel, center_px: tuple[float, float], yaw_px: float) 
 
 
 def model_from_json(data: object, source: str = "model JSON") -> PixelModel:
-    """Build a model from a dict made by ``to_json``, dispatching on ``"kind"``."""
+    """Build a model from a dict made by ``to_json``, dispatching on ``"kind"``.
+
+    Raises:
+        CalibrationError: one line starting with `source`, for anything but a valid model.
+    """
     if not isinstance(data, dict) or "kind" not in data:
-        raise CalibrationError(f"{source}: expected a JSON object with a 'kind' field")
-    cls = MODEL_KINDS.get(data["kind"])
+        raise CalibrationError(
+            f"{source}: expected a JSON object with a 'kind' field, got {quote(data)}"
+        )
+    version = data.get("format_version", _FORMAT_VERSION)
+    if version != _FORMAT_VERSION or isinstance(version, bool):
+        raise CalibrationError(
+            f"{source}: model format_version {quote(version)} is not {_FORMAT_VERSION}, the "
+            "only one this assemblyrl reads; fit the model again"
+        )
+    kind = data["kind"]
+    cls = MODEL_KINDS.get(kind) if isinstance(kind, str) else None
     if cls is None:
         raise CalibrationError(
-            f"{source}: unknown model kind {data['kind']!r}; known: {sorted(MODEL_KINDS)}"
+            f"{source}: unknown model kind {quote(kind)}; known: {', '.join(sorted(MODEL_KINDS))}"
         )
     try:
         return cls.from_json(data)
@@ -270,28 +308,30 @@ def save_model(model: PixelModel, path: str | Path) -> Path:
     try:
         return write_text_atomic(path, json.dumps(data, indent=2) + "\n")
     except OSError as exc:
-        raise CalibrationError(f"cannot write calibration model {path}: {exc.strerror}") from None
+        reason = exc.strerror or exc
+        raise CalibrationError(
+            f"cannot write calibration model {show_path(path)}: {reason}"
+        ) from None
 
 
 def load_model(path: str | Path) -> PixelModel:
     """Read a model written by `save_model`.
 
     Raises:
-        CalibrationError: the file is missing, not JSON, or not a valid model; the message
-            names the file.
+        CalibrationError: one line naming the file: it is missing, a folder or a pipe,
+            unreadable, empty, not JSON, or not a valid model.
     """
-    path = Path(path)
+    name = show_path(path)
+    data = read_input_file(path, "calibration model", CalibrationError, MAX_MODEL_BYTES)
+    if not data.strip():
+        raise CalibrationError(f"{name}: the calibration model file is empty")
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CalibrationError(f"calibration model not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CalibrationError(f"cannot read calibration model {path}: {exc}") from None
-    try:
-        data = json.loads(text)
+        parsed = json.loads(data.decode("utf-8-sig"))
     except json.JSONDecodeError as exc:
-        raise CalibrationError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
-    return model_from_json(data, source=str(path))
+        raise CalibrationError(f"{name}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    except (UnicodeDecodeError, RecursionError, ValueError):  # binary, too deep, huge numbers
+        raise CalibrationError(f"{name}: not a calibration model (not JSON text)") from None
+    return model_from_json(parsed, source=name)
 
 
 @dataclass(frozen=True)

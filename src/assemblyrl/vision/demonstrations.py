@@ -17,12 +17,15 @@ from pathlib import Path
 import numpy as np
 
 from assemblyrl.errors import CalibrationError
+from assemblyrl.inputs import quote, read_input_file, show_path
 from assemblyrl.outputs import atomic_write_text as write_text_atomic
 
 #: The CSV columns, in the order they are written.
 COLUMNS = ("x_px", "y_px", "dx_m", "dy_m")
 #: Fewest demonstrations that determine the linear model.
 MIN_DEMONSTRATIONS = 3
+#: Largest demonstration file read: a million rows; the paper used 50.
+MAX_CSV_BYTES = 64 << 20
 
 
 @dataclass(frozen=True)
@@ -55,18 +58,20 @@ class Demonstrations:
         return len(self.pixels)
 
 
-def _parse_row(path: Path, line: int, row: dict[str, str]) -> list[float]:
+def _parse_row(name: str, line: int, columns: dict[str, int], cells: list[str]) -> list[float]:
     values = []
     for column in COLUMNS:
-        text = (row.get(column) or "").strip()
+        text = cells[columns[column]].strip()
         try:
             value = float(text)
         except ValueError:
             raise CalibrationError(
-                f"{path}: row {line}, column {column}: {text!r} is not a number"
+                f"{name}: row {line}, column {column}: {quote(text)} is not a number"
             ) from None
         if not math.isfinite(value):
-            raise CalibrationError(f"{path}: row {line}, column {column}: {text!r} is not finite")
+            raise CalibrationError(
+                f"{name}: row {line}, column {column}: {quote(text)} is not finite"
+            )
         values.append(value)
     return values
 
@@ -78,37 +83,75 @@ def load_demonstrations_csv(path: str | Path) -> Demonstrations:
     is line 1).
 
     Raises:
-        CalibrationError: the file is missing or unreadable, a column is missing, a value is
-            not a finite number (naming the row and column), or there are fewer than 3 rows.
+        CalibrationError: one line naming the file: it is missing, a folder or a pipe,
+            unreadable or not text; a column is missing or repeated; a row has more or fewer
+            cells than the header; a value is not a finite number (naming the row and
+            column); or there are fewer than 3 rows.
     """
-    path = Path(path)
+    name = show_path(path)
+    data = read_input_file(path, "demonstration file", CalibrationError, MAX_CSV_BYTES)
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise CalibrationError(f"demonstration file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CalibrationError(f"cannot read demonstration file {path}: {exc}") from None
-    reader = csv.DictReader(io.StringIO(text))
-    header = [h.strip() for h in reader.fieldnames or []]
-    reader.fieldnames = header
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise CalibrationError(
+            f"{name}: not a text file (byte {exc.start} is not UTF-8); demonstrations are CSV"
+        ) from None
+    rows = list(_csv_rows(name, text))
+    if not rows:
+        raise CalibrationError(
+            f"{name}: the file is empty: missing column(s) {', '.join(COLUMNS)}; the header "
+            f"must contain {','.join(COLUMNS)}"
+        )
+    columns = _header(name, rows[0][1])
+    values = [
+        _parse_row(name, line, columns, _cells(name, line, cells, rows[0][1]))
+        for line, cells in rows[1:]
+    ]
+    if len(values) < MIN_DEMONSTRATIONS:
+        raise CalibrationError(
+            f"{name}: {len(values)} demonstration row(s); at least {MIN_DEMONSTRATIONS} are "
+            "needed to fit the model"
+        )
+    array = np.array(values)
+    return Demonstrations(pixels=array[:, :2], displacements=array[:, 2:])
+
+
+def _csv_rows(name: str, text: str):
+    """(line number, cells) of each non-blank CSV record; csv's own errors as one line."""
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        for cells in reader:
+            if any(cell.strip() for cell in cells):
+                yield reader.line_num, cells
+    except csv.Error as exc:  # a NUL byte, a field past csv's size limit
+        raise CalibrationError(
+            f"{name}: line {reader.line_num} is not valid CSV: {quote(str(exc))}"
+        ) from None
+
+
+def _header(name: str, cells: list[str]) -> dict[str, int]:
+    """The position of each needed column in the header."""
+    header = [cell.strip() for cell in cells]
     missing = [c for c in COLUMNS if c not in header]
     if missing:
         raise CalibrationError(
-            f"{path}: missing column(s) {', '.join(missing)}; the header must contain "
-            f"{','.join(COLUMNS)}"
+            f"{name}: missing column(s) {', '.join(missing)}; the header must contain "
+            f"{','.join(COLUMNS)}, got {quote(','.join(header))}"
         )
-    rows = []
-    for row in reader:
-        if not any((v or "").strip() for v in row.values() if isinstance(v, str)):
-            continue
-        rows.append(_parse_row(path, reader.line_num, row))
-    if len(rows) < MIN_DEMONSTRATIONS:
+    repeated = [c for c in COLUMNS if header.count(c) > 1]
+    if repeated:
+        raise CalibrationError(f"{name}: column {repeated[0]} appears more than once in the header")
+    return {column: header.index(column) for column in COLUMNS}
+
+
+def _cells(name: str, line: int, cells: list[str], header: list[str]) -> list[str]:
+    # A short row would read as empty cells, a long one drop values that belong to no column;
+    # empty cells past the header (a trailing comma) are harmless.
+    if len(cells) < len(header) or any(cell.strip() for cell in cells[len(header) :]):
         raise CalibrationError(
-            f"{path}: {len(rows)} demonstration row(s); at least {MIN_DEMONSTRATIONS} are "
-            "needed to fit the model"
+            f"{name}: row {line} has {len(cells)} cells but the header has {len(header)}"
         )
-    data = np.array(rows)
-    return Demonstrations(pixels=data[:, :2], displacements=data[:, 2:])
+    return cells
 
 
 def save_demonstrations_csv(demos: Demonstrations, path: str | Path) -> Path:

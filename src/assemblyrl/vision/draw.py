@@ -1,8 +1,9 @@
 """Overlays of detections on images, and plots of a calibration fit.
 
 `draw_detections` outlines accepted blocks in red as the paper's figure 6 does, with a dot
-and a short long-axis tick at each centre and the block's index (its position in
-`DetectionResult.detections`); rejected contours are outlined in orange with their reason.
+and a short long-axis tick at each centre and the block's id: D1..DN in the order of
+`DetectionResult.detections`, the ids `run --state vision` and `detect` reports give them;
+rejected contours are outlined in orange with their reason.
 
 `plot_calibration` draws the paper's figures 2 and 3: the demonstrations and the model's
 line, displacement against pixel coordinate, one PNG per axis. Matplotlib is imported only
@@ -50,6 +51,11 @@ def _point(p) -> tuple[int, int]:
     return (round(float(p[0]) * 16), round(float(p[1]) * 16))
 
 
+def detection_id(index: int) -> str:
+    """The id of the `index`-th detection (from 0) in overlays and results: D1, D2, ..."""
+    return f"D{index + 1}"
+
+
 def draw_detections(
     image: np.ndarray, result: DetectionResult, *, channels: str = "bgr"
 ) -> np.ndarray:
@@ -71,7 +77,8 @@ def draw_detections(
         cv2.line(out, _point(centre), _point(tip), DETECTION_BGR, 1, cv2.LINE_AA, 4)
         cv2.circle(out, _point(centre), 3 * 16, DETECTION_BGR, -1, cv2.LINE_AA, 4)
         corners = np.asarray(det.corners_px)
-        _text(out, str(index), (corners[:, 0].min(), corners[:, 1].min() - 4), DETECTION_BGR)
+        label = detection_id(index)
+        _text(out, label, (corners[:, 0].min(), corners[:, 1].min() - 4), DETECTION_BGR)
     for rejection, outline in zip(result.rejected, result.rejected_outlines, strict=False):
         if len(outline) >= 2:
             cv2.polylines(out, [_fixed(outline)], True, REJECTION_BGR, 1, cv2.LINE_AA, 4)

@@ -7,12 +7,14 @@ usually RGB(A); pass ``channels="rgb"`` for those.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from assemblyrl.errors import ImageError
+from assemblyrl.inputs import read_input_file, show_path
 
 #: Channel orders an input array may use, mapped to the OpenCV conversions to grayscale for
 #: three and four channels.
@@ -26,12 +28,21 @@ _TO_BGR: dict[str, dict[int, int]] = {
 }
 
 
+#: Largest image `load_image` decodes: a camera frame is a few megapixels; a larger one would
+#: take minutes to segment (and decoding it alone can take gigabytes).
+MAX_IMAGE_PIXELS = 40_000_000
+MAX_IMAGE_SIDE = 10_000
+#: Largest image file read (an uncompressed 40-megapixel 16-bit RGBA TIFF fits).
+MAX_IMAGE_BYTES = 512 << 20
+
+
 def load_image(path: str | Path) -> np.ndarray:
     """Read an image file as a BGR ``uint8`` array of shape ``(H, W, 3)``.
 
-    The whole file is decoded and checked before OpenCV decodes it, so a truncated PNG or
-    JPEG is an error rather than a partly black image (OpenCV alone returns a partial
-    JPEG with only a warning on stderr).
+    The header's size is checked first (Pillow reads headers lazily), then the whole file is
+    decoded and checked before OpenCV decodes it, so a truncated PNG or JPEG is an error
+    rather than a partly black image (OpenCV alone returns a partial JPEG with only a
+    warning on stderr).
 
     Args:
         path: the image file (any format Pillow and OpenCV both read: PNG, JPEG, BMP, TIFF).
@@ -40,43 +51,69 @@ def load_image(path: str | Path) -> np.ndarray:
         The image, channels in BGR order as `cv2.imread` gives them.
 
     Raises:
-        ImageError: the file is missing, is not an image, or is truncated or corrupt.
+        ImageError: one line naming the file: it is missing, a folder or a pipe, unreadable,
+            empty, not an image, truncated or corrupt, or larger than `MAX_IMAGE_PIXELS`
+            pixels or `MAX_IMAGE_SIDE` pixels a side.
     """
-    path = Path(path)
-    if path.is_dir():
-        raise ImageError(f"{path} is a folder, not an image file")
-    if not path.is_file():
-        raise ImageError(f"image file not found: {path}")
-    data = path.read_bytes()
-    _verify_complete(path, data)
+    name = show_path(path)
+    data = read_input_file(path, "image file", ImageError, MAX_IMAGE_BYTES)
+    _verify_complete(name, data)
     try:
         image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
     except cv2.error:
         image = None
     if image is None:
-        raise ImageError(f"{path}: OpenCV cannot decode this image; re-save it as PNG")
+        raise ImageError(f"{name}: OpenCV cannot decode this image; re-save it as PNG")
     return image
 
 
-def _verify_complete(path: Path, data: bytes) -> None:
-    """Decode every pixel with Pillow, which raises on truncated or corrupt data."""
+def _verify_complete(name: str, data: bytes) -> None:
+    """Check the size in the header, then decode every pixel with Pillow, which raises on
+    truncated or corrupt data."""
     import io
+    import warnings
 
     from PIL import Image, ImageFile, UnidentifiedImageError
 
     if not data:
-        raise ImageError(f"{path}: file is empty, not an image")
+        raise ImageError(f"{name}: file is empty, not an image")
     # Pillow's global switch would make truncated files load silently; refuse to run with it.
     if ImageFile.LOAD_TRUNCATED_IMAGES:
-        raise ImageError(f"{path}: PIL.ImageFile.LOAD_TRUNCATED_IMAGES is set; unset it")
+        raise ImageError(f"{name}: PIL.ImageFile.LOAD_TRUNCATED_IMAGES is set; unset it")
     try:
-        with Image.open(io.BytesIO(data)) as img:
-            img.load()
+        with warnings.catch_warnings(record=True) as caught:
+            # Pillow only warns of a "decompression bomb" and decodes it anyway; it is refused
+            # below with the size, as any image over the limits is, before a pixel is decoded.
+            warnings.simplefilter("always", Image.DecompressionBombWarning)
+            with Image.open(io.BytesIO(data)) as img:
+                bomb = any(issubclass(w.category, Image.DecompressionBombWarning) for w in caught)
+                _check_size(name, img.size, bomb)
+                img.load()
     except UnidentifiedImageError:
-        raise ImageError(f"{path}: not an image file (unknown format)") from None
-    except (OSError, SyntaxError, ValueError) as exc:
+        raise ImageError(f"{name}: not an image file (unknown format)") from None
+    except Image.DecompressionBombError as exc:  # raised by Image.open past twice its limit
+        found = re.search(r"\((\d+) pixels\)", str(exc))  # its message has only the count
+        pixels = int(found[1]) if found else MAX_IMAGE_PIXELS + 1
+        _refuse_size(name, "", pixels, 0, bomb=True)
+    except (OSError, SyntaxError, ValueError, EOFError) as exc:
         first_line = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ImageError(f"{path}: truncated or corrupt image ({first_line})") from None
+        raise ImageError(f"{name}: truncated or corrupt image ({first_line[:80]})") from None
+
+
+def _check_size(name: str, size: tuple[int, int], bomb: bool = False) -> None:
+    width, height = size
+    _refuse_size(name, f"{width}x{height}, ", width * height, max(width, height), bomb)
+
+
+def _refuse_size(name: str, shown: str, pixels: int, side: int, bomb: bool) -> None:
+    shown += f"{pixels / 1e6:.1f} megapixels"
+    if pixels > MAX_IMAGE_PIXELS or side > MAX_IMAGE_SIDE:
+        raise ImageError(
+            f"{name}: the image ({shown}) is too large: at most {MAX_IMAGE_PIXELS / 1e6:g} "
+            f"megapixels and {MAX_IMAGE_SIDE} pixels a side; scale it down"
+        )
+    if bomb:  # only where a caller lowered Pillow's limit below ours
+        raise ImageError(f"{name}: the image ({shown}) is over PIL.Image.MAX_IMAGE_PIXELS")
 
 
 def _as_uint8(image: np.ndarray) -> np.ndarray:

@@ -1,0 +1,53 @@
+"""The cost lab in PyBullet: a segment that fails is reported, never cached as a cost."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import assemblyrl.sim.lab as lab
+from assemblyrl.errors import AssemblyWarning
+from assemblyrl.pipeline import RunConfig, layout_blocks, travel_height
+from assemblyrl.planning.costs import FAILURE_PENALTY, MeasuredCost
+from assemblyrl.planning.problem import HOME
+from assemblyrl.structures import resolve_structure
+
+pytestmark = pytest.mark.sim
+
+
+def test_a_failed_grasp_is_penalised_reported_and_not_written_to_the_cache(tmp_path, monkeypatch):
+    structure = resolve_structure("tower:1")
+    config = RunConfig(structure)
+    blocks = layout_blocks(structure, config.layout, np.random.default_rng(0))
+    real = lab.run_waypoints
+
+    def grasp_fails(backend, waypoints):
+        steps, failure = real(backend, waypoints)
+        if any(w.label.startswith("grasp block") for w in waypoints):
+            return steps, "grasp block B1: the fingers closed on nothing"
+        return steps, failure
+
+    monkeypatch.setattr(lab, "run_waypoints", grasp_fails)
+
+    def make_lab():
+        travel_z = travel_height(structure, config.layout)
+        return lab.MoveLab("panda", config.layout, structure.slots, blocks, travel_z)
+
+    path = tmp_path / "costs.json"
+    model = MeasuredCost(make_lab, path=path)
+    slot = structure.ids[0]
+    with pytest.warns(AssemblyWarning) as records:
+        cost = model(HOME, "B1", slot)
+    model.close()
+    failed = {f.segment: f.reason for f in model.failures}
+    # pick fails; carry and place start where a pick ends, so they cannot be measured either
+    assert set(failed) == {"pick", "carry", "place"}
+    assert failed["pick"] == "grasp block B1: the fingers closed on nothing"
+    assert failed["carry"].startswith("the move before it failed: grasp block B1")
+    assert len(records) == 3 and all("\n" not in str(r.message) for r in records)
+    assert cost > 3 * FAILURE_PENALTY
+    saved = json.loads(path.read_text())["segments"]
+    assert list(saved["reach"].values()) and all(0 < v < 200 for v in saved["reach"].values())
+    assert saved["pick"] == saved["carry"] == saved["place"] == {}

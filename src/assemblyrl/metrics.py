@@ -32,9 +32,12 @@ class EpisodeRecord:
         order: the executed plan as (block id, slot id).
         steps: per step timesteps and failure.
         blocks: per slot check.
-        failure: the first action failure, if any.
+        failure: why the episode failed: the first action failure, else the first slot that
+            failed the check (with what was measured); None only for a success.
         settle_timesteps: control timesteps waited before checking.
         predicted_timesteps: the plan's cost on the learned cost model, where one was used.
+        cost_failures: moves that failed while the cost model was measured (each charged a
+            penalty, not a measured cost), as "segment key: reason".
     """
 
     seed: int
@@ -47,6 +50,7 @@ class EpisodeRecord:
     failure: str | None = None
     settle_timesteps: int = 0
     predicted_timesteps: float | None = None
+    cost_failures: tuple[str, ...] = ()
 
     @property
     def assembly_time_s(self) -> float:
@@ -62,6 +66,7 @@ class EpisodeRecord:
             "failure": self.failure,
             "settle_timesteps": self.settle_timesteps,
             "predicted_timesteps": self.predicted_timesteps,
+            "cost_failures": list(self.cost_failures),
             "steps": [asdict(step) for step in self.steps],
             "blocks": [_block_json(check) for check in self.blocks],
         }

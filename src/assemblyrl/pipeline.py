@@ -13,7 +13,7 @@ from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.metrics import EpisodeRecord, StepRecord
 from assemblyrl.outputs import cache_dir
 from assemblyrl.perception import STATE_SOURCES, Perception, VisionConfig
-from assemblyrl.planning.costs import GeometricCost, MeasuredCost
+from assemblyrl.planning.costs import GeometricCost, MeasuredCost, SegmentFailure
 from assemblyrl.planning.problem import Plan, SequencingProblem
 from assemblyrl.planning.registry import make_planner
 from assemblyrl.sim.lab import MoveLab, scene_key
@@ -158,6 +158,61 @@ def verify(cell: Cell, config: RunConfig) -> tuple[BlockCheck, ...]:
     return tuple(checks[s] for s in config.structure.ids if s in checks)
 
 
+def check_failure(
+    checks: Sequence[BlockCheck], structure: Structure, tolerances: Tolerances
+) -> str | None:
+    """Why the blocks fail the check, slot by slot (the first in full), or None if they pass.
+
+    Args:
+        checks: `verify`'s checks.
+        structure: the structure they were checked against (a slot without a check had no
+            block of its size left for it).
+        tolerances: the tolerances the checks used.
+    """
+    by_slot = {c.slot: c for c in checks}
+    failed = [s for s in structure.ids if s not in by_slot or not by_slot[s].ok]
+    if not failed:
+        return None
+    first = failed[0]
+    if first in by_slot:
+        reason = _slot_failure(by_slot[first], tolerances)
+    else:
+        reason = f"slot {first}: no block of its size near it"
+    if len(failed) > 1:
+        more = len(failed) - 1
+        reason += f"; {more} more slot{'s' * (more > 1)} failed the check: {', '.join(failed[1:])}"
+    return reason
+
+
+def _slot_failure(check: BlockCheck, tolerances: Tolerances) -> str:
+    problems = []
+    if check.position_error_m > tolerances.position:
+        problems.append(
+            f"ended {_mm(check.position_error_m)} from its slot "
+            f"(tolerance {_mm(tolerances.position)})"
+        )
+    if check.yaw_error_deg > tolerances.yaw_deg:
+        problems.append(
+            f"turned {check.yaw_error_deg:.1f}° from the slot's yaw "
+            f"(tolerance {tolerances.yaw_deg:.1f}°)"
+        )
+    if not check.standing:
+        problems.append(
+            f"not standing (tilt {check.tilt_deg:.0f}°, tolerance {tolerances.tilt_deg:.1f}°)"
+        )
+    if not problems:  # a measurement that compares with nothing (nan) still fails
+        problems.append(
+            f"failed the check ({_mm(check.position_error_m)} from its slot, "
+            f"{check.yaw_error_deg:.1f}° yaw error, tilt {check.tilt_deg:.0f}°)"
+        )
+    return f"slot {check.slot}: block {check.block} " + ", ".join(problems)
+
+
+def _mm(metres: float) -> str:
+    # one decimal, more where that would print a small tolerance or error as 0.0
+    return f"{metres * 1000:.{1 if abs(metres) >= 1e-4 else 3}f} mm"
+
+
 def layout_blocks(
     structure: Structure, layout: CellLayout, rng: np.random.Generator
 ) -> list[BlockPose]:
@@ -207,6 +262,34 @@ def _execute(config: RunConfig, cell: Cell, backend: Manipulator, plan, blocks):
     return steps, None
 
 
+@dataclass(frozen=True)
+class _Carried:
+    """What planning and executing one perceived scene did."""
+
+    plan: tuple[tuple[str, str], ...] = ()
+    steps: tuple[StepRecord, ...] = ()
+    failure: str | None = None
+    predicted: float | None = None
+    cost_failures: tuple[SegmentFailure, ...] = ()
+
+
+def _plan_and_execute(config, cell: Cell, backend: Manipulator, perception, rng) -> _Carried:
+    if perception.failure is not None:
+        return _Carried(failure=perception.failure)
+    blocks = {b.id: b for b in perception.blocks}
+    home = tuple(cell.controller.tool_pose()[0])
+    planned, problem = plan_scene(config, list(blocks.values()), rng, home)
+    measured = config.planner in COST_AWARE or config.measure_all
+    steps, failure = _execute(config, cell, backend, planned.steps, blocks)
+    return _Carried(
+        tuple(planned.steps),
+        tuple(steps),
+        failure,
+        planned.cost if measured else None,
+        getattr(problem.cost, "failures", ()),
+    )
+
+
 def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> EpisodeRecord:
     """Build the structure once in a fresh simulated cell, from a layout drawn from `seed`.
 
@@ -218,7 +301,10 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
     hooks = hooks or Hooks()
     rng = np.random.default_rng(seed)
     with Cell(config.robot, gui=config.gui, layout=config.layout) as cell:
-        validate(config.structure, cell.arm.model.reach, config.layout.build_origin)
+        model = cell.arm.model
+        validate(
+            config.structure, model.reach, config.layout.build_origin, model.hand(), config.skills
+        )
         set_up_cell(cell, config.structure, layout_blocks(config.structure, config.layout, rng))
         if hooks.on_cell is not None:
             hooks.on_cell(cell)
@@ -227,18 +313,12 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
         perception = _perceive(config, cell, backend)
         if hooks.on_perceived is not None:
             hooks.on_perceived(perception)
-        plan, steps, failure, predicted = (), [], perception.failure, None
-        if failure is None:
-            blocks = {b.id: b for b in perception.blocks}
-            home = tuple(cell.controller.tool_pose()[0])
-            planned, _ = plan_scene(config, list(blocks.values()), rng, home)
-            plan = planned.steps
-            measured = config.planner in COST_AWARE or config.measure_all
-            predicted = planned.cost if measured else None
-            steps, failure = _execute(config, cell, backend, plan, blocks)
+        done = _plan_and_execute(config, cell, backend, perception, rng)
         timesteps = cell.clock.timesteps - start
         settle = backend.wait(config.settle_s, "settle before checking").timesteps
         checks = verify(cell, config)
+        # when every action reported success, the check of the blocks is the only judge left
+        failure = done.failure or check_failure(checks, config.structure, config.tolerances)
         if hooks.on_done is not None:
             hooks.on_done(cell)
         return EpisodeRecord(
@@ -246,10 +326,11 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
             success=failure is None and success(checks, len(config.structure.slots)),
             timesteps=timesteps,
             dt=cell.clock.dt,
-            order=tuple(plan),
-            steps=tuple(steps),
+            order=done.plan,
+            steps=done.steps,
             blocks=checks,
             failure=failure,
             settle_timesteps=settle,
-            predicted_timesteps=predicted,
+            predicted_timesteps=done.predicted,
+            cost_failures=tuple(f"{f.segment} {f.key}: {f.reason}" for f in done.cost_failures),
         )

@@ -28,7 +28,8 @@ class Waypoint:
         pose: tool-point target for MOVE (gripper pointing down, turned by pose.yaw).
         speed: Cartesian speed for MOVE (m/s).
         width: finger opening for GRIP (m).
-        min_hold: for a closing GRIP, the opening under which nothing was caught (m).
+        min_hold: the opening under which no block is between the fingers (m): for a closing
+            GRIP nothing was caught; for a MOVE that carries a block, it slipped out.
     """
 
     action: Action
@@ -46,8 +47,9 @@ class SkillParams:
     travel_speed: float = 0.5
     approach_speed: float = 0.25
     approach_height: float = 0.05  # above the block top before descending
-    # Tool point above the block centre when grasping: the fingertips reach 11 mm below the
-    # tool point, so they stay ~2 mm above the block's bottom face and clear what it rests on.
+    # Tool point above the block centre when grasping: the fingertips reach 8.3 mm below the
+    # tool point (the Panda's `fingertip_depth`), so they stay ~5 mm above a 15 mm block's
+    # bottom face and clear what it rests on (structure validation refuses thinner blocks).
     grasp_above_center: float = 0.006
     place_clearance: float = 0.0005  # release the block resting on its support, not dropped
     pregrasp_margin: float = 0.02  # opening beyond the block width before grasping
@@ -131,14 +133,19 @@ def pick_place(
     release = at(target, q.grasp_above_center + q.place_clearance, place_yaw)
     retreat = at(target, q.grasp_above_center + q.retreat_height, place_yaw)
     move, grip = Action.MOVE, Action.GRIP
+    # Half the block's width: a held block keeps the fingers at its width, an empty grasp or a
+    # block that slipped out lets them close to nothing.
+    hold = width * 0.5
+    carry = f"carry block {block_id} above slot {slot_id}"
+    lower = f"lower block {block_id} into slot {slot_id}"
     return [
         Waypoint(move, f"move above block {block_id}", pick_above, q.travel_speed),
         Waypoint(grip, f"open for block {block_id}", width=width + q.pregrasp_margin),
         Waypoint(move, f"descend to block {block_id}", grasp, q.approach_speed),
-        Waypoint(grip, f"grasp block {block_id}", width=0.0, min_hold=width * 0.5),
-        Waypoint(move, f"lift block {block_id}", pick_above, q.approach_speed),
-        Waypoint(move, f"carry block {block_id} above slot {slot_id}", place_above, q.travel_speed),
-        Waypoint(move, f"lower block {block_id} into slot {slot_id}", release, q.approach_speed),
+        Waypoint(grip, f"grasp block {block_id}", width=0.0, min_hold=hold),
+        Waypoint(move, f"lift block {block_id}", pick_above, q.approach_speed, min_hold=hold),
+        Waypoint(move, carry, place_above, q.travel_speed, min_hold=hold),
+        Waypoint(move, lower, release, q.approach_speed, min_hold=hold),
         Waypoint(grip, f"release block {block_id}", width=width + q.release_margin),
         Waypoint(move, f"retreat from slot {slot_id}", retreat, q.approach_speed),
     ]

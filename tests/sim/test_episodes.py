@@ -58,6 +58,7 @@ def test_success_looks_at_every_block():
     structure = resolve_structure("tower:1")
     tight = RunConfig(structure, tolerances=Tolerances(position=1e-5))
     record = run_episode(tight, 3)
-    assert record.failure is None
+    assert all(step.failure is None for step in record.steps)
+    assert record.failure.startswith("slot L1-")  # the reason names the slot that failed
     assert not record.success
     assert not any(b.ok for b in record.blocks)

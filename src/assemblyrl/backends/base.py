@@ -38,6 +38,10 @@ class Manipulator(Protocol):
         """Open or close the fingers to `width` (m); fail if they end under `min_hold`."""
         ...
 
+    def gripper_width(self) -> float:
+        """The distance between the fingers now (m)."""
+        ...
+
     def wait(self, seconds: float, label: str) -> ActionResult:
         """Hold still for `seconds`."""
         ...
@@ -52,7 +56,11 @@ class Manipulator(Protocol):
 
 
 def run_waypoints(backend: Manipulator, waypoints: Sequence[Waypoint]) -> tuple[int, str | None]:
-    """Carry out waypoints in order; returns the timesteps taken and the first failure."""
+    """Carry out waypoints in order; returns the timesteps taken and the first failure.
+
+    A move that carries a block (its waypoint has `min_hold`) is checked afterwards: the
+    fingers closing under `min_hold` means the block slipped out on the way.
+    """
     steps = 0
     for waypoint in waypoints:
         if waypoint.action is Action.MOVE:
@@ -62,4 +70,11 @@ def run_waypoints(backend: Manipulator, waypoints: Sequence[Waypoint]) -> tuple[
         steps += result.timesteps
         if not result.ok:
             return steps, result.failure
+        if waypoint.action is Action.MOVE and waypoint.min_hold is not None:
+            width = backend.gripper_width()
+            if width < waypoint.min_hold:
+                return steps, (
+                    f"{waypoint.label}: the block slipped out of the fingers "
+                    f"(they closed to {width * 1000:.1f} mm)"
+                )
     return steps, None

@@ -36,6 +36,9 @@ class SimManipulator:
     def grip(self, width: float, label: str, min_hold: float | None = None) -> ActionResult:
         return self.cell.gripper.move(width, label, min_hold)
 
+    def gripper_width(self) -> float:
+        return self.cell.gripper.width()
+
     def wait(self, seconds: float, label: str) -> ActionResult:
         steps = math.ceil(seconds / self.dt - 1e-9)
         self.cell.clock.tick(steps)

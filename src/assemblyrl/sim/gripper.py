@@ -15,6 +15,12 @@ from assemblyrl.sim.robots.base import LoadedArm
 from assemblyrl.types import ActionResult
 
 STILL = 2e-5  # m per control step: fingers moving less than this have stopped
+ARRIVED = 5e-4  # m: fingers this close to the target opening have reached it
+# An unobstructed move ends within ARRIVED of its target (the fingers settle to ~0.4 mm), so
+# twice that never fails a free move; a finger blocked by a block or a neighbour stops
+# millimetres short, and 1 mm of shortfall still leaves most of the release and pregrasp
+# margins (6 and 10 mm a side).
+WIDTH_TOLERANCE = 1e-3
 
 
 class Gripper:
@@ -60,10 +66,21 @@ class Gripper:
         Args:
             width: target opening (m); 0 closes fully.
             label: name used in reports.
-            min_hold: if given, the action fails when the fingers end closer than this
-                (nothing was caught between them).
+            min_hold: if given, the fingers are closing on a block: the action fails when they
+                end closer than this (nothing was caught between them). Without it the action
+                fails when the fingers end more than `WIDTH_TOLERANCE` from `width` (something
+                blocked them).
+
+        Returns:
+            The action's result; a width outside the stroke fails at once, without moving.
         """
-        width = min(max(width, 0.0), self.model.max_opening)
+        stroke = self.model.max_opening
+        if not 0.0 <= width <= stroke:  # also refuses nan
+            failure = (
+                f"{label}: {width * 1000:.1f} mm asked for, outside the gripper's stroke "
+                f"of 0 to {stroke * 1000:.1f} mm"
+            )
+            return ActionResult(label, 0, failure, width=self.width())
         start = self.clock.timesteps
         # Ramp from where the fingers are: after squeezing a block the target sits at 0, and
         # ramping from there would spend steps "opening" fingers that do not move.
@@ -76,12 +93,27 @@ class Gripper:
             self._drive(self._target)
             self.clock.tick()
             current = self.width()
-            arrived = abs(current - width) < 5e-4
+            arrived = abs(current - width) < ARRIVED
             if self._target == width and (arrived or abs(current - previous) < STILL):
                 break
             previous = current
         current = self.width()
-        failure = None
-        if min_hold is not None and current < min_hold:
-            failure = f"{label}: the fingers closed to {current * 1000:.1f} mm, nothing was held"
-        return ActionResult(label, self.clock.timesteps - start, failure, width=current)
+        return ActionResult(
+            label,
+            self.clock.timesteps - start,
+            self._failure(width, current, label, min_hold),
+            width=current,
+        )
+
+    @staticmethod
+    def _failure(width: float, current: float, label: str, min_hold: float | None) -> str | None:
+        if min_hold is not None:
+            if current < min_hold:
+                return f"{label}: the fingers closed to {current * 1000:.1f} mm, nothing was held"
+            return None
+        if abs(current - width) > WIDTH_TOLERANCE:
+            return (
+                f"{label}: the fingers stopped at {current * 1000:.1f} mm of the "
+                f"{width * 1000:.1f} mm asked for"
+            )
+        return None

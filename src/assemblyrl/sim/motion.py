@@ -24,6 +24,14 @@ POSITION_TOLERANCE = 0.002  # m: a waypoint counts as reached within 2 mm ...
 ANGLE_TOLERANCE = math.radians(2.0)  # ... and 2 degrees
 IK_ITERATIONS = 100
 IK_DAMPING = 0.01
+# Shortest step, as a fraction of the path step a move asks for, the speed limiter tries: if a
+# step this short still needs a joint faster than its limit, the IK solution jumps (a
+# singularity or a branch change) and no shorter step would help.
+MIN_STEP_FRACTION = 1e-3
+# IK may put a joint a hair past its limit (damped least squares does not clamp); within this
+# the command is clamped to the limit, where the joint's stop would hold it anyway, and the
+# move's end check still decides whether the target was reached. Beyond it, the move fails.
+LIMIT_TOLERANCE = 0.01  # rad
 
 
 class Clock:
@@ -98,6 +106,11 @@ class IKSolver:
         ]
         self._arm_slots = [self._movable.index(j) for j in self.model.arm_joints]
         self._damping = [IK_DAMPING] * len(self._movable)
+        info = [self._client.getJointInfo(self._body, j) for j in self.model.arm_joints]
+        #: URDF names of the arm joints, for messages
+        self.joint_names = tuple(i[1].decode() for i in info)
+        #: (lower, upper) position limits of the arm joints (rad), +-inf for continuous joints
+        self.joint_limits = tuple(_limits(i[8], i[9]) for i in info)
 
     def close(self) -> None:
         if self._client.isConnected():
@@ -137,6 +150,13 @@ class IKSolver:
         q = self._ik(position, orientation, seed)
         reached, quat = self.forward(q)
         return q, float(np.linalg.norm(reached - position)), quaternion_angle(quat, orientation)
+
+
+def _limits(lower: float, upper: float) -> tuple[float, float]:
+    # URDF continuous joints load with lower > upper (0, -1): PyBullet does not limit them.
+    if lower > upper:
+        return (-math.inf, math.inf)
+    return (lower, upper)
 
 
 @dataclass
@@ -204,7 +224,9 @@ class ArmController:
 
         The line is followed at `speed` (m/s) or slower where a joint would pass its speed
         limit; yaw turns at a rate proportional to progress. IK is solved each control step,
-        seeded from the previous command.
+        seeded from the previous command. The move fails, without sending the command, where
+        no step short enough keeps every joint within its speed limit or where a command
+        would pass a joint's position limit.
         """
         start_steps = self.clock.timesteps
         start, _ = self.tool_pose()
@@ -218,7 +240,11 @@ class ArmController:
         progress = 0.0
         while progress < 1.0:
             step = min(max_step, 1.0 - progress)
-            q, fraction = self._limited_step(start, goal, start_yaw, turn, progress, step)
+            q, fraction, failure = self._limited_step(start, goal, start_yaw, turn, progress, step)
+            q, beyond = self._within_limits(q)
+            failure = failure or beyond
+            if failure is not None:
+                return self._stopped(goal, down_quaternion(target.yaw), label, start_steps, failure)
             progress += step * fraction
             self.command = q
             self._drive(q)
@@ -226,23 +252,66 @@ class ArmController:
         return self._settle(goal, down_quaternion(target.yaw), label, start_steps)
 
     def _limited_step(self, start, goal, start_yaw, turn, progress, step):
-        """IK for the next point on the path, shortened so no joint passes its speed limit."""
+        """IK for the next point on the path, shortened so no joint passes its speed limit.
+
+        Returns:
+            (joints, fraction of `step` they advance, None), or a failure naming the joint
+            in the last place when even a step of `MIN_STEP_FRACTION` is too fast.
+        """
+        allowed = self._velocity_limits * self.limits.joint_speed_fraction
         fraction = 1.0
-        for _ in range(4):
+        while True:
             s = progress + step * fraction
             point = start + s * (goal - start)
             quat = down_quaternion(start_yaw + s * turn)
             q, _, _ = self.ik.solve(point, quat, self.command)
             speeds = np.abs(q - self.command) / self.clock.dt
-            allowed = self._velocity_limits * self.limits.joint_speed_fraction
             ratio = float(np.max(speeds / allowed))
             if ratio <= 1.0:
-                return q, fraction
-            fraction /= ratio * 1.05
-        return q, fraction
+                return q, fraction, None
+            if fraction <= MIN_STEP_FRACTION or not math.isfinite(ratio):
+                return q, fraction, self._too_fast(speeds, allowed, fraction)
+            fraction = max(fraction / (ratio * 1.05), MIN_STEP_FRACTION)
+
+    def _too_fast(self, speeds: np.ndarray, allowed: np.ndarray, fraction: float) -> str:
+        j = int(np.argmax(speeds / allowed))
+        return (
+            f"joint {self.ik.joint_names[j]} would have to turn at {speeds[j]:.2f} rad/s, beyond "
+            f"its limit of {allowed[j]:.3f} rad/s ({self.limits.joint_speed_fraction:.0%} of "
+            f"{self._velocity_limits[j]:.3f} rad/s), even on a step cut to {fraction:.1e} of "
+            "the path step"
+        )
+
+    def _within_limits(self, q: np.ndarray) -> tuple[np.ndarray, str | None]:
+        """`q` clamped into the joints' position limits, and why it cannot be, or None.
+
+        A joint up to `LIMIT_TOLERANCE` past its limit is clamped; further is a failure.
+        """
+        lower, upper = (np.asarray(bound) for bound in zip(*self.ik.joint_limits, strict=True))
+        for name, angle, low, high in zip(self.ik.joint_names, q, lower, upper, strict=True):
+            if not low - LIMIT_TOLERANCE <= angle <= high + LIMIT_TOLERANCE:
+                side, limit = ("lower", low) if angle < low else ("upper", high)
+                return q, (
+                    f"joint {name} would go to {angle:.3f} rad, beyond its {side} limit of "
+                    f"{limit:.3f} rad"
+                )
+        return np.clip(q, lower, upper), None
+
+    def _stopped(self, goal, quat, label: str, start_steps: int, reason: str) -> ActionResult:
+        """A move abandoned before a command it must not send: the arm holds its last one."""
+        pos_err, ang_err = self._error(goal, quat)
+        steps = self.clock.timesteps - start_steps
+        failure = (
+            f"{label}: the arm stopped {pos_err * 1000:.1f} mm and {math.degrees(ang_err):.1f} "
+            f"deg from its target: {reason}"
+        )
+        return ActionResult(label, steps, failure, pos_err, ang_err)
 
     def _settle(self, goal, quat, label: str, start_steps: int) -> ActionResult:
         q, ik_pos_err, ik_ang_err = self.ik.solve(goal, quat, self.command)
+        q, beyond = self._within_limits(q)
+        if beyond is not None:
+            return self._stopped(goal, quat, label, start_steps, beyond)
         self.command = q
         self._drive(q)
         pos_err, ang_err = self._error(goal, quat)

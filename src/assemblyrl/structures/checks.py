@@ -16,12 +16,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from assemblyrl.errors import StructureError
+from assemblyrl.skills import SkillParams, grasp_yaws
 from assemblyrl.structures import geometry
 from assemblyrl.structures.geometry import BALANCE_MARGIN, CONTACT_TOLERANCE, OVERLAP_TOLERANCE
 from assemblyrl.types import Reach, Slot, Vec3
 
 if TYPE_CHECKING:
-    from assemblyrl.structures.spec import Structure
+    from assemblyrl.structures.spec import Hand, Structure
+
+#: How far (m) the fingertips must stay above the face a grasped block rests on.
+TIP_CLEARANCE = 1e-3
 
 
 def _fail(structure: Structure, message: str) -> StructureError:
@@ -50,9 +54,18 @@ def check_all(structure: Structure) -> None:
         check(structure)
 
 
+#: more slots than the cell's pick area could ever hold; the pairwise checks grow with the
+#: square of the count, so a huge structure is refused before they run, not after minutes
+MAX_SLOTS = 500
+
+
 def _check_not_empty(structure: Structure) -> None:
     if not structure.slots:
         raise _fail(structure, "it has no slots; a structure needs at least one")
+    if len(structure.slots) > MAX_SLOTS:
+        raise _fail(
+            structure, f"it has {len(structure.slots)} slots, more than the {MAX_SLOTS} supported"
+        )
 
 
 def _check_ids(structure: Structure) -> None:
@@ -193,3 +206,149 @@ def check_reach(structure: Structure, reach: Reach, build_origin: Vec3) -> None:
 def _world_point(slot: Slot, origin: Vec3) -> Vec3:
     x, y, z = slot.position
     return (x + origin[0], y + origin[1], z + origin[2])
+
+
+def check_hand(structure: Structure, hand: Hand, skills: SkillParams) -> None:
+    """Check every block against the gripper, and the open fingers against the neighbours."""
+    for slot in structure.slots:
+        _check_grip_width(structure, slot, hand, skills)
+        _check_payload(structure, slot, hand)
+        _check_grip_height(structure, slot, hand, skills)
+    _check_finger_clearance(structure, hand, skills)
+
+
+def _grip_width(slot: Slot) -> float:
+    """What the fingers close across: the block's smaller horizontal side."""
+    return min(slot.block.size[0], slot.block.size[1])
+
+
+def _check_grip_width(structure: Structure, slot: Slot, hand: Hand, skills: SkillParams) -> None:
+    width = _grip_width(slot)
+    margin, name = max((skills.pregrasp_margin, "pregrasp"), (skills.release_margin, "release"))
+    if width + margin > hand.stroke + 1e-9:
+        raise _fail(
+            structure,
+            f"slot '{slot.id}' block is {_mm(width)} wide (its smaller side, across which the "
+            f"fingers close); with the {_mm(margin)} {name} margin the fingers must open "
+            f"{_mm(width + margin)}, beyond the gripper's {_mm(hand.stroke)} stroke",
+        )
+
+
+def _check_payload(structure: Structure, slot: Slot, hand: Hand) -> None:
+    if slot.block.mass > hand.payload:
+        raise _fail(
+            structure,
+            f"slot '{slot.id}' block weighs {slot.block.mass:.3f} kg, more than the "
+            f"{hand.payload:.3f} kg the gripper's grip holds",
+        )
+
+
+def _check_grip_height(structure: Structure, slot: Slot, hand: Hand, skills: SkillParams) -> None:
+    # The tool point grasps grasp_above_center above the centre; the fingertips reach
+    # fingertip_depth below it and must stay clear of what the block rests on.
+    height = slot.block.size[2]
+    tip_above_bottom = height / 2 + skills.grasp_above_center - hand.fingertip_depth
+    if tip_above_bottom < TIP_CLEARANCE:
+        least = 2 * (hand.fingertip_depth - skills.grasp_above_center + TIP_CLEARANCE)
+        raise _fail(
+            structure,
+            f"slot '{slot.id}' block is {_mm(height)} high, too thin to grasp: the fingertips, "
+            f"{_mm(hand.fingertip_depth)} below the tool point that grasps "
+            f"{_mm(skills.grasp_above_center)} above its centre, would end "
+            f"{_mm(tip_above_bottom)} above its bottom face; blocks must be at least "
+            f"{_mm(least)} high",
+        )
+
+
+def _check_finger_clearance(structure: Structure, hand: Hand, skills: SkillParams) -> None:
+    """The open fingers releasing a block must miss every slot that may already be filled.
+
+    A slot may be filled unless the order constraints put it after this one; only slots
+    whose top is above the fingertips' lowest point at the release are in the fingers' way.
+    """
+    later = _successors(structure)
+    for slot in structure.slots:
+        tool_z = slot.position[2] + skills.grasp_above_center + skills.place_clearance
+        tip_z = tool_z - hand.fingertip_depth
+        for other in structure.slots:
+            top = geometry.top_z(other)
+            if other is slot or other.id in later[slot.id] or top <= tip_z:
+                continue
+            # The finger widens upwards; the widest part that can meet `other` is at its top.
+            thickness = hand.thickness(top - tip_z)
+            neighbour = geometry.footprint(other, OVERLAP_TOLERANCE / 2)
+            area = sum(
+                geometry.polygon_area(geometry.clip_convex(finger, neighbour))
+                for finger in _fingers(slot, thickness, hand, skills)
+            )
+            if area > 0.0:
+                raise _fingers_hit(structure, slot, other, thickness, area, hand, skills)
+
+
+def _fingers(slot: Slot, thickness: float, hand: Hand, skills: SkillParams) -> list[np.ndarray]:
+    """Footprints of the two fingers opened to release a block into `slot`."""
+    _, yaw = grasp_yaws(slot.yaw, slot.yaw, slot.block.yaw_symmetry, skills.yaw_range)
+    inner = (_grip_width(slot) + skills.release_margin) / 2 - hand.finger_inset
+    offset = inner + thickness / 2
+    # the fingers close along the tool's y axis, which is (-sin, cos) at this yaw
+    across = np.array([-math.sin(yaw), math.cos(yaw)])
+    centre = np.asarray(slot.position[:2], dtype=float)
+    half = (hand.finger_width / 2, thickness / 2)
+    return [geometry.rectangle(centre + side * offset * across, half, yaw) for side in (-1, 1)]
+
+
+def _fingers_hit(
+    structure: Structure,
+    slot: Slot,
+    other: Slot,
+    thickness: float,
+    area: float,
+    hand: Hand,
+    skills: SkillParams,
+) -> StructureError:
+    width = _grip_width(slot)
+    opening = width + skills.release_margin
+    needed = opening / 2 - hand.finger_inset + thickness - width / 2
+    gap = _gap(geometry.footprint(slot), geometry.footprint(other))
+    return _fail(
+        structure,
+        f"slot '{slot.id}' is too close to slot '{other.id}' for the fingers: releasing its "
+        f"block they open to {_mm(opening)} and, {_mm(thickness)} thick, reach {_mm(needed)} "
+        f"beyond its sides, into '{other.id}' (gap {_mm(gap)}, overlap "
+        f"{area * 1e6:.0f} mm²), which may already be filled; leave at least {_mm(needed)} "
+        "free beside it",
+    )
+
+
+def _successors(structure: Structure) -> dict[str, set[str]]:
+    """For each slot, every slot the order constraints place after it (transitively)."""
+    followers: dict[str, set[str]] = {slot_id: set() for slot_id in structure.ids}
+    for slot_id in structure.ids:
+        for earlier in structure.predecessors(slot_id):
+            followers[earlier].add(slot_id)
+    result = {}
+    for slot_id in structure.ids:
+        seen, todo = set(), list(followers[slot_id])
+        while todo:
+            later = todo.pop()
+            if later not in seen:
+                seen.add(later)
+                todo.extend(followers[later])
+        result[slot_id] = seen
+    return result
+
+
+def _gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest distance between two disjoint convex polygons (0 if they touch)."""
+    return min(
+        _segment_distance(point, polygon[i - 1], polygon[i])
+        for first, polygon in ((a, b), (b, a))
+        for point in first
+        for i in range(len(polygon))
+    )
+
+
+def _segment_distance(point: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    edge = b - a
+    t = float(np.clip(np.dot(point - a, edge) / max(float(np.dot(edge, edge)), 1e-18), 0, 1))
+    return float(np.linalg.norm(point - (a + t * edge)))

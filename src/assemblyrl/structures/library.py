@@ -16,6 +16,7 @@ from types import MappingProxyType
 import numpy as np
 
 from assemblyrl.errors import StructureError
+from assemblyrl.structures.checks import MAX_SLOTS
 from assemblyrl.structures.spec import Structure, validate
 from assemblyrl.types import BlockSpec, Slot
 
@@ -167,30 +168,39 @@ class Builtin:
         params: the builder's parameter names, in the order ``name:AxB`` gives them.
         usage: the command-line form, for messages.
         summary: one line on what it builds.
+        count: the number of slots the parameters give (at least), to refuse a huge
+            structure before building it.
     """
 
     build: Callable[..., Structure]
     params: tuple[str, ...]
     usage: str
     summary: str
+    count: Callable[..., int]
 
 
 BUILTINS: Mapping[str, Builtin] = MappingProxyType(
     {
         "tower": Builtin(
-            tower, ("n_layers",), "tower:N (N layers)", "hollow log-cabin tower, 2 blocks a layer"
+            tower,
+            ("n_layers",),
+            "tower:N (N layers)",
+            "hollow log-cabin tower, 2 blocks a layer",
+            lambda n_layers: 2 * n_layers,
         ),
         "wall": Builtin(
             wall,
             ("n_layers", "n_bottom"),
             "wall:LxC (L courses, C blocks in the bottom course)",
             "running-bond wall, courses of C and C-1 blocks",
+            lambda n_layers, n_bottom: n_layers * (n_bottom - 1),
         ),
         "pyramid": Builtin(
             pyramid,
             ("n_bottom",),
             "pyramid:N (N blocks in the bottom course)",
             "pyramid of N, N-1, ..., 1 blocks",
+            lambda n_bottom: n_bottom * (n_bottom + 1) // 2,
         ),
     }
 )
@@ -220,4 +230,10 @@ def get_builtin(spec: str) -> Structure:
         raise StructureError(
             f"bad parameters '{arguments}' in built-in structure '{spec}'; expected {entry.usage}"
         )
-    return entry.build(**{key: int(v) for key, v in zip(entry.params, values, strict=True)})
+    params = {key: int(v) for key, v in zip(entry.params, values, strict=True)}
+    if entry.count(**params) > MAX_SLOTS:
+        raise StructureError(
+            f"built-in structure '{spec}' would have {entry.count(**params)} slots or more, "
+            f"more than the {MAX_SLOTS} supported"
+        )
+    return entry.build(**params)

@@ -3,7 +3,8 @@
 The build frame is aligned with the world axes, z = 0 is the table surface, and a slot's
 position is the centre of the block that fills it. Which slots support which is derived from
 the geometry; `validate` proves a structure can be built one block at a time with every block
-statically resting on the table or on blocks already placed.
+statically resting on the table or on blocks already placed, and, given the robot's `Hand`,
+that its gripper can hold every block and release it without hitting its neighbours.
 """
 
 from __future__ import annotations
@@ -17,9 +18,41 @@ from types import MappingProxyType
 import numpy as np
 
 from assemblyrl.errors import StructureError
+from assemblyrl.skills import SkillParams
 from assemblyrl.structures import checks, geometry
 from assemblyrl.structures.geometry import CONTACT_TOLERANCE, MIN_CONTACT_AREA
 from assemblyrl.types import Reach, Slot, Vec3
+
+
+@dataclass(frozen=True)
+class Hand:
+    """What a robot's parallel gripper can do, as structure validation needs it (m, kg).
+
+    The fingers close along the tool's y axis; each is modelled as a box that widens upwards
+    (`finger_thickness` at the tip plus `finger_taper` per metre above it), which bounds the
+    real, tapered finger from outside.
+
+    Attributes:
+        stroke: largest opening between the fingers.
+        payload: heaviest block the grip carries without slipping (with a safety margin).
+        fingertip_depth: how far the fingertips reach below the tool point.
+        finger_inset: how far a finger's inner face lies inside half the commanded opening.
+        finger_thickness: a finger's extent along the closing direction at its tip.
+        finger_taper: thickness the finger gains per metre above its tip.
+        finger_width: a finger's extent across the closing direction (along the tool's x).
+    """
+
+    stroke: float
+    payload: float
+    fingertip_depth: float
+    finger_inset: float
+    finger_thickness: float
+    finger_taper: float
+    finger_width: float
+
+    def thickness(self, height: float) -> float:
+        """A finger's thickness `height` metres above its tip (the tip's, below it)."""
+        return self.finger_thickness + self.finger_taper * max(height, 0.0)
 
 
 @dataclass(frozen=True)
@@ -190,7 +223,11 @@ def _describe_cycle(structure: Structure, ordered: tuple[str, ...]) -> str:
 
 
 def validate(
-    structure: Structure, reach: Reach | None = None, build_origin: Vec3 = (0.0, 0.0, 0.0)
+    structure: Structure,
+    reach: Reach | None = None,
+    build_origin: Vec3 = (0.0, 0.0, 0.0),
+    hand: Hand | None = None,
+    skills: SkillParams | None = None,
 ) -> None:
     """Check that a structure can be built block by block, each block resting stably.
 
@@ -198,6 +235,11 @@ def validate(
         structure: the structure to check.
         reach: if given, every slot centre (moved by ``build_origin``) must be inside it.
         build_origin: position of the build frame's origin in the world frame (m).
+        hand: if given, every block must fit the gripper's stroke, weigh at most its payload
+            and be tall enough for its fingertips, and the open fingers must not hit a slot
+            that may already be filled when a block is released.
+        skills: the pick-and-place margins and heights the robot uses with ``hand``
+            (`SkillParams` defaults if None).
 
     Raises:
         StructureError: a one-line message naming the structure, the slot(s) and the problem.
@@ -205,3 +247,5 @@ def validate(
     checks.check_all(structure)
     if reach is not None:
         checks.check_reach(structure, reach, build_origin)
+    if hand is not None:
+        checks.check_hand(structure, hand, skills or SkillParams())

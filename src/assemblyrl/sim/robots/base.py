@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from assemblyrl.structures.spec import Hand
 from assemblyrl.types import Reach, Vec3
 
 
@@ -29,6 +30,12 @@ class ArmModel:
         max_opening: largest distance between the fingers (m).
         fingertip_depth: how far the fingertips reach below the tool point (m).
         reach: where the tool point can be placed precisely.
+        max_payload: heaviest block the grip carries through a pick-and-place without
+            slipping, with a safety margin (kg).
+        finger_inset: how far a finger's inner face lies inside half the opening (m).
+        finger_thickness: a finger's extent along the closing direction at its tip (m).
+        finger_taper: thickness a finger gains per metre above its tip.
+        finger_width: a finger's extent across the closing direction (m).
     """
 
     name: str
@@ -45,6 +52,23 @@ class ArmModel:
     max_opening: float
     fingertip_depth: float
     reach: Reach
+    max_payload: float
+    finger_inset: float
+    finger_thickness: float
+    finger_taper: float
+    finger_width: float
+
+    def hand(self) -> Hand:
+        """The gripper's facts that structure validation checks blocks against."""
+        return Hand(
+            stroke=self.max_opening,
+            payload=self.max_payload,
+            fingertip_depth=self.fingertip_depth,
+            finger_inset=self.finger_inset,
+            finger_thickness=self.finger_thickness,
+            finger_taper=self.finger_taper,
+            finger_width=self.finger_width,
+        )
 
 
 @dataclass

@@ -30,9 +30,30 @@ def panda_model(base_position: Vec3 = PANDA_BASE) -> ArmModel:
         finger_force=20.0,
         finger_speed=0.05,
         max_opening=0.08,
-        fingertip_depth=0.0114,
+        # Finger geometry, measured in PyBullet on the URDF's collision meshes (ray tests in the
+        # tool frame with the gripper pointing down, and closest points to the table): the
+        # lowest fingertip point is 8.25 mm below the tool point (link AABBs say 11.25 mm, but
+        # they are inflated by the contact margin); a finger's inner face lies 1.09 mm inside
+        # half the opening (the collision margin); a finger is 16.5 mm thick along the closing
+        # direction 1.25 mm above its tip, 18.7 mm at 8.25 mm and 25.0 mm at 28.25 mm above it,
+        # which 16.2 mm + 0.32 per mm of height bounds from outside; it is 15.3 to 22.1 mm wide
+        # across the closing direction over its lowest 28 mm.
+        fingertip_depth=0.0083,
+        finger_inset=0.0011,
+        finger_thickness=0.0162,
+        finger_taper=0.32,
+        finger_width=0.022,
         # IK error grows past ~0.7 m from the base; keep targets inside that ring.
         reach=Reach(base=base_position, min_radius=0.25, max_radius=0.7, max_height=0.6),
+        # Measured with the default 75 x 25 x 15 mm block lifted, carried and lowered by the
+        # skills: up to 0.4 kg it moves < 0.1 mm in the fingers, 0.5 kg creeps 0.8 mm, 0.6 kg
+        # falls out in one carry of three, 0.8 kg in all; `assemblyrl run --state truth` builds
+        # a 2-block stack 3/3 at 0.6 kg, 2/3 at 0.7 kg, 0/3 from 0.8 kg. Friction holds while
+        # m * a <= mu * 2 * finger_force = 1.0 * 40 N, and a is not g: the moves start and stop
+        # with a step in speed, which shakes the block at ~50 m/s^2 (10 ms means; single
+        # physics steps reach 150), so 40 N hold 0.6-0.8 kg (at a tenth of the speeds 1.5 kg
+        # stays put). The limit is half the lightest mass that fell out.
+        max_payload=0.3,
     )
 
 

@@ -1,0 +1,81 @@
+"""Every episode that fails says why: which block, which action, what was measured.
+
+Validation now refuses the structures below; with it bypassed, they are the physical failures
+that used to end with success "no" and an empty failure column.
+"""
+
+import re
+
+import pytest
+
+import assemblyrl.pipeline as pipeline
+from assemblyrl.pipeline import RunConfig, run_episode
+from assemblyrl.structures import Structure, resolve_structure
+from assemblyrl.tasks import Tolerances
+from assemblyrl.types import BlockSpec, Slot
+
+pytestmark = pytest.mark.sim
+CUBE = BlockSpec(size=(0.025, 0.025, 0.025))
+
+
+@pytest.fixture
+def unvalidated(monkeypatch):
+    monkeypatch.setattr(pipeline, "validate", lambda *args, **kwargs: None)
+
+
+def one(block: BlockSpec) -> Structure:
+    return Structure("one", (Slot("a", (0.0, 0.0, block.size[2] / 2), 0.0, block),))
+
+
+def cubes(gap: float) -> Structure:
+    slots = (
+        Slot("a", (0.0, 0.0, 0.0125), 0.0, CUBE),
+        Slot("b", (0.0, 0.025 + gap, 0.0125), 0, CUBE),
+    )
+    return Structure("cubes", slots)
+
+
+def test_all_actions_done_but_blocks_off_their_slots_names_slot_and_tolerance():
+    # a 0.01 mm tolerance no real placement meets
+    config = RunConfig(resolve_structure("tower:1"), tolerances=Tolerances(position=1e-5))
+    record = run_episode(config, 3)
+    assert not record.success
+    assert all(step.failure is None for step in record.steps)
+    assert re.match(
+        r"slot L1-[ab]: block B[12] ended \d+\.\d+ mm from its slot \(tolerance 0\.010 mm\)",
+        record.failure,
+    )
+
+
+def test_a_heavy_block_slipping_out_is_the_failure(unvalidated):
+    record = run_episode(RunConfig(one(BlockSpec(mass=1.0))), 100)
+    assert not record.success
+    assert re.fullmatch(
+        r"(lift|carry) block B1.*: the block slipped out of the fingers "
+        r"\(they closed to \d+\.\d mm\)",
+        record.failure,
+    )
+    assert record.steps[-1].failure == record.failure
+
+
+def test_a_block_wider_than_the_stroke_fails_at_the_opening(unvalidated):
+    record = run_episode(RunConfig(one(BlockSpec(size=(0.075, 0.065, 0.015)))), 100)
+    assert record.failure == (
+        "open for block B1: 85.0 mm asked for, outside the gripper's stroke of 0 to 80.0 mm"
+    )
+
+
+def test_fingers_blocked_by_a_close_neighbour_fail_the_release(unvalidated):
+    record = run_episode(RunConfig(cubes(0.005)), 100)
+    assert re.fullmatch(
+        r"release block B2: the fingers stopped at \d+\.\d mm of the 37\.0 mm asked for",
+        record.failure,
+    )
+
+
+def test_a_neighbour_knocked_aside_by_the_fingers_fails_the_check(unvalidated):
+    record = run_episode(RunConfig(cubes(0.015)), 100)
+    assert all(step.failure is None for step in record.steps)
+    assert re.fullmatch(
+        r"slot a: block B1 ended \d+\.\d mm from its slot \(tolerance 10\.0 mm\)", record.failure
+    )

@@ -1,28 +1,40 @@
 """`assemblyrl`: the command line.
 
-Every subcommand is a function registered in `COMMANDS`; a user mistake (`AssemblyError`, a bad
-option) prints one line on stderr and exits with code 2.
+Every subcommand is a function registered in `COMMANDS`. Each builds its stage's request, which
+checks its own options before any work starts; a user mistake (`AssemblyError`, a bad option,
+an output that cannot be written) prints one line on stderr and exits with code 2, a harmless
+oddity one warning line. Ctrl-C or SIGTERM stops a command with exit code 130; `run` keeps the
+episodes it finished.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import os
+import signal
 import sys
+import threading
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from assemblyrl.errors import AssemblyError, ConfigError
+from assemblyrl.errors import AssemblyError
 
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line (and exit code 2)."""
 
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # type: ignore[override]
+        from assemblyrl.errors import ConfigError
+
         raise ConfigError(f"{self.prog}: {message}")
 
 
@@ -46,39 +58,58 @@ def json_stdout(enabled: bool) -> Iterator:
         out.close()
 
 
+def _emit(args: argparse.Namespace, report: dict, text: Callable[[dict], str]) -> None:
+    """Print a report: one strict JSON object with --json, else its text."""
+    from assemblyrl.outputs import dumps
+
+    print(dumps(report) if args.json else text(report).rstrip("\n"))
+
+
+def _names(registry) -> str:
+    return ", ".join(registry)
+
+
 def _add_run(sub) -> None:
+    from assemblyrl.perception import STATE_SOURCES
+    from assemblyrl.planning.registry import PLANNERS
+    from assemblyrl.sim.robots import ARMS
+    from assemblyrl.vision.detect import METHODS
+
     run = sub.add_parser("run", help="assemble a structure in simulation")
     run.add_argument("--structure", default="tower", help="tower, wall, tower:N, wall:LxC, FILE")
-    run.add_argument("--robot", default="panda")
+    run.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     run.add_argument(
-        "--state", default="vision", help="where block poses come from: vision (camera) or truth"
+        "--state",
+        default="vision",
+        help=f"where block poses come from: {_names(STATE_SOURCES)}",
     )
-    run.add_argument("--detector", default="paper", help="vision pipeline: paper or fast")
     run.add_argument(
-        "--calibration", type=Path, help="pixel-to-arm model JSON (default: simulator calibration)"
+        "--detector", help=f"vision pipeline: {_names(METHODS)} (default: paper; vision only)"
     )
-    run.add_argument("--planner", default="fixed")
-    run.add_argument("--seed", type=int, default=0, help="seed of the first episode")
-    run.add_argument("--episodes", type=int, default=1)
-    run.add_argument("--out", type=Path, help="output directory (default runs/<timestamp>/)")
+    run.add_argument(
+        "--calibration",
+        type=Path,
+        help="pixel-to-arm model JSON (default: simulator calibration; vision only)",
+    )
+    run.add_argument("--planner", default="fixed", help=f"one of: {_names(PLANNERS)}")
+    run.add_argument("--seed", type=int, default=0, help="seed of the first episode (>= 0)")
+    run.add_argument("--episodes", type=int, default=1, help="episodes, seeds S, S+1, ...")
+    run.add_argument("--out", type=Path, help="output folder (default: a new runs/<timestamp>/)")
+    run.add_argument(
+        "--overwrite", action="store_true", help="reuse a non-empty --out (its run files go)"
+    )
     run.add_argument("--video", type=Path, help="write an animated GIF of the first episode")
     run.add_argument("--picture", type=Path, help="write a PNG of the first episode's result")
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     run.add_argument("--gui", action="store_true", help="open a PyBullet window (needs a display)")
-    run.add_argument("--tolerance-mm", type=float, default=10.0)
-    run.add_argument("--tolerance-deg", type=float, default=10.0)
+    run.add_argument("--tolerance-mm", type=float, default=10.0, help="per-block position")
+    run.add_argument("--tolerance-deg", type=float, default=10.0, help="per-block yaw")
     run.set_defaults(handler=cmd_run)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.runs import RunRequest, run_and_report
 
-    if args.episodes < 1:
-        raise ConfigError(f"--episodes must be at least 1, got {args.episodes}")
-    if args.video is not None and args.video.suffix.lower() != ".gif":
-        raise ConfigError(f"--video must name a .gif file, got {args.video}")
-    if args.picture is not None and args.picture.suffix.lower() != ".png":
-        raise ConfigError(f"--picture must name a .png file, got {args.picture}")
     request = RunRequest(
         structure=args.structure,
         robot=args.robot,
@@ -89,6 +120,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         seed=args.seed,
         episodes=args.episodes,
         out=args.out,
+        overwrite=args.overwrite,
         video=args.video,
         picture=args.picture,
         gui=args.gui,
@@ -96,9 +128,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         tolerance_deg=args.tolerance_deg,
     )
     with json_stdout(args.json) as out:
-        report = run_and_report(request, quiet=args.json)
+        result = run_and_report(request, quiet=args.json)
         if args.json:
-            out.write(json.dumps(report) + "\n")
+            from assemblyrl.outputs import dumps
+
+            out.write(dumps(result.to_json()) + "\n")
     return 0
 
 
@@ -107,44 +141,45 @@ def _add_detect(sub) -> None:
     det.add_argument("image", type=Path)
     det.add_argument("--fast", action="store_true", help="the fast variant (video rate)")
     det.add_argument("--overlay", type=Path, help="write the image with outlines as PNG")
-    det.add_argument("--json", action="store_true")
+    det.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     det.set_defaults(handler=cmd_detect)
 
 
 def cmd_detect(args: argparse.Namespace) -> int:
-    from assemblyrl.experiments.vision import detect_report, write_overlay
-    from assemblyrl.vision import DetectParams, detect, load_image
+    from assemblyrl.experiments.vision import DetectRequest, run_detect
 
-    if args.overlay is not None and args.overlay.suffix.lower() != ".png":
-        raise ConfigError(f"--overlay must name a .png file, got {args.overlay}")
-    image = load_image(args.image)
-    result = detect(image, DetectParams(method="fast" if args.fast else "paper"))
-    if args.overlay is not None:
-        write_overlay(image, result, args.overlay)
-    report = detect_report(args.image, result)
-    if args.json:
-        print(json.dumps(report))
-    else:
-        print(f"{len(result.detections)} blocks, {len(result.rejected)} contours rejected")
-        for i, d in enumerate(report["detections"]):
-            print(f"  {i}: centre {d['center_px']} px, yaw {d['yaw_deg']} deg, {d['area_px']} px²")
-        for r in report["rejected"]:
-            print(f"  rejected at {r['center_px']}: {r['reason']}")
+    request = DetectRequest(args.image, "fast" if args.fast else "paper", args.overlay)
+    _emit(args, run_detect(request), _detect_text)
     return 0
 
 
+def _detect_text(report: dict) -> str:
+    found = report["detections"]
+    lines = [f"{len(found)} blocks, {len(report['rejected'])} contours rejected"]
+    for d in found:
+        lines.append(
+            f"  {d['id']}: centre {d['center_px']} px, yaw {d['yaw_deg']} deg, {d['area_px']} px²"
+        )
+    lines += [f"  rejected at {r['center_px']}: {r['reason']}" for r in report["rejected"]]
+    lines += [f"wrote {path}" for path in report["written"]]
+    return "\n".join(lines)
+
+
 def _add_calibrate(sub) -> None:
+    from assemblyrl.sim.robots import ARMS
+    from assemblyrl.vision.calibrate import MODEL_KINDS
+
     cal = sub.add_parser("calibrate", help="fit the pixel-to-arm grasp-point regression")
-    cal.add_argument("--samples", type=int, default=50, help="simulated demonstrations")
-    cal.add_argument("--seed", type=int, default=0)
-    cal.add_argument("--robot", default="panda")
+    cal.add_argument("--samples", type=int, help="simulated demonstrations (default: 50)")
+    cal.add_argument("--seed", type=int, default=0, help="demonstration layouts, hold-out split")
+    cal.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     cal.add_argument("--fast", action="store_true", help="detect with the fast variant")
     cal.add_argument("--demos", type=Path, help="CSV of your own demonstrations instead")
-    cal.add_argument("--model", default="linear", help="model saved to --out: linear, homography")
+    cal.add_argument("--model", default="linear", help=f"saved to --out: {_names(MODEL_KINDS)}")
     cal.add_argument("--out", type=Path, help="save the model JSON here")
     cal.add_argument("--plot", type=Path, help="folder for the per-axis plots (PNG)")
     cal.add_argument("--save-demos", type=Path, help="save the demonstrations as CSV")
-    cal.add_argument("--json", action="store_true")
+    cal.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     cal.set_defaults(handler=cmd_calibrate)
 
 
@@ -155,7 +190,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         samples=args.samples,
         seed=args.seed,
         robot=args.robot,
-        method="fast" if args.fast else "paper",
+        method="fast" if args.fast else None,
         demos=args.demos,
         model=args.model,
         out=args.out,
@@ -164,7 +199,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     )
     with json_stdout(args.json) as out:
         report = run_calibration(request)
-        out.write(json.dumps(report) + "\n" if args.json else _calibration_text(report))
+        text = _calibration_text(report)
+        from assemblyrl.outputs import dumps
+
+        out.write(dumps(report) + "\n" if args.json else text)
     return 0
 
 
@@ -181,62 +219,75 @@ def _calibration_text(report: dict) -> str:
 
 
 def _add_plan(sub) -> None:
+    from assemblyrl.planning.registry import PLANNERS
+    from assemblyrl.sim.robots import ARMS
+
     plan = sub.add_parser("plan", help="plan an assembly sequence on the learned cost model")
-    plan.add_argument("--structure", default="tower")
+    plan.add_argument("--structure", default="tower", help="tower, wall, tower:N, wall:LxC, FILE")
     plan.add_argument("--seed", type=int, default=0, help="the layout, as `run --seed`")
-    plan.add_argument("--planner", default="qlearning")
-    plan.add_argument("--robot", default="panda")
-    plan.add_argument("--json", action="store_true")
+    plan.add_argument("--planner", default="qlearning", help=f"one of: {_names(PLANNERS)}")
+    plan.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
+    plan.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     plan.set_defaults(handler=cmd_plan)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from assemblyrl.experiments.sequencing import plan_report
-    from assemblyrl.structures import resolve_structure
+    from assemblyrl.experiments.sequencing import PlanRequest, plan_report
 
-    structure = resolve_structure(args.structure)
+    request = PlanRequest(args.structure, args.seed, args.planner, args.robot)
     with json_stdout(args.json) as out:
-        report = plan_report(structure, args.seed, args.planner, args.robot)
-        if args.json:
-            out.write(json.dumps(report) + "\n")
-        else:
-            steps = ", ".join(f"{b}->{s}" for b, s in report["order"])
-            optimum = report["optimal_cost_timesteps"]
-            out.write(
-                f"{report['planner']}: {steps}\ncost {report['cost_timesteps']:.0f} timesteps"
-                + (f", optimum {optimum:.0f} ({report['gap_percent']:+.2f}%)" if optimum else "")
-                + "\n"
-            )
+        report = plan_report(request)
+        from assemblyrl.outputs import dumps
+
+        out.write(dumps(report) + "\n" if args.json else _plan_text(report))
     return 0
 
 
+def _plan_text(report: dict) -> str:
+    steps = ", ".join(f"{b}->{s}" for b, s in report["order"])
+    optimum = report["optimal_cost_timesteps"]
+    text = f"{report['planner']}: {steps}\ncost {report['cost_timesteps']:.0f} timesteps"
+    if optimum:
+        text += f", optimum {optimum:.0f} ({report['gap_percent']:+.2f}%)"
+    failed = report.get("cost_failures") or []
+    if failed:
+        text += f"\n{len(failed)} segment(s) failed in the cost lab; see the warnings above"
+    return text + "\n"
+
+
 def _add_train(sub) -> None:
+    from assemblyrl.sim.robots import ARMS
+
     train = sub.add_parser("train", help="train Q-learning on the learned cost model")
-    train.add_argument("--structure", default="tower")
-    train.add_argument("--seed", type=int, default=0)
-    train.add_argument("--episodes", type=int, default=None)
-    train.add_argument("--robot", default="panda")
-    train.add_argument("--out", type=Path, help="directory (default runs/<timestamp>/)")
-    train.add_argument("--json", action="store_true")
+    train.add_argument("--structure", default="tower", help="tower, wall, tower:N, wall:LxC, FILE")
+    train.add_argument("--seed", type=int, default=0, help="the layout, as `run --seed`")
+    train.add_argument("--episodes", type=int, help="Q-learning episodes (default: 25000)")
+    train.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
+    train.add_argument("--out", type=Path, help="output folder (default: a new runs/<timestamp>/)")
+    train.add_argument(
+        "--overwrite", action="store_true", help="reuse a non-empty --out (its files go)"
+    )
+    train.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     train.set_defaults(handler=cmd_train)
 
 
 def cmd_train(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.sequencing import TrainRequest, train
-    from assemblyrl.outputs import default_run_dir
-    from assemblyrl.structures import resolve_structure
 
     request = TrainRequest(
-        structure=resolve_structure(args.structure),
+        structure=args.structure,
         seed=args.seed,
         robot=args.robot,
-        out=args.out or default_run_dir(),
+        out=args.out,
+        overwrite=args.overwrite,
         **({} if args.episodes is None else {"episodes": args.episodes}),
     )
     with json_stdout(args.json) as out:
         report = train(request)
+        from assemblyrl.outputs import dumps
+
         out.write(
-            json.dumps(report) + "\n"
+            dumps(report) + "\n"
             if args.json
             else f"{report['episodes']} episodes ({report['stop_reason']}): cost "
             f"{report['cost_timesteps']:.0f}, optimum {report['optimal_cost_timesteps']}; "
@@ -246,31 +297,35 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def _add_compare(sub) -> None:
+    from assemblyrl.planning.registry import PLANNERS
+    from assemblyrl.sim.robots import ARMS
+
     cmp = sub.add_parser("compare", help="every planner on the same layouts, executed in sim")
-    cmp.add_argument("--structure", default="tower")
-    cmp.add_argument("--layouts", type=int, default=5)
+    cmp.add_argument("--structure", default="tower", help="tower, wall, tower:N, wall:LxC, FILE")
+    cmp.add_argument("--layouts", type=int, default=5, help="layouts (seeds S, S+1, ...)")
     cmp.add_argument("--seed", type=int, default=0, help="first layout's seed")
-    cmp.add_argument("--planners", default="optimal,qlearning,greedy,fixed,random")
-    cmp.add_argument("--robot", default="panda")
+    cmp.add_argument(
+        "--planners",
+        default="optimal,qlearning,greedy,fixed,random",
+        help=f"comma-separated, from: {_names(PLANNERS)}",
+    )
+    cmp.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     cmp.add_argument("--out", type=Path, help="write the JSON report here")
-    cmp.add_argument("--json", action="store_true")
+    cmp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     cmp.set_defaults(handler=cmd_compare)
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from assemblyrl.experiments.sequencing import compare
-    from assemblyrl.outputs import atomic_write_json
-    from assemblyrl.structures import resolve_structure
+    from assemblyrl.experiments.sequencing import CompareRequest, compare
 
-    if args.layouts < 1:
-        raise ConfigError(f"--layouts must be at least 1, got {args.layouts}")
-    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
-    seeds = range(args.seed, args.seed + args.layouts)
+    request = CompareRequest.from_option(
+        args.structure, args.layouts, args.seed, args.planners, args.robot, args.out
+    )
     with json_stdout(args.json) as out:
-        report = compare(resolve_structure(args.structure), seeds, planners, args.robot)
-        if args.out is not None:
-            atomic_write_json(args.out, report)
-        out.write(json.dumps(report) + "\n" if args.json else _compare_text(report))
+        report = compare(request)
+        from assemblyrl.outputs import dumps
+
+        out.write(dumps(report) + "\n" if args.json else _compare_text(report))
     return 0
 
 
@@ -278,7 +333,7 @@ def _compare_text(report: dict) -> str:
     lines = [f"{report['structure']}: planner, success, model / executed timesteps (means)"]
     for planner, s in report["summary"].items():
         extra = ""
-        if "max_gap_to_optimal_percent" in s:
+        if s.get("max_gap_to_optimal_percent") is not None:
             extra = (
                 f", worst gap to optimum {s['max_gap_to_optimal_percent']:.2f}%, "
                 f"optimal saves {s['optimal_saves_percent']:.1f}% of its time"
@@ -308,20 +363,49 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    from assemblyrl.errors import AssemblyWarning
+
+    text = " ".join(str(message).split())
+    if not issubclass(category, AssemblyWarning):
+        text = f"{category.__name__}: {text}"
+    print(f"assemblyrl: warning: {text}", file=sys.stderr)
+
+
+def _terminate(signum, frame) -> None:
+    # SIGTERM takes the same path as Ctrl-C: the current episode is abandoned, the rest kept.
+    raise KeyboardInterrupt
+
+
+def _os_error_line(exc: OSError) -> str:
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"cannot write or read {where}{exc.strerror or exc}"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `assemblyrl` console script."""
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if in_main_thread else None
     try:
-        args = build_parser().parse_args(argv)
-        return args.handler(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            args = build_parser().parse_args(argv)
+            return args.handler(args)
     except AssemblyError as exc:
-        print(f"assemblyrl: error: {exc}", file=sys.stderr)
+        print(f"assemblyrl: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_USAGE
-    except BrokenPipeError:  # `assemblyrl ... | head`: the reader left, nothing to report
-        sys.stderr.close()
-        return 0
-    except KeyboardInterrupt:
-        print("assemblyrl: interrupted", file=sys.stderr)
-        return 130
+    except OSError as exc:  # a disk that filled up or a folder removed under a running command
+        if isinstance(exc, BrokenPipeError):  # `assemblyrl ... | head`: the reader left
+            sys.stderr.close()
+            return 0
+        print(f"assemblyrl: error: {_os_error_line(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt as exc:
+        print(f"assemblyrl: {exc if str(exc) else 'interrupted'}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

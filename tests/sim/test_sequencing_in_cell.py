@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import assemblyrl  # noqa: F401  (registers the environments)
-from assemblyrl.experiments.sequencing import compare, plan_report
+from assemblyrl.experiments.sequencing import CompareRequest, PlanRequest, compare, plan_report
 from assemblyrl.pipeline import RunConfig, run_episode
 from assemblyrl.structures import resolve_structure
 
@@ -23,8 +23,8 @@ def private_cache(tmp_path_factory, monkeypatch):
 
 
 def test_the_model_predicts_full_simulation_and_optimal_is_never_beaten():
-    report = compare(resolve_structure("tower:2"), [3], ["optimal", "qlearning", "greedy",
-                     "fixed", "random"])  # fmt: skip
+    planners = ("optimal", "qlearning", "greedy", "fixed", "random")
+    report = compare(CompareRequest(resolve_structure("tower:2"), (3,), planners))
     runs = {r["planner"]: r for r in report["runs"]}
     best = runs["optimal"]["model_timesteps"]
     for planner, run in runs.items():
@@ -39,11 +39,11 @@ def test_the_model_predicts_full_simulation_and_optimal_is_never_beaten():
 
 
 def test_plan_report_is_deterministic_and_costed_on_the_model():
-    a = plan_report(resolve_structure("tower:1"), 4, "qlearning")
-    b = plan_report(resolve_structure("tower:1"), 4, "qlearning")
+    a = plan_report(PlanRequest("tower:1", 4, "qlearning"))
+    b = plan_report(PlanRequest(resolve_structure("tower:1"), 4, "qlearning"))
     assert a["order"] == b["order"] and a["cost_timesteps"] == b["cost_timesteps"]
     assert a["optimal_cost_timesteps"] <= a["cost_timesteps"]
-    fixed = plan_report(resolve_structure("tower:1"), 4, "fixed")
+    fixed = plan_report(PlanRequest("tower:1", 4, "fixed"))
     assert fixed["order"] == [["B1", "L1-a"], ["B2", "L1-b"]]
 
 

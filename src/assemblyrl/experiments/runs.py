@@ -1,21 +1,31 @@
-"""`assemblyrl run`: episodes of the pipeline, their report, and the files a run writes."""
+"""`assemblyrl run`: the request, its checks, the episodes, and the files a run writes.
+
+Order of work: the request's names and numbers are checked when it is made; every output
+location before anything heavy (`RunOutputs`); then the structure and the calibration; then
+the episodes, each one's record written as it finishes (`episodes.jsonl`, and `results.json`
+rewritten with `"complete": false` until the last). An interrupted or crashed run keeps every
+episode it finished; a refused run writes nothing.
+"""
 
 from __future__ import annotations
 
-import statistics
-import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
-from assemblyrl.errors import ConfigError
+from assemblyrl.errors import Interrupted, warn
 from assemblyrl.experiments.calibration import CalibrationSetup, area_range, cached_model
-from assemblyrl.metrics import EpisodeRecord, summarize
-from assemblyrl.outputs import atomic_write_bytes, atomic_write_json, default_run_dir
+from assemblyrl.experiments.run_report import RunResult, print_summary
+from assemblyrl.metrics import EpisodeRecord
+from assemblyrl.outputs import (
+    RunDirectory,
+    check_output_file,
+    default_run_dir,
+    distinct_outputs,
+)
 from assemblyrl.perception import VisionConfig
 from assemblyrl.pipeline import STATE_SOURCES, Hooks, RunConfig, layout_blocks, run_episode
 from assemblyrl.planning.registry import PLANNERS
@@ -23,55 +33,112 @@ from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.world import CellLayout, require_display
 from assemblyrl.structures import resolve_structure, validate
 from assemblyrl.tasks import Tolerances
+from assemblyrl.validation import require_choice, require_int, require_number, require_seed
 from assemblyrl.vision import DetectParams, load_model
 from assemblyrl.vision.detect import METHODS
 from assemblyrl.vision.draw import draw_detections
 
+DEFAULT_DETECTOR = "paper"
+MAX_EPISODES = 100_000
+#: files a run writes into its folder (what --overwrite removes, and nothing else)
+RUN_FILES = ("config.json", "results.json", "episodes.jsonl", "overlays")
+
 
 @dataclass(frozen=True)
 class RunRequest:
-    """The options of `assemblyrl run`, as given."""
+    """The options of `assemblyrl run`, checked when the request is made.
+
+    Raises:
+        ConfigError: an unknown name, a number out of range or not finite, a bad file name.
+    """
 
     structure: str = "tower"
     robot: str = "panda"
     state: str = "vision"
     planner: str = "fixed"
-    detector: str = "paper"
+    detector: str | None = None  # None: the default detector (vision only)
     calibration: Path | None = None
     seed: int = 0
     episodes: int = 1
     out: Path | None = None
+    overwrite: bool = False
     video: Path | None = None
     picture: Path | None = None
     gui: bool = False
     tolerance_mm: float = 10.0
     tolerance_deg: float = 10.0
 
+    def __post_init__(self) -> None:
+        require_choice("robot", self.robot, ARMS)
+        require_choice("state source", self.state, STATE_SOURCES)
+        require_choice("planner", self.planner, PLANNERS)
+        if self.detector is not None:
+            require_choice("detector", self.detector, METHODS)
+        require_int("--episodes", self.episodes, 1, MAX_EPISODES)
+        require_seed("--seed", self.seed, self.episodes)
+        require_number("--tolerance-mm", self.tolerance_mm, maximum=1000.0, positive=True)
+        require_number("--tolerance-deg", self.tolerance_deg, maximum=180.0, positive=True)
+        if self.state == "truth":
+            for option, value in (
+                ("--calibration", self.calibration),
+                ("--detector", self.detector),
+            ):
+                if value is not None:
+                    warn(
+                        f"{option} is ignored with --state truth "
+                        "(block poses come from the simulator)"
+                    )
+        if self.overwrite and self.out is None:
+            warn("--overwrite has no effect without --out (the default folder is always new)")
 
-def _choice(kind: str, value: str, known) -> None:
-    if value not in known:
-        raise ConfigError(f"unknown {kind} {value!r}; choose one of: {', '.join(sorted(known))}")
+    @property
+    def detector_method(self) -> str:
+        return self.detector or DEFAULT_DETECTOR
+
+    def to_json(self) -> dict:
+        return {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(self).items()}
 
 
-def build_config(request: RunRequest) -> RunConfig:
-    """Check the request's names and numbers and turn it into a pipeline configuration."""
-    _choice("robot", request.robot, ARMS)
-    _choice("state source", request.state, STATE_SOURCES)
-    _choice("planner", request.planner, PLANNERS)
+@dataclass(frozen=True)
+class RunOutputs:
+    """Where a run writes, every location checked before the first episode."""
+
+    folder: RunDirectory
+    video: Path | None
+    picture: Path | None
+
+    @classmethod
+    def check(cls, request: RunRequest) -> RunOutputs:
+        """Refuse outputs that could not be written or would overwrite each other."""
+        video = request.video and check_output_file(request.video, "--video", ".gif")
+        picture = request.picture and check_output_file(request.picture, "--picture", ".png")
+        distinct_outputs((("--video", video), ("--picture", picture)))
+        out = request.out if request.out is not None else default_run_dir()
+        folder = RunDirectory(out, RUN_FILES, overwrite=request.overwrite)
+        return cls(folder, video, picture)
+
+
+def build_config(request: RunRequest, console: Console | None = None) -> RunConfig:
+    """Resolve and validate the structure, load or fit the calibration: the pipeline config."""
     if request.gui:
         require_display()
-    if request.tolerance_mm <= 0 or request.tolerance_deg <= 0:
-        raise ConfigError("tolerances must be positive")
     tolerances = Tolerances(position=request.tolerance_mm / 1000, yaw_deg=request.tolerance_deg)
-    _choice("detector", request.detector, METHODS)
     structure = resolve_structure(request.structure)
     layout = CellLayout()
-    validate(structure, ARMS[request.robot].model().reach, layout.build_origin)
+    validate(
+        structure,
+        ARMS[request.robot].model().reach,
+        layout.build_origin,
+        ARMS[request.robot].model().hand(),
+    )
     layout_blocks(structure, layout, np.random.default_rng(request.seed))  # do they fit?
+    vision = None
+    if request.state == "vision":
+        vision = _vision(request, structure, layout, console or Console(stderr=True))
     return RunConfig(
         structure=structure,
         layout=layout,
-        vision=_vision(request, structure, layout) if request.state == "vision" else None,
+        vision=vision,
         robot=request.robot,
         state=request.state,
         planner=request.planner,
@@ -80,16 +147,22 @@ def build_config(request: RunRequest) -> RunConfig:
     )
 
 
-def _vision(request: RunRequest, structure, layout: CellLayout) -> VisionConfig:
+def _vision(request: RunRequest, structure, layout: CellLayout, console: Console) -> VisionConfig:
     """The calibrated model (the user's file, or the cached simulator calibration)."""
+    method = request.detector_method
     if request.calibration is not None:
         model = load_model(request.calibration)
     else:
-        setup = CalibrationSetup(robot=request.robot, method=request.detector, layout=layout)
-        with Console(stderr=True).status("calibrating the wrist camera (once; then cached)"):
-            model = cached_model(setup)
+        setup = CalibrationSetup(robot=request.robot, method=method, layout=layout)
+        with Progress(console=console, transient=True) as progress:
+            task = progress.add_task("calibrating the wrist camera (once, then cached)", total=None)
+
+            def advance(_: int) -> None:
+                progress.update(task, total=setup.samples, advance=1)
+
+            model = cached_model(setup, on_sample=advance)
     areas = area_range([slot.block for slot in structure.slots], layout)
-    return VisionConfig(model, DetectParams(method=request.detector, expected_area_px=areas))
+    return VisionConfig(model, DetectParams(method=method, expected_area_px=areas))
 
 
 def _progress(console: Console) -> Progress:
@@ -103,36 +176,78 @@ def _progress(console: Console) -> Progress:
     )
 
 
-def run_episodes(
-    config: RunConfig, request: RunRequest, console: Console
-) -> tuple[list[EpisodeRecord], dict[str, bytes]]:
-    """Run the episodes with a progress bar.
+class EpisodeWriter:
+    """Writes each finished episode's files and record, so none is lost later."""
 
-    Returns:
-        The records, and the files to write (relative path -> bytes): detection overlays,
-        the first episode's video and picture if asked for.
+    def __init__(self, config: RunConfig, request: RunRequest, outputs: RunOutputs) -> None:
+        self.config = config
+        self.request = request
+        self.outputs = outputs
+        self.records: list[EpisodeRecord] = []
+
+    def start(self) -> None:
+        self.outputs.folder.start()
+        self.outputs.folder.write_json("config.json", self.request.to_json())
+        self.results(complete=False)
+
+    def episode(self, record: EpisodeRecord, files: dict[str, bytes]) -> None:
+        for name, data in files.items():
+            self.outputs.folder.write_bytes(name, data)
+        self.records.append(record)
+        self.outputs.folder.append_jsonl("episodes.jsonl", record.to_json())
+        self.results(complete=False)
+
+    def results(self, complete: bool, stopped: str | None = None) -> RunResult:
+        result = RunResult.of(self.config, self.request.episodes, self.records, complete, stopped)
+        self.outputs.folder.write_json("results.json", result.to_json())
+        return result
+
+
+def run_episodes(
+    config: RunConfig, request: RunRequest, writer: EpisodeWriter, console: Console
+) -> RunResult:
+    """Run the episodes with a progress bar, writing each as it finishes.
+
+    An interruption (Ctrl-C, SIGTERM) or a crash abandons the current episode; the finished
+    ones stay written and `results.json` says `"complete": false`, then the exception goes on.
     """
+    writer.start()
+    try:
+        with _progress(console) as progress:
+            task = progress.add_task(config.structure.name, total=request.episodes, status="")
+            for k in range(request.episodes):
+                record, files = _one_episode(config, request, writer.outputs, k)
+                writer.episode(record, files)
+                done = sum(r.success for r in writer.records)
+                progress.update(task, advance=1, status=f"{done}/{len(writer.records)} built")
+    except KeyboardInterrupt:
+        writer.results(complete=False, stopped="interrupted")
+        raise Interrupted(
+            f"interrupted after {len(writer.records)} of {request.episodes} episodes; the "
+            f"finished ones are kept in {writer.outputs.folder.path} "
+            "(results.json says complete: false)"
+        ) from None
+    except Exception as exc:
+        writer.results(complete=False, stopped=f"crashed: {type(exc).__name__}: {exc}")
+        raise
+    return writer.results(complete=True)
+
+
+def _one_episode(config: RunConfig, request: RunRequest, outputs: RunOutputs, k: int):
     from assemblyrl.sim.video import VideoRecorder
 
-    recorder = VideoRecorder() if request.video is not None else None
-    records: list[EpisodeRecord] = []
+    first, seed = k == 0, request.seed + k
     files: dict[str, bytes] = {}
-    with _progress(console) as progress:
-        task = progress.add_task(config.structure.name, total=request.episodes, status="")
-        for k in range(request.episodes):
-            first = k == 0
-            hooks = Hooks(
-                on_cell=recorder.attach if (recorder is not None and first) else None,
-                on_perceived=_overlay_keeper(files, request.seed + k),
-                on_done=_picture_taker(files, request.picture) if first else None,
-            )
-            record = run_episode(config, request.seed + k, hooks)
-            records.append(record)
-            done = sum(r.success for r in records)
-            progress.update(task, advance=1, status=f"{done}/{len(records)} built")
+    recorder = VideoRecorder() if (outputs.video is not None and first) else None
+    hooks = Hooks(
+        on_cell=recorder.attach if recorder is not None else None,
+        on_perceived=_overlay_keeper(files, seed),
+        on_done=_picture_taker(files, outputs.picture, config) if first else None,
+    )
+    record = run_episode(config, seed, hooks)
     if recorder is not None:
-        files[str(request.video.resolve())] = recorder.gif()
-    return records, files
+        files[str(outputs.video.resolve())] = recorder.gif()
+    return record, files
 
 
 def _png(bgr) -> bytes:
@@ -152,76 +267,27 @@ def _overlay_keeper(files: dict[str, bytes], seed: int):
     return keep
 
 
-def _picture_taker(files: dict[str, bytes], path: Path | None):
-    """A callback keeping a PNG of the build area for `path` (None: no callback)."""
+def _picture_taker(files: dict[str, bytes], path: Path | None, config: RunConfig):
+    """A callback keeping a PNG of the whole structure for `path` (None: no callback)."""
     if path is None:
         return None
 
     def take(cell) -> None:
         from assemblyrl.sim.camera import Intrinsics
 
-        files[str(path.resolve())] = _png(
-            cell.build_area_picture(Intrinsics(640, 480, 45.0))[..., ::-1]
-        )
+        picture = cell.build_area_picture(Intrinsics(640, 480, 45.0), config.structure.slots)
+        files[str(path.resolve())] = _png(picture[..., ::-1])
 
     return take
 
 
-def report(config: RunConfig, records: list[EpisodeRecord]) -> dict:
-    """The JSON report of a run (what `--json` prints and `results.json` holds)."""
-    summary = summarize(records)
-    return {
-        "structure": config.structure.name,
-        "robot": config.robot,
-        "state": config.state,
-        "planner": config.planner,
-        **asdict(summary),
-        "tolerances": asdict(config.tolerances),
-        "runs": [r.to_json() for r in records],
-    }
-
-
-def _print_summary(console: Console, result: dict, out: Path) -> None:
-    title = f"{result['structure']} with {result['robot']}"
-    table = Table(title=f"{title} (state {result['state']}, planner {result['planner']})")
-    for column in ("seed", "success", "timesteps", "time (s)", "worst block", "failure"):
-        table.add_column(column)
-    for run in result["runs"]:
-        worst = max(run["blocks"], key=lambda b: b["position_error_m"])
-        table.add_row(
-            str(run["seed"]),
-            "yes" if run["success"] else "[red]no",
-            str(run["timesteps"]),
-            f"{run['assembly_time_s']:.2f}",
-            f"{worst['slot']} {worst['position_error_m'] * 1000:.1f} mm",
-            run["failure"] or "",
-        )
-    console.print(table)
-    errors = [b["position_error_m"] for r in result["runs"] for b in r["blocks"]]
-    console.print(
-        f"success rate {result['success_rate']:.2f}, mean {result['mean_timesteps']:.0f} "
-        f"timesteps ({result['mean_assembly_time_s']:.1f} s), median block error "
-        f"{statistics.median(errors) * 1000:.2f} mm; results in {out}"
-    )
-
-
-def run_and_report(request: RunRequest, quiet: bool = False) -> dict:
-    """Run `assemblyrl run` end to end and write config.json and results.json to the run dir."""
-    config = build_config(request)
-    out = request.out if request.out is not None else default_run_dir()
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out} exists and is not a directory")
-    records, files = run_episodes(config, request, Console(stderr=True))
-    result = report(config, records)
-    # Written together at the end, so an interrupted run leaves an earlier run's files intact.
-    for name, data in files.items():
-        atomic_write_bytes(out / name, data)  # absolute names (--video, --picture) stay as given
-    atomic_write_json(out / "config.json", _jsonable(asdict(request)))
-    atomic_write_json(out / "results.json", result)
+def run_and_report(request: RunRequest, quiet: bool = False) -> RunResult:
+    """Run `assemblyrl run` end to end: check outputs, build the config, run, write, report."""
+    console = Console(stderr=True)
+    outputs = RunOutputs.check(request)
+    config = build_config(request, console)
+    writer = EpisodeWriter(config, request, outputs)
+    result = run_episodes(config, request, writer, console)
     if not quiet:
-        _print_summary(Console(file=sys.stdout), result, out)
+        print_summary(Console(), result, outputs.folder.path)
     return result
-
-
-def _jsonable(value: dict) -> dict:
-    return {k: (str(v) if isinstance(v, Path) else v) for k, v in value.items()}

@@ -11,6 +11,7 @@ import statistics
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,12 @@ from rich.console import Console
 from rich.progress import Progress
 
 from assemblyrl.errors import ConfigError, PlanningError
-from assemblyrl.outputs import atomic_write_bytes, atomic_write_json
+from assemblyrl.outputs import (
+    RunDirectory,
+    atomic_write_json,
+    check_output_file,
+    default_run_dir,
+)
 from assemblyrl.pipeline import (
     RunConfig,
     build_problem,
@@ -32,15 +38,35 @@ from assemblyrl.planning.qlearning import QLearningPlanner
 from assemblyrl.planning.registry import PLANNERS
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.world import CellLayout
-from assemblyrl.structures import Structure, validate
+from assemblyrl.structures import Structure, resolve_structure, validate
+from assemblyrl.validation import require_choice, require_int, require_seed
+
+MAX_LAYOUTS = 10_000
+MAX_TRAIN_EPISODES = 10_000_000
+#: files `train` writes into its folder (what --overwrite removes, and nothing else)
+TRAIN_FILES = ("qtable.npz", "training.json", "learning_curve.png")
+
+
+class _NamesAStructure:
+    """A request whose `structure` is a Structure or its name (a built-in or a file)."""
+
+    structure: str | Structure
+
+    @cached_property
+    def resolved(self) -> Structure:
+        """The structure, loaded once."""
+        s = self.structure
+        return resolve_structure(s) if isinstance(s, str) else s
 
 
 def _check(structure: Structure, robot: str, planner: str | None = None) -> None:
-    if robot not in ARMS:
-        raise ConfigError(f"unknown robot {robot!r}; choose one of: {', '.join(sorted(ARMS))}")
-    if planner is not None and planner not in PLANNERS:
-        raise ConfigError(f"unknown planner {planner!r}; choose one of: {', '.join(PLANNERS)}")
-    validate(structure, ARMS[robot].model().reach, CellLayout().build_origin)
+    """Names first, then the structure against the robot (reach) and the pick area."""
+    require_choice("robot", robot, ARMS)
+    if planner is not None:
+        require_choice("planner", planner, PLANNERS)
+    validate(
+        structure, ARMS[robot].model().reach, CellLayout().build_origin, ARMS[robot].model().hand()
+    )
     layout_blocks(structure, CellLayout(), np.random.default_rng(0))  # do the blocks fit?
 
 
@@ -57,9 +83,23 @@ def _optimal(problem) -> float | None:
         return None
 
 
-def plan_report(structure: Structure, seed: int, planner: str, robot: str = "panda") -> dict:
+@dataclass(frozen=True)
+class PlanRequest(_NamesAStructure):
+    """The options of `assemblyrl plan`, checked when made (the structure is resolved)."""
+
+    structure: str | Structure = "tower"
+    seed: int = 0
+    planner: str = "qlearning"
+    robot: str = "panda"
+
+    def __post_init__(self) -> None:
+        require_seed("--seed", self.seed)
+        _check(self.resolved, self.robot, self.planner)
+
+
+def plan_report(request: PlanRequest) -> dict:
     """`assemblyrl plan`: one planner's plan, its cost and the optimum on the learned model."""
-    _check(structure, robot, planner)
+    structure, seed, planner, robot = request.resolved, request.seed, request.planner, request.robot
     config = RunConfig(structure, robot=robot, planner=planner, measure_all=True)
     blocks, rng = scene(structure, seed, config.layout)
     start = time.perf_counter()
@@ -80,27 +120,40 @@ def plan_report(structure: Structure, seed: int, planner: str, robot: str = "pan
         "optimal_cost_timesteps": optimal,
         "gap_percent": gap,
         "seconds": round(seconds, 3),
+        "cost_failures": [asdict(f) for f in getattr(problem.cost, "failures", ())],
     }
 
 
 @dataclass(frozen=True)
-class TrainRequest:
-    structure: Structure
+class TrainRequest(_NamesAStructure):
+    """The options of `assemblyrl train`, checked when made (outputs included)."""
+
+    structure: str | Structure = "tower"
     seed: int = 0
     episodes: int = QLearningPlanner().episodes
     out: Path | None = None
     robot: str = "panda"
+    overwrite: bool = False
+
+    def __post_init__(self) -> None:
+        require_seed("--seed", self.seed)
+        require_int("--episodes", self.episodes, 1, MAX_TRAIN_EPISODES)
+        _check(self.resolved, self.robot)
+        RunDirectory(self.folder, TRAIN_FILES, self.overwrite)  # refuses what it cannot write
+
+    @cached_property
+    def folder(self) -> Path:
+        return self.out if self.out is not None else default_run_dir()
 
 
 def train(request: TrainRequest) -> dict:
     """`assemblyrl train`: Q-learning with a progress bar; Q-table, curve plot and log saved."""
-    _check(request.structure, request.robot)
-    if request.episodes < 1:
-        raise ConfigError(f"--episodes must be at least 1, got {request.episodes}")
-    config = RunConfig(request.structure, robot=request.robot, planner="qlearning")
-    blocks, rng = scene(request.structure, request.seed, config.layout)
+    folder = RunDirectory(request.folder, TRAIN_FILES, request.overwrite)
+    structure = request.resolved
+    config = RunConfig(structure, robot=request.robot, planner="qlearning")
+    blocks, rng = scene(structure, request.seed, config.layout)
     cost = scene_costs(config, blocks)
-    problem = build_problem(request.structure, blocks, cost)
+    problem = build_problem(structure, blocks, cost)
     learner = QLearningPlanner(episodes=request.episodes)
     with Progress(console=Console(stderr=True), transient=True) as progress:
         task = progress.add_task("Q-learning", total=request.episodes)
@@ -108,19 +161,20 @@ def train(request: TrainRequest) -> dict:
     optimal = _optimal(problem)
     cost.close()
     report = {
-        "structure": request.structure.name,
+        "structure": structure.name,
         "seed": request.seed,
         "episodes": result.log.episodes,
         "stop_reason": result.log.stop_reason,
         "order": [list(step) for step in result.plan.steps],
         "cost_timesteps": result.plan.cost,
         "optimal_cost_timesteps": optimal,
+        "cost_failures": [asdict(f) for f in cost.failures],
     }
-    if request.out is not None:
-        result.table.save(request.out / "qtable.npz", problem)
-        atomic_write_json(request.out / "training.json", {**report, "log": result.log.as_dict()})
-        atomic_write_bytes(request.out / "learning_curve.png", _curve(result.log, optimal))
-        report["out"] = str(request.out)
+    folder.start()
+    result.table.save(folder.path / "qtable.npz", problem)
+    folder.write_json("training.json", {**report, "log": result.log.as_dict()})
+    folder.write_bytes("learning_curve.png", _curve(result.log, optimal))
+    report["out"] = str(folder.path)
     return report
 
 
@@ -173,15 +227,50 @@ class Executed:
         return 100 * abs(self.model_timesteps - self.executed_timesteps) / self.executed_timesteps
 
 
-def compare(
-    structure: Structure,
-    seeds: Sequence[int],
-    planners: Sequence[str],
-    robot: str = "panda",
-) -> dict:
+@dataclass(frozen=True)
+class CompareRequest(_NamesAStructure):
+    """The options of `assemblyrl compare`, checked when made (outputs included)."""
+
+    structure: str | Structure
+    seeds: tuple[int, ...]
+    planners: tuple[str, ...]
+    robot: str = "panda"
+    out: Path | None = None
+
+    def __post_init__(self) -> None:
+        if not self.seeds:
+            raise ConfigError("compare needs at least one layout")
+        if not self.planners:
+            raise ConfigError("--planners is empty; name at least one planner")
+        repeated = sorted({p for p in self.planners if self.planners.count(p) > 1})
+        if repeated:
+            raise ConfigError(f"--planners names {', '.join(repeated)} more than once")
+        for planner in self.planners:
+            require_choice("planner", planner, PLANNERS)
+        _check(self.resolved, self.robot)
+        if self.out is not None:
+            check_output_file(self.out, "--out", ".json")
+
+    @classmethod
+    def from_option(cls, structure, layouts: int, seed: int, planners: str, robot, out=None):
+        """From the command line's values (`planners` comma-separated)."""
+        layouts = require_int("--layouts", layouts, 1, MAX_LAYOUTS)
+        seed = require_seed("--seed", seed, layouts)
+        names = tuple(p.strip() for p in planners.split(","))
+        if any(not name for name in names) and any(names):
+            raise ConfigError(f"--planners {planners!r} has an empty name between commas")
+        names = tuple(name for name in names if name)
+        return cls(structure, tuple(range(seed, seed + layouts)), names, robot, out)
+
+
+def compare(request: CompareRequest) -> dict:
     """Plan every layout with every planner on the learned model, execute each in simulation."""
-    for planner in planners:
-        _check(structure, robot, planner)
+    structure, seeds, planners, robot = (
+        request.resolved,
+        request.seeds,
+        request.planners,
+        request.robot,
+    )
     rows = []
     with Progress(console=Console(stderr=True)) as progress:
         task = progress.add_task(structure.name, total=len(seeds) * len(planners))
@@ -203,12 +292,15 @@ def compare(
                     )
                 )
                 progress.advance(task)
-    return {
+    report = {
         "structure": structure.name,
         "robot": robot,
         "runs": [asdict(row) for row in rows],
         "summary": summarize(rows, planners),
     }
+    if request.out is not None:
+        atomic_write_json(request.out, report)
+    return report
 
 
 def summarize(rows: Sequence[Executed], planners: Sequence[str]) -> dict:

@@ -8,8 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
-from assemblyrl.errors import ConfigError
-from assemblyrl.outputs import atomic_write_bytes
+from assemblyrl.errors import CalibrationError, warn
+from assemblyrl.outputs import (
+    atomic_write_bytes,
+    check_output_dir,
+    check_output_file,
+    distinct_outputs,
+)
+from assemblyrl.validation import require_choice, require_int, require_seed
 from assemblyrl.vision import DetectionResult, fit_and_evaluate, save_model
 from assemblyrl.vision.draw import draw_detections, plot_calibration
 
@@ -24,13 +30,14 @@ def detect_report(image_path: Path, result: DetectionResult) -> dict:
         "image": str(image_path),
         "detections": [
             {
+                "id": f"D{i + 1}",  # the ids `run --state vision` gives these blocks
                 "center_px": _round_point(d.center_px),
                 "corners_px": [_round_point(c) for c in d.corners_px],
                 "yaw_deg": round(math.degrees(d.yaw), 3),
                 "area_px": round(float(d.area_px), 1),
                 "size_px": _round_point(d.size_px),
             }
-            for d in result.detections
+            for i, d in enumerate(result.detections)
         ],
         "rejected": [
             {"center_px": _round_point(r.center_px), "area_px": r.area_px, "reason": r.reason}
@@ -47,18 +54,86 @@ def write_overlay(image: np.ndarray, result: DetectionResult, path: Path) -> Pat
 
 
 @dataclass(frozen=True)
-class CalibrateRequest:
-    """The options of `assemblyrl calibrate`."""
+class DetectRequest:
+    """The options of `assemblyrl detect`, checked when made (the image is read later)."""
 
-    samples: int = 50
+    image: Path
+    method: str = "paper"
+    overlay: Path | None = None
+
+    def __post_init__(self) -> None:
+        from assemblyrl.vision.detect import METHODS
+
+        require_choice("detector", self.method, METHODS)
+        if self.overlay is not None:
+            check_output_file(self.overlay, "--overlay", ".png")
+            distinct_outputs((("the image", self.image), ("--overlay", self.overlay)))
+
+
+def run_detect(request: DetectRequest) -> dict:
+    """`assemblyrl detect`: read the image, detect, write the overlay if asked; the report."""
+    from assemblyrl.vision import DetectParams, detect, load_image
+
+    image = load_image(request.image)
+    result = detect(image, DetectParams(method=request.method))
+    report = detect_report(request.image, result)
+    report["written"] = []
+    if request.overlay is not None:
+        report["written"].append(str(write_overlay(image, result, request.overlay)))
+    return report
+
+
+DEFAULT_SAMPLES = 50  # the paper's 50 demonstrations
+MIN_SAMPLES = 5  # fewer cannot both fit the model and hold some out
+MAX_SAMPLES = 100_000
+
+
+@dataclass(frozen=True)
+class CalibrateRequest:
+    """The options of `assemblyrl calibrate`, checked when made.
+
+    `samples`, `robot` and `method` describe simulated demonstrations; with `demos` (a CSV of
+    the user's own) they are not used, and giving them is warned about. None means the default.
+    """
+
+    samples: int | None = None
     seed: int = 0
     robot: str = "panda"
-    method: str = "paper"
+    method: str | None = None
     demos: Path | None = None
     model: str = "linear"
     out: Path | None = None
     plot: Path | None = None
     save_demos: Path | None = None
+
+    def __post_init__(self) -> None:
+        from assemblyrl.sim.robots import ARMS
+        from assemblyrl.vision.calibrate import MODEL_KINDS
+        from assemblyrl.vision.detect import METHODS
+
+        require_choice("robot", self.robot, ARMS)
+        require_choice("model", self.model, MODEL_KINDS)
+        if self.method is not None:
+            require_choice("detector", self.method, METHODS)
+        if self.samples is not None:
+            require_int("--samples", self.samples, MIN_SAMPLES, MAX_SAMPLES)
+        require_seed("--seed", self.seed)
+        if self.demos is not None:
+            for option, value in (("--samples", self.samples), ("--fast", self.method)):
+                if value is not None:
+                    warn(f"{option} is ignored with --demos (the demonstrations are your file's)")
+        files = (("--out", self.out, ".json"), ("--save-demos", self.save_demos, ".csv"))
+        for option, path, suffix in files:
+            if path is not None:
+                check_output_file(path, option, suffix)
+        if self.plot is not None:
+            check_output_dir(self.plot, "--plot")
+        distinct_outputs((("--demos", self.demos), ("--out", self.out)))
+        distinct_outputs((("--demos", self.demos), ("--save-demos", self.save_demos)))
+
+    @property
+    def n_samples(self) -> int:
+        return DEFAULT_SAMPLES if self.samples is None else self.samples
 
 
 def _demonstrations(request: CalibrateRequest):
@@ -66,31 +141,29 @@ def _demonstrations(request: CalibrateRequest):
 
     if request.demos is not None:
         return load_demonstrations_csv(request.demos), str(request.demos)
+    from rich.console import Console
     from rich.progress import Progress
 
     from assemblyrl.experiments.calibration import CalibrationSetup, collect_demonstrations
 
-    setup = CalibrationSetup(request.robot, request.samples, request.seed, request.method)
-    with Progress(transient=True) as progress:
-        task = progress.add_task("demonstrations", total=request.samples)
+    method = request.method or "paper"
+    setup = CalibrationSetup(request.robot, request.n_samples, request.seed, method)
+    with Progress(console=Console(stderr=True), transient=True) as progress:
+        task = progress.add_task("demonstrations", total=setup.samples)
         demos = collect_demonstrations(setup, lambda _: progress.advance(task))
-    return demos, f"simulated, seed {request.seed}, detector {request.method}"
+    return demos, f"simulated, seed {request.seed}, detector {method}"
 
 
 def run_calibration(request: CalibrateRequest) -> dict:
     """Collect (or load) demonstrations, fit both models, write what was asked for."""
-    from assemblyrl.sim.robots import ARMS
     from assemblyrl.vision.calibrate import MODEL_KINDS
     from assemblyrl.vision.demonstrations import save_demonstrations_csv
 
-    if request.demos is None and request.samples < 5:
-        raise ConfigError(f"--samples must be at least 5, got {request.samples}")
-    if request.model not in MODEL_KINDS:
-        raise ConfigError(f"unknown --model {request.model!r}; choose: {', '.join(MODEL_KINDS)}")
-    if request.demos is None and request.robot not in ARMS:
-        raise ConfigError(f"unknown robot {request.robot!r}; choose one of: {', '.join(ARMS)}")
     demos, source = _demonstrations(request)
-    models, report = fit_and_evaluate(demos.pixels, demos.displacements, rng=request.seed)
+    try:
+        models, report = fit_and_evaluate(demos.pixels, demos.displacements, rng=request.seed)
+    except CalibrationError as exc:  # name the demonstrations the fit could not use
+        raise CalibrationError(f"{source}: {exc}") from None
     written = []
     if request.out is not None:
         written.append(save_model(models[request.model], request.out))

@@ -291,7 +291,29 @@ class Cell:
         view = look_at_view(target, distance, yaw_deg, pitch_deg)
         return render(self.client, view, intrinsics, shadows=True).rgb
 
-    def build_area_picture(self, intrinsics: Intrinsics) -> np.ndarray:
-        """A close view of the build area (what was built)."""
+    def build_area_picture(
+        self, intrinsics: Intrinsics, slots: Sequence[Slot] = (), margin: float = 1.3
+    ) -> np.ndarray:
+        """A close view of the build area, framed so every slot in `slots` is in the picture.
+
+        The camera looks at the centre of the slots' bounding box from far enough away that
+        the box's half-diagonal, times `margin`, fits in the narrower field of view.
+        """
         x, y, z = self.layout.build_origin
-        return self.snapshot(intrinsics, (x, y, z + 0.02), 0.32, yaw_deg=20.0, pitch_deg=-35.0)
+        target, distance = (x, y, z + 0.02), 0.32
+        if slots:
+            xs, ys = [], []
+            for s in slots:
+                # a block's footprint lies within half its diagonal of its centre, at any yaw
+                pose, reach = self.layout.slot_pose(s), math.hypot(*s.block.size[:2]) / 2
+                xs += [pose.x - reach, pose.x + reach]
+                ys += [pose.y - reach, pose.y + reach]
+            top = max(s.position[2] + s.block.size[2] / 2 for s in slots)
+            target = ((min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2, z + top / 2)
+            radius = math.hypot(max(xs) - min(xs), max(ys) - min(ys), top) / 2
+            half_fov = math.radians(intrinsics.fov_y_deg) / 2
+            half_fov = min(
+                half_fov, math.atan(math.tan(half_fov) * intrinsics.width / intrinsics.height)
+            )
+            distance = max(distance, margin * radius / math.tan(half_fov))
+        return self.snapshot(intrinsics, target, distance, yaw_deg=20.0, pitch_deg=-35.0)

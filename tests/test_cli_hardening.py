@@ -1,0 +1,185 @@
+"""The command line refuses bad options before any work, and never loses results."""
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+
+def cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "assemblyrl.cli", *args], capture_output=True, text=True, cwd=cwd
+    )
+
+
+def one_error_line(result) -> str:
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("assemblyrl: error:")
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["run", "--seed", "-1"], "--seed must be at least 0"),
+        (["run", "--seed", str(2**64)], "too large"),
+        (["run", "--seed", str(2**63 - 1), "--episodes", "2"], "too large"),
+        (["run", "--episodes", "-3"], "--episodes"),
+        (["run", "--tolerance-mm", "nan"], "--tolerance-mm must be a finite number"),
+        (["run", "--tolerance-mm", "-1"], "--tolerance-mm must be positive"),
+        (["run", "--tolerance-deg", "inf"], "--tolerance-deg must be a finite number"),
+        (["run", "--detector", "sharp"], "unknown detector"),
+        (["plan", "--seed", "-5"], "--seed"),
+        (["plan", "--planner", "clever"], "unknown planner"),
+        (["train", "--seed", "-1"], "--seed"),
+        (["train", "--episodes", "0"], "--episodes"),
+        (["calibrate", "--seed", "-1"], "--seed"),
+        (["calibrate", "--samples", "2"], "--samples"),
+        (["calibrate", "--model", "cubic"], "unknown model"),
+        (["compare", "--planners", ""], "--planners is empty"),
+        (["compare", "--planners", "optimal,,fixed"], "empty name"),
+        (["compare", "--planners", "fixed,fixed"], "more than once"),
+        (["compare", "--planners", "fixed,clever"], "unknown planner"),
+        (["compare", "--layouts", "0"], "--layouts"),
+        (["compare", "--seed", "-2"], "--seed"),
+    ],
+)
+def test_bad_option_values_are_refused_in_one_line(args, message):
+    assert message in one_error_line(cli(*args))
+
+
+@pytest.fixture
+def blocker(tmp_path) -> Path:
+    """A file where a folder is expected."""
+    path = tmp_path / "plain-file"
+    path.write_text("not a folder")
+    return path
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["run", "--state", "truth", "--out", "{b}/run"],
+        ["run", "--state", "truth", "--video", "{b}/v.gif"],
+        ["run", "--state", "truth", "--picture", "{b}/p.png"],
+        ["train", "--out", "{b}/t"],
+        ["compare", "--out", "{b}/c.json"],
+        ["calibrate", "--out", "{b}/m.json"],
+        ["calibrate", "--plot", "{b}/plots"],
+        ["calibrate", "--save-demos", "{b}/d.csv"],
+        ["detect", "{image}", "--overlay", "{b}/o.png"],
+    ],
+)
+def test_unwritable_outputs_are_refused_before_any_work(args, blocker, tmp_path):
+    image = tmp_path / "image.png"
+    image.write_bytes(b"")  # never read: the overlay is refused first
+    argv = [a.format(b=blocker, image=image) for a in args]
+    start = time.perf_counter()
+    line = one_error_line(cli(*argv))
+    assert time.perf_counter() - start < 10  # a process start; the check itself is instant
+    assert "is a file, not a folder" in line
+    assert blocker.read_text() == "not a folder"
+
+
+def test_overlay_may_not_overwrite_its_own_image(tmp_path):
+    image = tmp_path / "scene.png"
+    image.write_bytes(b"\x89PNG")
+    assert "both name" in one_error_line(cli("detect", str(image), "--overlay", str(image)))
+    assert image.read_bytes() == b"\x89PNG"
+
+
+def test_a_non_empty_out_is_refused_and_left_as_it_was(tmp_path):
+    out = tmp_path / "earlier"
+    out.mkdir()
+    (out / "results.json").write_text('{"earlier": true}')
+    line = one_error_line(cli("run", "--state", "truth", "--out", str(out)))
+    assert "--overwrite" in line
+    assert json.loads((out / "results.json").read_text()) == {"earlier": True}
+
+
+def test_ignored_options_are_warned_about_in_one_line(tmp_path):
+    result = cli("run", "--state", "truth", "--calibration", "m.json", "--structure", "no.yaml")
+    assert result.returncode == 2
+    warnings = [line for line in result.stderr.splitlines() if "warning" in line]
+    assert warnings == [
+        "assemblyrl: warning: --calibration is ignored with --state truth "
+        "(block poses come from the simulator)"
+    ]
+
+
+def digest(folder: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_an_interrupted_run_keeps_its_finished_episodes(tmp_path, sig):
+    earlier = tmp_path / "earlier"
+    done = cli("run", "--structure", "tower:1", "--state", "truth", "--out", str(earlier))
+    assert done.returncode == 0, done.stderr
+    before = digest(earlier)
+    out = tmp_path / "now"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "assemblyrl.cli", "run", "--structure", "tower:1", "--state",
+         "truth", "--episodes", "10", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    lines = out / "episodes.jsonl"
+    deadline = time.monotonic() + 120
+    while not (lines.exists() and lines.read_text().count("\n") >= 2):
+        assert process.poll() is None, process.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    os.kill(process.pid, sig)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "interrupted after" in stderr and "Traceback" not in stderr
+    results = json.loads((out / "results.json").read_text())
+    kept = [json.loads(line) for line in lines.read_text().splitlines()]
+    assert results["complete"] is False and results["stopped"] == "interrupted"
+    assert 2 <= len(kept) < 10
+    assert results["runs"] == kept and results["episodes"] == len(kept)
+    assert [r["seed"] for r in kept] == list(range(len(kept)))
+    assert results["episodes_requested"] == 10
+    assert digest(earlier) == before
+    assert json.loads((earlier / "results.json").read_text())["complete"] is True
+
+
+@pytest.mark.sim
+def test_each_episode_is_written_as_it_finishes_and_the_run_marked_complete(tmp_path):
+    out = tmp_path / "run"
+    result = cli("run", "--structure", "tower:1", "--state", "truth", "--episodes", "2",
+                 "--out", str(out), "--json")  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["complete"] is True and report["stopped"] is None
+    lines = (out / "episodes.jsonl").read_text().splitlines()
+    assert [json.loads(line) for line in lines] == report["runs"]
+    config = json.loads((out / "config.json").read_text())
+    assert config["episodes"] == 2 and config["structure"] == "tower:1"
+
+
+@pytest.mark.sim
+def test_overwrite_replaces_the_previous_run_and_its_overlays(tmp_path):
+    out = tmp_path / "run"
+    (out / "overlays").mkdir(parents=True)
+    (out / "overlays" / "seed-99.png").write_bytes(b"stale")
+    (out / "results.json").write_text("{}")
+    result = cli("run", "--structure", "tower:1", "--state", "truth", "--out", str(out),
+                 "--overwrite")  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert not (out / "overlays").exists()  # truth makes no overlays; the stale one is gone
+    assert json.loads((out / "results.json").read_text())["complete"] is True

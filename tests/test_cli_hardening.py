@@ -37,6 +37,9 @@ def one_error_line(result) -> str:
         (["run", "--tolerance-mm", "nan"], "--tolerance-mm must be a finite number"),
         (["run", "--tolerance-mm", "-1"], "--tolerance-mm must be positive"),
         (["run", "--tolerance-deg", "inf"], "--tolerance-deg must be a finite number"),
+        (["run", "--tolerance-mm", "1e-9"], "--tolerance-mm must be at least 0.01"),
+        (["run", "--structure", ""], "the structure is empty"),
+        (["plan", "--structure", "wall:5x5"], "at most 60% can be laid out"),
         (["run", "--detector", "sharp"], "unknown detector"),
         (["plan", "--seed", "-5"], "--seed"),
         (["plan", "--planner", "clever"], "unknown planner"),
@@ -183,3 +186,65 @@ def test_overwrite_replaces_the_previous_run_and_its_overlays(tmp_path):
     assert result.returncode == 0, result.stderr
     assert not (out / "overlays").exists()  # truth makes no overlays; the stale one is gone
     assert json.loads((out / "results.json").read_text())["complete"] is True
+
+
+def test_output_options_may_not_name_one_path(tmp_path):
+    clash = tmp_path / "d.csv"
+    line = one_error_line(cli("calibrate", "--plot", str(clash), "--save-demos", str(clash)))
+    assert "both name" in line
+    assert not clash.exists()
+
+
+def test_a_picture_may_not_overwrite_the_runs_own_files(tmp_path):
+    out = tmp_path / "run"
+    picture = out / "overlays" / "seed-0.png"
+    line = one_error_line(cli("run", "--out", str(out), "--picture", str(picture)))
+    assert "would overwrite a file the run writes itself" in line
+
+
+def test_an_existing_compare_report_is_kept_unless_overwritten(tmp_path):
+    report = tmp_path / "c.json"
+    report.write_text("{}")
+    assert "--overwrite" in one_error_line(cli("compare", "--out", str(report)))
+    assert report.read_text() == "{}"
+
+
+def test_validation_errors_name_the_structure_file(tmp_path):
+    heavy = tmp_path / "heavy.yaml"
+    heavy.write_text("name: h\nblock: {mass: 1.0}\nslots:\n  - {id: a, position: [0, 0, 0.0075]}\n")
+    for command in (["run", "--state", "truth"], ["plan"], ["compare"], ["train"]):
+        line = one_error_line(cli(*command, "--structure", str(heavy)))
+        assert line.startswith(f"assemblyrl: error: {heavy}: ") and "0.300 kg" in line
+
+
+def test_a_detection_error_names_the_image(tmp_path):
+    import cv2
+    import numpy as np
+
+    image = tmp_path / "one.png"
+    cv2.imwrite(str(image), np.zeros((1, 1, 3), np.uint8))
+    assert f"{image}: " in one_error_line(cli("detect", str(image)))
+
+
+def test_absurd_demonstrations_are_refused_in_one_line(tmp_path):
+    demos = tmp_path / "big.csv"
+    rows = "".join(f"{x},{x * 7 % 11},0.{x},0.{x}\n" for x in range(1, 9))
+    demos.write_text("x_px,y_px,dx_m,dy_m\n1,2,1e300,0\n" + rows)
+    assert "out of range" in one_error_line(cli("calibrate", "--demos", str(demos)))
+
+
+def test_help_states_each_default_once():
+    for command in ("run", "detect", "calibrate", "plan", "train", "compare"):
+        text = cli(command, "--help").stdout
+        assert "(default: None)" not in text and "(default: False)" not in text
+        assert command == "detect" or "(default:" in text  # detect's options are all flags
+    assert "(default: 0)" in cli("calibrate", "--help").stdout  # a zero default is shown
+
+
+@pytest.mark.sim
+def test_a_closed_pipe_is_not_an_error(tmp_path):
+    command = f"{sys.executable} -m assemblyrl.cli run --structure tower:1 --state truth "
+    command += f"--out {tmp_path / 'run'} | head -c 5"
+    result = subprocess.run(["bash", "-o", "pipefail", "-c", command], capture_output=True)
+    assert result.returncode == 0, result.stderr
+    assert b"Traceback" not in result.stderr

@@ -91,7 +91,8 @@ def test_overwrite_removes_the_previous_runs_files_and_nothing_else(tmp_path):
     folder = RunDirectory(tmp_path, ["results.json", "overlays"], overwrite=True)
     assert (tmp_path / "overlays" / "seed-7.png").exists()  # nothing removed before start
     folder.start()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "results.json"]
+    assert (tmp_path / "results.json").read_text() == ""  # claimed afresh for the new run
 
 
 def test_jsonl_lines_are_appended_and_readable(tmp_path):
@@ -102,3 +103,29 @@ def test_jsonl_lines_are_appended_and_readable(tmp_path):
     lines = (tmp_path / "run" / "e.jsonl").read_text().splitlines()
     assert [json.loads(line)["seed"] for line in lines] == [1, 2]
     assert json.loads(lines[0])["x"] is None
+
+
+def test_two_runs_never_share_a_folder(tmp_path):
+    first = RunDirectory(tmp_path / "run", ["episodes.jsonl"])
+    second = RunDirectory(tmp_path / "run", ["episodes.jsonl"])  # checked while still empty
+    first.start()
+    with pytest.raises(ConfigError, match="already holds files"):
+        second.start()
+
+
+def test_a_default_folder_taken_meanwhile_is_replaced_by_a_fresh_one(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    first = RunDirectory(None, ["episodes.jsonl"])
+    second = RunDirectory(None, ["episodes.jsonl"])
+    assert first.path == second.path  # both chose the same name in the same second
+    first.start()
+    second.start()
+    assert second.path != first.path and second.path.parent == first.path.parent
+    assert (second.path / "episodes.jsonl").exists()
+
+
+def test_the_default_folder_is_not_called_an_option(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "runs").write_text("a file")
+    with pytest.raises(ConfigError, match=r"^the default run folder runs/"):
+        RunDirectory(None, ["episodes.jsonl"])

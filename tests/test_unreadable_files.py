@@ -254,7 +254,7 @@ def test_empty_cells_past_the_header_are_harmless(tmp_path):
 # -- images ----------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("size", [(10_001, 4), (4, 10_001), (6400, 6400)])
+@pytest.mark.parametrize("size", [(8193, 4), (4, 8193), (4100, 4100)])
 def test_an_oversized_image_is_refused_before_it_is_decoded(tmp_path, size, monkeypatch):
     path = tmp_path / "big.png"
     Image.new("1", size).save(path)
@@ -264,7 +264,7 @@ def test_an_oversized_image_is_refused_before_it_is_decoded(tmp_path, size, monk
 
     monkeypatch.setattr(Image.Image, "load", decoded)
     message = refuse("image", path, "too large")
-    assert f"{size[0]}x{size[1]}" in message and "40 megapixels" in message
+    assert f"{size[0]}x{size[1]}" in message and "16 megapixels" in message
 
 
 @pytest.mark.parametrize("limit", [300, 100], ids=["bomb-warning", "bomb-error"])

@@ -19,17 +19,31 @@ import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from assemblyrl.errors import AssemblyError
+from assemblyrl.errors import AssemblyError, AssemblyWarning
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+
+
+class _HelpWithDefaults(argparse.HelpFormatter):
+    """Help that ends each option with its default, where it has one the help does not say."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if action.default in (None, argparse.SUPPRESS) or action.default is False:
+            return text
+        if "default" in text:
+            return text
+        if action.option_strings or action.nargs in (argparse.OPTIONAL, argparse.ZERO_OR_MORE):
+            text += " (default: %(default)s)"
+        return text
 
 
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line (and exit code 2)."""
 
     def __init__(self, *args, **kwargs) -> None:
-        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        kwargs.setdefault("formatter_class", _HelpWithDefaults)
         super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
@@ -138,7 +152,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def _add_detect(sub) -> None:
     det = sub.add_parser("detect", help="find blocks in a top-down image")
-    det.add_argument("image", type=Path)
+    det.add_argument("image", type=Path, help="a top-down image (PNG, JPEG, BMP, TIFF)")
     det.add_argument("--fast", action="store_true", help="the fast variant (video rate)")
     det.add_argument("--overlay", type=Path, help="write the image with outlines as PNG")
     det.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -261,7 +275,11 @@ def _add_train(sub) -> None:
     train = sub.add_parser("train", help="train Q-learning on the learned cost model")
     train.add_argument("--structure", default="tower", help="tower, wall, tower:N, wall:LxC, FILE")
     train.add_argument("--seed", type=int, default=0, help="the layout, as `run --seed`")
-    train.add_argument("--episodes", type=int, help="Q-learning episodes (default: 25000)")
+    train.add_argument(
+        "--episodes",
+        type=int,
+        help="most Q-learning episodes; it stops earlier once the plan is stable (default: 25000)",
+    )
     train.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     train.add_argument("--out", type=Path, help="output folder (default: a new runs/<timestamp>/)")
     train.add_argument(
@@ -311,6 +329,7 @@ def _add_compare(sub) -> None:
     )
     cmp.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     cmp.add_argument("--out", type=Path, help="write the JSON report here")
+    cmp.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     cmp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     cmp.set_defaults(handler=cmd_compare)
 
@@ -319,7 +338,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.sequencing import CompareRequest, compare
 
     request = CompareRequest.from_option(
-        args.structure, args.layouts, args.seed, args.planners, args.robot, args.out
+        args.structure, args.layouts, args.seed, args.planners, args.robot, args.out, args.overwrite
     )
     with json_stdout(args.json) as out:
         report = compare(request)
@@ -334,12 +353,13 @@ def _compare_text(report: dict) -> str:
     for planner, s in report["summary"].items():
         extra = ""
         if s.get("max_gap_to_optimal_percent") is not None:
-            extra = (
-                f", worst gap to optimum {s['max_gap_to_optimal_percent']:.2f}%, "
-                f"optimal saves {s['optimal_saves_percent']:.1f}% of its time"
-            )
+            extra = f", worst gap to optimum {s['max_gap_to_optimal_percent']:.2f}%"
+        if s.get("optimal_saves_percent") is not None:
+            extra += f", optimal saves {s['optimal_saves_percent']:.1f}% of its time"
+        model = s["mean_model_timesteps"]
         lines.append(
-            f"  {planner:10s} {s['success_rate']:.2f}  {s['mean_model_timesteps']:.1f} / "
+            f"  {planner:10s} {s['success_rate']:.2f}  "
+            f"{'n/a' if model is None else f'{model:.1f}'} / "
             f"{s['mean_executed_timesteps']:.1f}{extra}"
         )
     return "\n".join(lines) + "\n"
@@ -364,8 +384,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    from assemblyrl.errors import AssemblyWarning
-
     text = " ".join(str(message).split())
     if not issubclass(category, AssemblyWarning):
         text = f"{category.__name__}: {text}"
@@ -382,6 +400,14 @@ def _os_error_line(exc: OSError) -> str:
     return f"cannot write or read {where}{exc.strerror or exc}"
 
 
+def _reader_left() -> int:
+    # Point stdout at /dev/null so the interpreter's final flush does not fail again.
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `assemblyrl` console script."""
     in_main_thread = threading.current_thread() is threading.main_thread()
@@ -389,15 +415,20 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _one_line_warning
+            # the command line says every warning of its own, whatever filters its caller set
+            warnings.simplefilter("always", AssemblyWarning)
             args = build_parser().parse_args(argv)
             return args.handler(args)
     except AssemblyError as exc:
         print(f"assemblyrl: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:  # `assemblyrl ... | head`: the reader left, nothing to report
+        return _reader_left()
+    except SystemExit as exc:  # rich exits 1 itself when stdout's reader has left
+        if isinstance(exc.__context__, BrokenPipeError):
+            return _reader_left()
+        raise
     except OSError as exc:  # a disk that filled up or a folder removed under a running command
-        if isinstance(exc, BrokenPipeError):  # `assemblyrl ... | head`: the reader left
-            sys.stderr.close()
-            return 0
         print(f"assemblyrl: error: {_os_error_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt as exc:

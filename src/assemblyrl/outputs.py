@@ -138,35 +138,69 @@ class RunDirectory:
 
     A folder that already holds files is refused unless `overwrite` is set; then the files a
     previous run wrote there (`owned`) are removed when the run starts, and nothing else is.
-    Episode records are appended to `episodes.jsonl` as they finish, so a run that is
-    interrupted or crashes keeps every episode it finished.
+    The first of them is claimed (created exclusively) when the run starts, so two runs never
+    write into one folder: a run given the same `--out` as one running is refused, and a
+    default folder (`default_run_dir`) taken meanwhile is replaced by a fresh one. Episode
+    records are appended to a JSON-lines file as they finish, so a run that is interrupted or
+    crashes keeps every episode it finished.
     """
 
     def __init__(
-        self, path: Path, owned: Iterable[str], overwrite: bool = False, option: str = "--out"
+        self,
+        path: Path | None,
+        owned: Iterable[str],
+        overwrite: bool = False,
+        option: str = "--out",
     ) -> None:
-        self.path = check_output_dir(Path(path), option)
+        self.default = path is None
+        self.option = "the default run folder" if self.default else option
+        self.path = check_output_dir(default_run_dir() if path is None else Path(path), self.option)
         self.owned = tuple(owned)
-        self.overwrite = overwrite
-        if self.path.is_dir() and any(self.path.iterdir()) and not overwrite:
-            names = sorted(p.name for p in self.path.iterdir())
+        self.overwrite = overwrite and not self.default  # a fresh folder has nothing to replace
+        if not self.overwrite:
+            self._refuse_files()
+
+    def _refuse_files(self) -> None:
+        names = sorted(p.name for p in self.path.iterdir()) if self.path.is_dir() else []
+        if names:
             shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
             raise ConfigError(
-                f"{option} {self.path} already holds files ({shown}); choose a new folder "
+                f"{self.option} {self.path} already holds files ({shown}); choose a new folder "
                 "or pass --overwrite"
             )
 
     def start(self) -> Path:
-        """Create the folder (removing a previous run's files if overwriting)."""
-        self.path.mkdir(parents=True, exist_ok=True)
-        if self.overwrite:
-            for name in self.owned:
-                target = self.path / name
-                if target.is_dir() and not target.is_symlink():
-                    shutil.rmtree(target)
-                elif target.exists() or target.is_symlink():
-                    target.unlink()
-        return self.path
+        """Create and claim the folder (removing a previous run's files if overwriting)."""
+        for _ in range(100):
+            self.path.mkdir(parents=True, exist_ok=True)
+            if self.overwrite:
+                self._remove_owned()
+            elif not self.default:
+                self._refuse_files()  # files may have arrived since the check
+            taken = self.default and any(self.path.iterdir())
+            if not taken and self._claim():
+                return self.path
+            if not self.default:
+                raise ConfigError(f"{self.option} {self.path}: another run is writing there")
+            self.path = default_run_dir(self.path.parent)
+        raise ConfigError(f"cannot find a free run folder beside {self.path}")
+
+    def _claim(self) -> bool:
+        if not self.owned:
+            return True
+        try:
+            os.close(os.open(self.path / self.owned[0], os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            return False
+        return True
+
+    def _remove_owned(self) -> None:
+        for name in self.owned:
+            target = self.path / name
+            if target.is_dir() and not target.is_symlink():
+                shutil.rmtree(target)
+            elif target.exists() or target.is_symlink():
+                target.unlink()
 
     def append_jsonl(self, name: str, value: object) -> None:
         """Append one JSON line and flush it to disk (it survives a crash after this call)."""

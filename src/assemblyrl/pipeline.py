@@ -10,6 +10,7 @@ import numpy as np
 
 from assemblyrl.backends.base import Manipulator, run_waypoints
 from assemblyrl.backends.sim import SimManipulator
+from assemblyrl.errors import ConfigError
 from assemblyrl.metrics import EpisodeRecord, StepRecord
 from assemblyrl.outputs import cache_dir
 from assemblyrl.perception import STATE_SOURCES, Perception, VisionConfig
@@ -220,6 +221,22 @@ def layout_blocks(
     specs = block_ids(structure)
     poses = sample_layout([spec for _, spec in specs], layout, rng)
     return [BlockPose(b, pose, spec) for (b, spec), pose in zip(specs, poses, strict=True)]
+
+
+def check_layouts(structure: Structure, layout: CellLayout, seeds: Sequence[int]) -> None:
+    """Refuse, before any episode, seeds whose loose blocks cannot be laid out.
+
+    Each episode draws its layout first from a generator seeded with its seed, so drawing it
+    here (microseconds to milliseconds) tells exactly whether that episode could start.
+
+    Raises:
+        ConfigError: naming the first seed whose blocks do not fit.
+    """
+    for seed in seeds:
+        try:
+            layout_blocks(structure, layout, np.random.default_rng(seed))
+        except ConfigError as exc:
+            raise ConfigError(f"seed {seed}: {exc}") from None
 
 
 def set_up_cell(cell: Cell, structure: Structure, blocks: Sequence[BlockPose]) -> None:

@@ -83,6 +83,10 @@ def test_a_valid_cache_is_used_silently(tmp_path):
         json.dumps(valid_cache(segments={**SEGMENTS, "pick": {"A|0": "20"}})),
         json.dumps(valid_cache(segments={**SEGMENTS, "pick": {"A|0": -3}})),
         json.dumps(valid_cache(segments={**SEGMENTS, "pick": {"A|0": True}})),
+        # zero and absurd costs passed before, then divided by zero or overflowed a float
+        json.dumps(valid_cache(segments={**SEGMENTS, "pick": {"A|0": 0}})),
+        json.dumps(valid_cache(segments={**SEGMENTS, "pick": {"A|0": 10**30}})),
+        json.dumps(valid_cache()).replace(": 10}", ": 1" + "0" * 400 + "}"),  # 10^400
         json.dumps(valid_cache(segments={**SEGMENTS, "pick": {"A|0|9|9": 20}})),
         json.dumps(valid_cache(segments={**SEGMENTS, "pick": [20]})),
         json.dumps(valid_cache(segments={"reach": {}, "pick": {}})),

@@ -12,26 +12,25 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from assemblyrl.errors import Interrupted, warn
+from assemblyrl.errors import AssemblyError, ConfigError, Interrupted, warn
 from assemblyrl.experiments.calibration import CalibrationSetup, area_range, cached_model
 from assemblyrl.experiments.run_report import RunResult, print_summary
 from assemblyrl.metrics import EpisodeRecord
 from assemblyrl.outputs import (
     RunDirectory,
     check_output_file,
-    default_run_dir,
     distinct_outputs,
 )
 from assemblyrl.perception import VisionConfig
-from assemblyrl.pipeline import STATE_SOURCES, Hooks, RunConfig, layout_blocks, run_episode
+from assemblyrl.pipeline import STATE_SOURCES, Hooks, RunConfig, check_layouts, run_episode
 from assemblyrl.planning.registry import PLANNERS
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.world import CellLayout, require_display
 from assemblyrl.structures import resolve_structure, validate
+from assemblyrl.structures.io import naming_the_file
 from assemblyrl.tasks import Tolerances
 from assemblyrl.validation import require_choice, require_int, require_number, require_seed
 from assemblyrl.vision import DetectParams, load_model
@@ -41,7 +40,7 @@ from assemblyrl.vision.draw import draw_detections
 DEFAULT_DETECTOR = "paper"
 MAX_EPISODES = 100_000
 #: files a run writes into its folder (what --overwrite removes, and nothing else)
-RUN_FILES = ("config.json", "results.json", "episodes.jsonl", "overlays")
+RUN_FILES = ("episodes.jsonl", "config.json", "results.json", "overlays")
 
 
 @dataclass(frozen=True)
@@ -76,8 +75,9 @@ class RunRequest:
             require_choice("detector", self.detector, METHODS)
         require_int("--episodes", self.episodes, 1, MAX_EPISODES)
         require_seed("--seed", self.seed, self.episodes)
-        require_number("--tolerance-mm", self.tolerance_mm, maximum=1000.0, positive=True)
-        require_number("--tolerance-deg", self.tolerance_deg, maximum=180.0, positive=True)
+        # below a hundredth of a millimetre or degree no simulator or camera can judge a block
+        require_number("--tolerance-mm", self.tolerance_mm, 0.01, 1000.0, positive=True)
+        require_number("--tolerance-deg", self.tolerance_deg, 0.01, 180.0, positive=True)
         if self.state == "truth":
             for option, value in (
                 ("--calibration", self.calibration),
@@ -113,9 +113,20 @@ class RunOutputs:
         video = request.video and check_output_file(request.video, "--video", ".gif")
         picture = request.picture and check_output_file(request.picture, "--picture", ".png")
         distinct_outputs((("--video", video), ("--picture", picture)))
-        out = request.out if request.out is not None else default_run_dir()
-        folder = RunDirectory(out, RUN_FILES, overwrite=request.overwrite)
+        folder = RunDirectory(request.out, RUN_FILES, overwrite=request.overwrite)
+        _refuse_run_files(folder, (("--video", video), ("--picture", picture)))
         return cls(folder, video, picture)
+
+
+def _refuse_run_files(folder: RunDirectory, options) -> None:
+    """An output file may not be one the run itself writes (an overlay, results.json, ...)."""
+    run_dir = folder.path.resolve()
+    for option, path in options:
+        if path is None:
+            continue
+        inside = Path(path).resolve()
+        if inside.is_relative_to(run_dir) and inside.relative_to(run_dir).parts[0] in RUN_FILES:
+            raise ConfigError(f"{option} {path} would overwrite a file the run writes itself")
 
 
 def build_config(request: RunRequest, console: Console | None = None) -> RunConfig:
@@ -123,15 +134,12 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
     if request.gui:
         require_display()
     tolerances = Tolerances(position=request.tolerance_mm / 1000, yaw_deg=request.tolerance_deg)
-    structure = resolve_structure(request.structure)
-    layout = CellLayout()
-    validate(
-        structure,
-        ARMS[request.robot].model().reach,
-        layout.build_origin,
-        ARMS[request.robot].model().hand(),
-    )
-    layout_blocks(structure, layout, np.random.default_rng(request.seed))  # do they fit?
+    with naming_the_file(request.structure):
+        structure = resolve_structure(request.structure)
+        layout = CellLayout()
+        model = ARMS[request.robot].model()
+        validate(structure, model.reach, layout.build_origin, model.hand())
+        check_layouts(structure, layout, range(request.seed, request.seed + request.episodes))
     vision = None
     if request.state == "vision":
         vision = _vision(request, structure, layout, console or Console(stderr=True))
@@ -227,6 +235,9 @@ def run_episodes(
             f"finished ones are kept in {writer.outputs.folder.path} "
             "(results.json says complete: false)"
         ) from None
+    except AssemblyError as exc:  # a user mistake found only now (a cache that cannot be read)
+        writer.results(complete=False, stopped=f"error: {exc}")
+        raise
     except Exception as exc:
         writer.results(complete=False, stopped=f"crashed: {type(exc).__name__}: {exc}")
         raise

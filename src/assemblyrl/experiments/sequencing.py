@@ -23,11 +23,11 @@ from assemblyrl.outputs import (
     RunDirectory,
     atomic_write_json,
     check_output_file,
-    default_run_dir,
 )
 from assemblyrl.pipeline import (
     RunConfig,
     build_problem,
+    check_layouts,
     layout_blocks,
     plan_scene,
     run_episode,
@@ -39,18 +39,20 @@ from assemblyrl.planning.registry import PLANNERS
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.world import CellLayout
 from assemblyrl.structures import Structure, resolve_structure, validate
+from assemblyrl.structures.io import naming_the_file
 from assemblyrl.validation import require_choice, require_int, require_seed
 
 MAX_LAYOUTS = 10_000
 MAX_TRAIN_EPISODES = 10_000_000
 #: files `train` writes into its folder (what --overwrite removes, and nothing else)
-TRAIN_FILES = ("qtable.npz", "training.json", "learning_curve.png")
+TRAIN_FILES = ("training.json", "qtable.npz", "learning_curve.png")
 
 
 class _NamesAStructure:
     """A request whose `structure` is a Structure or its name (a built-in or a file)."""
 
     structure: str | Structure
+    robot: str
 
     @cached_property
     def resolved(self) -> Structure:
@@ -58,22 +60,29 @@ class _NamesAStructure:
         s = self.structure
         return resolve_structure(s) if isinstance(s, str) else s
 
-
-def _check(structure: Structure, robot: str, planner: str | None = None) -> None:
-    """Names first, then the structure against the robot (reach) and the pick area."""
-    require_choice("robot", robot, ARMS)
-    if planner is not None:
-        require_choice("planner", planner, PLANNERS)
-    validate(
-        structure, ARMS[robot].model().reach, CellLayout().build_origin, ARMS[robot].model().hand()
-    )
-    layout_blocks(structure, CellLayout(), np.random.default_rng(0))  # do the blocks fit?
+    def _check(self, seeds: Sequence[int], planner: str | None = None) -> None:
+        """Names first, then the structure against the robot and the layouts of `seeds`."""
+        require_choice("robot", self.robot, ARMS)
+        if planner is not None:
+            require_choice("planner", planner, PLANNERS)
+        with naming_the_file(self.structure):
+            model = ARMS[self.robot].model()
+            validate(self.resolved, model.reach, CellLayout().build_origin, model.hand())
+            check_layouts(self.resolved, CellLayout(), seeds)
 
 
 def scene(structure: Structure, seed: int, layout: CellLayout):
     """The loose blocks of episode `seed` (as `run` lays them out) and the episode's generator."""
     rng = np.random.default_rng(seed)
     return layout_blocks(structure, layout, rng), rng
+
+
+def _percent_over(value: float, reference: float | None, absolute: bool = False) -> float | None:
+    """How many percent `value` lies above `reference` (None where there is no reference)."""
+    if reference is None or reference <= 0:
+        return None
+    difference = value - reference
+    return 100 * (abs(difference) if absolute else difference) / reference
 
 
 def _optimal(problem) -> float | None:
@@ -94,7 +103,7 @@ class PlanRequest(_NamesAStructure):
 
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
-        _check(self.resolved, self.robot, self.planner)
+        self._check((self.seed,), self.planner)
 
 
 def plan_report(request: PlanRequest) -> dict:
@@ -108,7 +117,7 @@ def plan_report(request: PlanRequest) -> dict:
         seconds = time.perf_counter() - start
         optimal = _optimal(problem)
     problem.cost.close()
-    gap = None if optimal is None else 100 * (plan.cost - optimal) / optimal
+    gap = _percent_over(plan.cost, optimal)
     return {
         "structure": structure.name,
         "seed": seed,
@@ -138,17 +147,18 @@ class TrainRequest(_NamesAStructure):
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
         require_int("--episodes", self.episodes, 1, MAX_TRAIN_EPISODES)
-        _check(self.resolved, self.robot)
-        RunDirectory(self.folder, TRAIN_FILES, self.overwrite)  # refuses what it cannot write
+        self._check((self.seed,))
+        _ = self.folder  # made now: a folder that cannot be used is refused before any work
 
     @cached_property
-    def folder(self) -> Path:
-        return self.out if self.out is not None else default_run_dir()
+    def folder(self) -> RunDirectory:
+        """The output folder, refused now if it cannot be written or holds files."""
+        return RunDirectory(self.out, TRAIN_FILES, self.overwrite)
 
 
 def train(request: TrainRequest) -> dict:
     """`assemblyrl train`: Q-learning with a progress bar; Q-table, curve plot and log saved."""
-    folder = RunDirectory(request.folder, TRAIN_FILES, request.overwrite)
+    folder = request.folder
     structure = request.resolved
     config = RunConfig(structure, robot=request.robot, planner="qlearning")
     blocks, rng = scene(structure, request.seed, config.layout)
@@ -223,8 +233,10 @@ class Executed:
     order: tuple[tuple[str, str], ...]
 
     @property
-    def model_error_percent(self) -> float:
-        return 100 * abs(self.model_timesteps - self.executed_timesteps) / self.executed_timesteps
+    def model_error_percent(self) -> float | None:
+        if self.model_timesteps is None:
+            return None
+        return _percent_over(self.model_timesteps, self.executed_timesteps, absolute=True)
 
 
 @dataclass(frozen=True)
@@ -236,6 +248,7 @@ class CompareRequest(_NamesAStructure):
     planners: tuple[str, ...]
     robot: str = "panda"
     out: Path | None = None
+    overwrite: bool = False
 
     def __post_init__(self) -> None:
         if not self.seeds:
@@ -247,12 +260,18 @@ class CompareRequest(_NamesAStructure):
             raise ConfigError(f"--planners names {', '.join(repeated)} more than once")
         for planner in self.planners:
             require_choice("planner", planner, PLANNERS)
-        _check(self.resolved, self.robot)
+        self._check(self.seeds)
         if self.out is not None:
             check_output_file(self.out, "--out", ".json")
+            if self.out.exists() and not self.overwrite:
+                raise ConfigError(
+                    f"--out {self.out} already exists; name a new file or pass --overwrite"
+                )
 
     @classmethod
-    def from_option(cls, structure, layouts: int, seed: int, planners: str, robot, out=None):
+    def from_option(
+        cls, structure, layouts: int, seed: int, planners: str, robot, out=None, overwrite=False
+    ):
         """From the command line's values (`planners` comma-separated)."""
         layouts = require_int("--layouts", layouts, 1, MAX_LAYOUTS)
         seed = require_seed("--seed", seed, layouts)
@@ -260,7 +279,7 @@ class CompareRequest(_NamesAStructure):
         if any(not name for name in names) and any(names):
             raise ConfigError(f"--planners {planners!r} has an empty name between commas")
         names = tuple(name for name in names if name)
-        return cls(structure, tuple(range(seed, seed + layouts)), names, robot, out)
+        return cls(structure, tuple(range(seed, seed + layouts)), names, robot, out, overwrite)
 
 
 def compare(request: CompareRequest) -> dict:
@@ -303,8 +322,21 @@ def compare(request: CompareRequest) -> dict:
     return report
 
 
+def _mean(values) -> float | None:
+    kept = [v for v in values if v is not None]
+    return statistics.fmean(kept) if kept else None
+
+
+def _max(values) -> float | None:
+    return max((v for v in values if v is not None), default=None)
+
+
 def summarize(rows: Sequence[Executed], planners: Sequence[str]) -> dict:
-    """Per planner: success, model and executed time, gap to the optimum, time saved by it."""
+    """Per planner: success, model and executed time, gap to the optimum, time saved by it.
+
+    The time the optimal plan saves is averaged over the layouts where both plans built the
+    structure (a failed episode's time says nothing about its plan); None where there is none.
+    """
     by = {(r.seed, r.planner): r for r in rows}
     seeds = sorted({r.seed for r in rows})
     out = {}
@@ -312,16 +344,20 @@ def summarize(rows: Sequence[Executed], planners: Sequence[str]) -> dict:
         mine = [by[(s, planner)] for s in seeds]
         entry = {
             "success_rate": sum(r.success for r in mine) / len(mine),
-            "model_error_percent_mean": statistics.fmean(r.model_error_percent for r in mine),
-            "model_error_percent_max": max(r.model_error_percent for r in mine),
-            "mean_model_timesteps": statistics.fmean(r.model_timesteps for r in mine),
+            "model_error_percent_mean": _mean(r.model_error_percent for r in mine),
+            "model_error_percent_max": _max(r.model_error_percent for r in mine),
+            "mean_model_timesteps": _mean(r.model_timesteps for r in mine),
             "mean_executed_timesteps": statistics.fmean(r.executed_timesteps for r in mine),
         }
         if "optimal" in planners:
             pairs = [(r, by[(r.seed, "optimal")]) for r in mine]
-            gaps = [100 * (r.model_timesteps / o.model_timesteps - 1) for r, o in pairs]
-            saved = [100 * (1 - o.executed_timesteps / r.executed_timesteps) for r, o in pairs]
-            entry["max_gap_to_optimal_percent"] = max(gaps)
-            entry["optimal_saves_percent"] = statistics.fmean(saved)
+            gaps = [_percent_over(r.model_timesteps, o.model_timesteps) for r, o in pairs]
+            saved = [
+                -_percent_over(o.executed_timesteps, r.executed_timesteps)
+                for r, o in pairs
+                if r.success and o.success and r.executed_timesteps > 0
+            ]
+            entry["max_gap_to_optimal_percent"] = _max(gaps)
+            entry["optimal_saves_percent"] = _mean(saved)
         out[planner] = entry
     return out

@@ -72,10 +72,15 @@ class DetectRequest:
 
 def run_detect(request: DetectRequest) -> dict:
     """`assemblyrl detect`: read the image, detect, write the overlay if asked; the report."""
+    from assemblyrl.errors import ImageError
+    from assemblyrl.inputs import show_path
     from assemblyrl.vision import DetectParams, detect, load_image
 
     image = load_image(request.image)
-    result = detect(image, DetectParams(method=request.method))
+    try:
+        result = detect(image, DetectParams(method=request.method))
+    except ImageError as exc:  # the array's problems (too small, ...) name no file
+        raise ImageError(f"{show_path(request.image)}: {exc}") from None
     report = detect_report(request.image, result)
     report["written"] = []
     if request.overlay is not None:
@@ -128,8 +133,8 @@ class CalibrateRequest:
                 check_output_file(path, option, suffix)
         if self.plot is not None:
             check_output_dir(self.plot, "--plot")
-        distinct_outputs((("--demos", self.demos), ("--out", self.out)))
-        distinct_outputs((("--demos", self.demos), ("--save-demos", self.save_demos)))
+        paths = ("--demos", self.demos), ("--out", self.out), ("--save-demos", self.save_demos)
+        distinct_outputs((*paths, ("--plot", self.plot)))
 
     @property
     def n_samples(self) -> int:

@@ -31,6 +31,9 @@ FAILURE_PENALTY = 1000
 #: Layout of the cost cache file; bump it when the file's fields change. (What a measurement
 #: means is versioned by the measurer, in the key it gives the cache.)
 CACHE_VERSION = 1
+#: Plausible timesteps of one measured segment: every segment takes at least a control step,
+#: and a million (11 hours) is no measurement; a cached value outside is a damaged cache.
+SEGMENT_TIMESTEPS = (1, 1_000_000)
 #: A scene's cache is a few kilobytes; anything this large is not one.
 MAX_CACHE_BYTES = 64 << 20
 
@@ -296,6 +299,10 @@ def _cache_problem(data: object, key: str | None) -> str | None:
         for entry, value in table.items():
             if not isinstance(entry, str) or len(entry.split("|")) != _KEY_PARTS[name]:
                 return f"{name} has an entry named {quote(entry)}"
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                return f"{name} {quote(entry)} is {quote(value)}, not a number of timesteps"
+            low, high = SEGMENT_TIMESTEPS
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                return (
+                    f"{name} {quote(entry)} is {quote(value)}, not a number of timesteps "
+                    f"from {low} to {high}"
+                )
     return None

@@ -81,6 +81,12 @@ def _separated(a: np.ndarray, b: np.ndarray) -> bool:
     return False
 
 
+#: Random sequential placement rarely packs boxes denser than this (the jamming density of
+#: random sequential adsorption of squares is about 0.55): a layout needing more is refused
+#: at once instead of after thousands of failed draws.
+MAX_PICK_DENSITY = 0.6
+
+
 def sample_layout(
     specs: Sequence[BlockSpec],
     layout: CellLayout,
@@ -92,15 +98,27 @@ def sample_layout(
 
     Blocks keep `layout.clearance` between each other for the fingers. Sequential sampling can
     jam, so a layout that does not fit is drawn again from scratch, up to `restarts` times.
+
+    Raises:
+        ConfigError: the blocks (with their clearance) cover more than `MAX_PICK_DENSITY` of
+            the pick area, or no layout was found.
     """
+    sx, sy = layout.pick_size
+    need = sum((s.size[0] + layout.clearance) * (s.size[1] + layout.clearance) for s in specs)
+    cover = f"with {layout.clearance * 1000:.0f} mm clearance they cover {need:.4f} m², "
+    cover += f"{100 * need / (sx * sy):.0f}% of the {sx:.2f} x {sy:.2f} m pick area"
+    if need > MAX_PICK_DENSITY * sx * sy:
+        raise ConfigError(
+            f"{len(specs)} blocks do not fit: {cover} (at most {MAX_PICK_DENSITY:.0%} can be "
+            "laid out at random); use fewer blocks or a larger pick area"
+        )
     for _ in range(restarts):
         poses = _try_layout(specs, layout, rng, tries)
         if poses is not None:
             return poses
-    sx, sy = layout.pick_size
     raise ConfigError(
-        f"{len(specs)} blocks do not fit in the {sx:.2f} x {sy:.2f} m pick area; "
-        "use fewer blocks or a larger pick area"
+        f"{len(specs)} blocks did not fit in {restarts} random layouts: {cover}; use fewer "
+        "blocks, a larger pick area, or another seed"
     )
 
 

@@ -15,11 +15,13 @@ A block given in a slot overrides the default block field by field.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import re
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -320,6 +322,31 @@ def _block_data(block: BlockSpec) -> dict[str, Any]:
     return {"size": [float(v) for v in block.size], "mass": float(block.mass)}
 
 
+def names_file(spec: object) -> bool:
+    """Whether `resolve_structure(spec)` reads a file (rather than building a built-in)."""
+    if not isinstance(spec, str):
+        return False
+    text = spec.strip()
+    if Path(text).suffix.lower() in SUFFIXES:
+        return True
+    return text.partition(":")[0].strip().lower() not in BUILTINS and Path(text).is_file()
+
+
+@contextlib.contextmanager
+def naming_the_file(spec: object) -> Iterator[None]:
+    """Structure errors raised inside name the file `spec` is, if it is one.
+
+    Validation against a robot happens after loading, on the Structure alone; this puts the
+    file's name back in front of its messages.
+    """
+    try:
+        yield
+    except StructureError as exc:
+        if not names_file(spec) or str(exc).startswith(show_path(spec.strip())):
+            raise
+        raise StructureError(f"{show_path(spec.strip())}: {exc}") from None
+
+
 def resolve_structure(spec: str) -> Structure:
     """A structure from a command-line argument: a built-in or a structure file.
 
@@ -330,6 +357,8 @@ def resolve_structure(spec: str) -> Structure:
         StructureError: if the spec is none of these, or the structure is invalid.
     """
     text = spec.strip()
+    if not text:
+        raise StructureError("the structure is empty; name a built-in (tower, wall:3x3) or a file")
     path = Path(text)
     if path.suffix.lower() in SUFFIXES:
         return load_structure(path)

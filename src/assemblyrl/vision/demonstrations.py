@@ -58,6 +58,12 @@ class Demonstrations:
         return len(self.pixels)
 
 
+#: Largest magnitude a column may hold: pixel coordinates of any sane image, and arm
+#: displacements far beyond any arm's reach (m); larger values are typos or unit mistakes,
+#: and would overflow the fit.
+LIMITS = {"x_px": 1e5, "y_px": 1e5, "dx_m": 10.0, "dy_m": 10.0}
+
+
 def _parse_row(name: str, line: int, columns: dict[str, int], cells: list[str]) -> list[float]:
     values = []
     for column in COLUMNS:
@@ -71,6 +77,11 @@ def _parse_row(name: str, line: int, columns: dict[str, int], cells: list[str]) 
         if not math.isfinite(value):
             raise CalibrationError(
                 f"{name}: row {line}, column {column}: {quote(text)} is not finite"
+            )
+        if abs(value) > LIMITS[column]:
+            raise CalibrationError(
+                f"{name}: row {line}, column {column}: {quote(text)} is out of range "
+                f"(at most {LIMITS[column]:g} in size; displacements are in metres)"
             )
         values.append(value)
     return values

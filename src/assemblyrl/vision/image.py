@@ -28,11 +28,12 @@ _TO_BGR: dict[str, dict[int, int]] = {
 }
 
 
-#: Largest image `load_image` decodes: a camera frame is a few megapixels; a larger one would
-#: take minutes to segment (and decoding it alone can take gigabytes).
-MAX_IMAGE_PIXELS = 40_000_000
-MAX_IMAGE_SIDE = 10_000
-#: Largest image file read (an uncompressed 40-megapixel 16-bit RGBA TIFF fits).
+#: Largest image `load_image` decodes: a camera frame is a few megapixels (the wrist camera
+#: 0.3, a 4K frame 8.3); the paper detector's full-frame denoising takes about 0.7 s per
+#: megapixel here, so a larger frame would take minutes (and decoding it gigabytes).
+MAX_IMAGE_PIXELS = 16_000_000
+MAX_IMAGE_SIDE = 8_192
+#: Largest image file read (an uncompressed 16-megapixel 16-bit RGBA TIFF fits).
 MAX_IMAGE_BYTES = 512 << 20
 
 

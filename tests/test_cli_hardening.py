@@ -248,3 +248,28 @@ def test_a_closed_pipe_is_not_an_error(tmp_path):
     result = subprocess.run(["bash", "-o", "pipefail", "-c", command], capture_output=True)
     assert result.returncode == 0, result.stderr
     assert b"Traceback" not in result.stderr
+
+
+@pytest.mark.sim
+def test_an_interrupted_compare_keeps_its_finished_layouts(tmp_path):
+    out = tmp_path / "c.json"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "assemblyrl.cli", "compare", "--structure", "tower:1",
+         "--planners", "fixed,random", "--layouts", "20", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "ASSEMBLYRL_CACHE": str(tmp_path / "cache")},
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not (out.exists() and json.loads(out.read_text())["runs"]):
+        assert process.poll() is None, process.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "interrupted after" in stderr and "Traceback" not in stderr
+    report = json.loads(out.read_text())
+    assert report["complete"] is False and report["layouts_requested"] == 20
+    seeds = [r["seed"] for r in report["runs"]]
+    assert 2 <= len(seeds) < 40 and seeds == sorted(seeds)
+    assert set(report["summary"]) == {"fixed", "random"}  # every kept layout has both planners

@@ -18,7 +18,7 @@ import numpy as np
 from rich.console import Console
 from rich.progress import Progress
 
-from assemblyrl.errors import ConfigError, PlanningError
+from assemblyrl.errors import ConfigError, Interrupted, PlanningError
 from assemblyrl.outputs import (
     RunDirectory,
     atomic_write_json,
@@ -283,39 +283,48 @@ class CompareRequest(_NamesAStructure):
 
 
 def compare(request: CompareRequest) -> dict:
-    """Plan every layout with every planner on the learned model, execute each in simulation."""
-    structure, seeds, planners, robot = (
-        request.resolved,
-        request.seeds,
-        request.planners,
-        request.robot,
-    )
-    rows = []
-    with Progress(console=Console(stderr=True)) as progress:
-        task = progress.add_task(structure.name, total=len(seeds) * len(planners))
-        for seed in seeds:
-            for planner in planners:
-                config = RunConfig(
-                    structure, robot=robot, state="truth", planner=planner, measure_all=True
-                )
-                r = run_episode(config, seed)
-                rows.append(
-                    Executed(
-                        seed,
-                        planner,
-                        r.success,
-                        r.predicted_timesteps,
-                        r.timesteps,
-                        r.failure,
-                        r.order,
-                    )
-                )
+    """Plan every layout with every planner on the learned model, execute each in simulation.
+
+    With `out`, the report is rewritten after every layout (`"complete": false` until the
+    last), so an interrupted comparison keeps the layouts it finished.
+    """
+    rows: list[Executed] = []
+    try:
+        with Progress(console=Console(stderr=True)) as progress:
+            task = progress.add_task(request.resolved.name, total=len(request.seeds))
+            for seed in request.seeds:
+                rows += [_executed(request, seed, planner) for planner in request.planners]
+                _keep(request, rows, complete=False)
                 progress.advance(task)
+    except KeyboardInterrupt:
+        _keep(request, rows, complete=False)
+        kept = f"; the finished ones are in {request.out}" if request.out is not None else ""
+        done = len(rows) // len(request.planners)
+        raise Interrupted(
+            f"interrupted after {done} of {len(request.seeds)} layouts{kept}"
+        ) from None
+    return _keep(request, rows, complete=True)
+
+
+def _executed(request: CompareRequest, seed: int, planner: str) -> Executed:
+    config = RunConfig(
+        request.resolved, robot=request.robot, state="truth", planner=planner, measure_all=True
+    )
+    r = run_episode(config, seed)
+    return Executed(
+        seed, planner, r.success, r.predicted_timesteps, r.timesteps, r.failure, r.order
+    )
+
+
+def _keep(request: CompareRequest, rows: Sequence[Executed], complete: bool) -> dict:
+    """The report of the layouts done so far (each with every planner), written to `out`."""
     report = {
-        "structure": structure.name,
-        "robot": robot,
+        "structure": request.resolved.name,
+        "robot": request.robot,
+        "complete": complete,
+        "layouts_requested": len(request.seeds),
         "runs": [asdict(row) for row in rows],
-        "summary": summarize(rows, planners),
+        "summary": summarize(rows, request.planners) if rows else {},
     }
     if request.out is not None:
         atomic_write_json(request.out, report)

@@ -273,3 +273,10 @@ def test_an_interrupted_compare_keeps_its_finished_layouts(tmp_path):
     seeds = [r["seed"] for r in report["runs"]]
     assert 2 <= len(seeds) < 40 and seeds == sorted(seeds)
     assert set(report["summary"]) == {"fixed", "random"}  # every kept layout has both planners
+
+
+def test_an_output_file_that_is_the_run_folder_is_refused(tmp_path):
+    same = tmp_path / "x.gif"
+    line = one_error_line(cli("run", "--out", str(same), "--video", str(same)))
+    assert "is the run folder itself" in line
+    assert not same.exists()

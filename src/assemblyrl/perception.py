@@ -18,6 +18,7 @@ from assemblyrl.sim.world import Cell
 from assemblyrl.types import BlockPose, BlockSpec, Detection, Pose
 from assemblyrl.vision import DetectionResult, DetectParams, detect, world_yaw
 from assemblyrl.vision.calibrate import PixelModel
+from assemblyrl.vision.detect import detection_id
 
 OBSERVE_SPEED = 0.5
 CAPTURE_SECONDS = 1 / 25  # one camera frame at the control rate
@@ -68,7 +69,7 @@ def perceive_vision(
     image = backend.capture()
     result = detect(image, vision.params, channels="rgb")
     blocks = tuple(
-        _block_pose(f"D{i + 1}", d, observe, vision.model, specs)
+        _block_pose(detection_id(i), d, observe, vision.model, specs)
         for i, d in enumerate(result.detections)
     )
     return Perception(blocks, image, result)

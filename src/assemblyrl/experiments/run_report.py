@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import statistics
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -88,8 +87,8 @@ def print_summary(console: Console, result: RunResult, out: Path) -> None:
         )
     console.print(table)
     summary = result.summary
-    errors = [b.position_error_m for r in result.records for b in r.blocks]
-    median = f"{statistics.median(errors) * 1000:.2f} mm" if errors else "n/a"
+    error = summary.median_position_error_m
+    median = "n/a" if error is None else f"{error * 1000:.2f} mm"
     console.print(
         f"success rate {summary.success_rate:.2f}, mean {summary.mean_timesteps:.0f} "
         f"timesteps ({summary.mean_assembly_time_s:.1f} s), median block error "

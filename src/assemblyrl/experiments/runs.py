@@ -9,6 +9,7 @@ episode it finished; a refused run writes nothing.
 
 from __future__ import annotations
 
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -29,6 +30,7 @@ from assemblyrl.pipeline import STATE_SOURCES, Hooks, RunConfig, check_layouts, 
 from assemblyrl.planning.registry import PLANNERS
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.world import CellLayout, require_display
+from assemblyrl.skills import SkillParams
 from assemblyrl.structures import resolve_structure, validate
 from assemblyrl.structures.io import naming_the_file
 from assemblyrl.tasks import Tolerances
@@ -41,6 +43,9 @@ DEFAULT_DETECTOR = "paper"
 MAX_EPISODES = 100_000
 #: files a run writes into its folder (what --overwrite removes, and nothing else)
 RUN_FILES = ("episodes.jsonl", "config.json", "results.json", "overlays")
+#: how often results.json is rewritten while a run goes (each rewrite holds every record, so
+#: rewriting it per episode would cost the square of a long run; episodes.jsonl has each one)
+INTERIM_SECONDS = 10.0
 
 
 @dataclass(frozen=True)
@@ -125,7 +130,12 @@ def _refuse_run_files(folder: RunDirectory, options) -> None:
         if path is None:
             continue
         inside = Path(path).resolve()
-        if inside.is_relative_to(run_dir) and inside.relative_to(run_dir).parts[0] in RUN_FILES:
+        if not inside.is_relative_to(run_dir):
+            continue
+        parts = inside.relative_to(run_dir).parts
+        if not parts:
+            raise ConfigError(f"{option} {path} is the run folder itself (--out)")
+        if parts[0] in RUN_FILES:
             raise ConfigError(f"{option} {path} would overwrite a file the run writes itself")
 
 
@@ -134,11 +144,12 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
     if request.gui:
         require_display()
     tolerances = Tolerances(position=request.tolerance_mm / 1000, yaw_deg=request.tolerance_deg)
+    skills = SkillParams()  # the episodes' skills: validated against the gripper with them
     with naming_the_file(request.structure):
         structure = resolve_structure(request.structure)
         layout = CellLayout()
         model = ARMS[request.robot].model()
-        validate(structure, model.reach, layout.build_origin, model.hand())
+        validate(structure, model.reach, layout.build_origin, model.hand(), skills)
         check_layouts(structure, layout, range(request.seed, request.seed + request.episodes))
     vision = None
     if request.state == "vision":
@@ -151,6 +162,7 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
         state=request.state,
         planner=request.planner,
         tolerances=tolerances,
+        skills=skills,
         gui=request.gui,
     )
 
@@ -192,6 +204,7 @@ class EpisodeWriter:
         self.request = request
         self.outputs = outputs
         self.records: list[EpisodeRecord] = []
+        self._written = time.monotonic()
 
     def start(self) -> None:
         self.outputs.folder.start()
@@ -203,11 +216,13 @@ class EpisodeWriter:
             self.outputs.folder.write_bytes(name, data)
         self.records.append(record)
         self.outputs.folder.append_jsonl("episodes.jsonl", record.to_json())
-        self.results(complete=False)
+        if time.monotonic() - self._written >= INTERIM_SECONDS:
+            self.results(complete=False)
 
     def results(self, complete: bool, stopped: str | None = None) -> RunResult:
         result = RunResult.of(self.config, self.request.episodes, self.records, complete, stopped)
         self.outputs.folder.write_json("results.json", result.to_json())
+        self._written = time.monotonic()
         return result
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from rich.console import Console
 from rich.progress import Progress
 
-from assemblyrl.errors import ConfigError, Interrupted, PlanningError
+from assemblyrl.errors import ConfigError, Interrupted, PlanningError, warn
 from assemblyrl.outputs import (
     RunDirectory,
     atomic_write_json,
@@ -77,9 +77,11 @@ def scene(structure: Structure, seed: int, layout: CellLayout):
     return layout_blocks(structure, layout, rng), rng
 
 
-def _percent_over(value: float, reference: float | None, absolute: bool = False) -> float | None:
+def _percent_over(
+    value: float | None, reference: float | None, absolute: bool = False
+) -> float | None:
     """How many percent `value` lies above `reference` (None where there is no reference)."""
-    if reference is None or reference <= 0:
+    if value is None or reference is None or reference <= 0:
         return None
     difference = value - reference
     return 100 * (abs(difference) if absolute else difference) / reference
@@ -148,6 +150,8 @@ class TrainRequest(_NamesAStructure):
         require_seed("--seed", self.seed)
         require_int("--episodes", self.episodes, 1, MAX_TRAIN_EPISODES)
         self._check((self.seed,))
+        if self.overwrite and self.out is None:
+            warn("--overwrite has no effect without --out (the default folder is always new)")
         _ = self.folder  # made now: a folder that cannot be used is refused before any work
 
     @cached_property
@@ -261,9 +265,11 @@ class CompareRequest(_NamesAStructure):
         for planner in self.planners:
             require_choice("planner", planner, PLANNERS)
         self._check(self.seeds)
+        if self.overwrite and self.out is None:
+            warn("--overwrite has no effect without --out")
         if self.out is not None:
             check_output_file(self.out, "--out", ".json")
-            if self.out.exists() and not self.overwrite:
+            if self.out.exists() and not self.overwrite:  # a results file is never lost quietly
                 raise ConfigError(
                     f"--out {self.out} already exists; name a new file or pass --overwrite"
                 )

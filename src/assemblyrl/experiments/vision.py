@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from assemblyrl.errors import CalibrationError, warn
+from assemblyrl.experiments.calibration import DEFAULT_SAMPLES
 from assemblyrl.outputs import (
     atomic_write_bytes,
     check_output_dir,
@@ -17,6 +18,7 @@ from assemblyrl.outputs import (
 )
 from assemblyrl.validation import require_choice, require_int, require_seed
 from assemblyrl.vision import DetectionResult, fit_and_evaluate, save_model
+from assemblyrl.vision.detect import detection_id
 from assemblyrl.vision.draw import draw_detections, plot_calibration
 
 
@@ -30,7 +32,7 @@ def detect_report(image_path: Path, result: DetectionResult) -> dict:
         "image": str(image_path),
         "detections": [
             {
-                "id": f"D{i + 1}",  # the ids `run --state vision` gives these blocks
+                "id": detection_id(i),  # the ids `run --state vision` gives these blocks
                 "center_px": _round_point(d.center_px),
                 "corners_px": [_round_point(c) for c in d.corners_px],
                 "yaw_deg": round(math.degrees(d.yaw), 3),
@@ -88,7 +90,6 @@ def run_detect(request: DetectRequest) -> dict:
     return report
 
 
-DEFAULT_SAMPLES = 50  # the paper's 50 demonstrations
 MIN_SAMPLES = 5  # fewer cannot both fit the model and hold some out
 MAX_SAMPLES = 100_000
 

@@ -111,6 +111,8 @@ class IKSolver:
         self.joint_names = tuple(i[1].decode() for i in info)
         #: (lower, upper) position limits of the arm joints (rad), +-inf for continuous joints
         self.joint_limits = tuple(_limits(i[8], i[9]) for i in info)
+        self.lower = np.asarray([low for low, _ in self.joint_limits])
+        self.upper = np.asarray([high for _, high in self.joint_limits])
 
     def close(self) -> None:
         if self._client.isConnected():
@@ -287,15 +289,16 @@ class ArmController:
 
         A joint up to `LIMIT_TOLERANCE` past its limit is clamped; further is a failure.
         """
-        lower, upper = (np.asarray(bound) for bound in zip(*self.ik.joint_limits, strict=True))
-        for name, angle, low, high in zip(self.ik.joint_names, q, lower, upper, strict=True):
-            if not low - LIMIT_TOLERANCE <= angle <= high + LIMIT_TOLERANCE:
-                side, limit = ("lower", low) if angle < low else ("upper", high)
-                return q, (
-                    f"joint {name} would go to {angle:.3f} rad, beyond its {side} limit of "
-                    f"{limit:.3f} rad"
-                )
-        return np.clip(q, lower, upper), None
+        lower, upper = self.ik.lower, self.ik.upper
+        beyond = (q < lower - LIMIT_TOLERANCE) | (q > upper + LIMIT_TOLERANCE)
+        if not beyond.any():
+            return np.clip(q, lower, upper), None
+        j = int(np.argmax(beyond))
+        side, limit = ("lower", lower[j]) if q[j] < lower[j] else ("upper", upper[j])
+        return q, (
+            f"joint {self.ik.joint_names[j]} would go to {q[j]:.3f} rad, beyond its {side} "
+            f"limit of {limit:.3f} rad"
+        )
 
     def _stopped(self, goal, quat, label: str, start_steps: int, reason: str) -> ActionResult:
         """A move abandoned before a command it must not send: the arm holds its last one."""

@@ -54,6 +54,11 @@ class MethodSpec:
 
 
 #: Detection methods by name.
+def detection_id(index: int) -> str:
+    """The id of the `index`-th detection (from 0) in overlays and results: D1, D2, ..."""
+    return f"D{index + 1}"
+
+
 METHODS: dict[str, MethodSpec] = {
     "paper": MethodSpec(denoise="nlm", corner_rule="paper"),
     "fast": MethodSpec(denoise="gaussian", corner_rule="min_area_rect"),

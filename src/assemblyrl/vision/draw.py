@@ -22,7 +22,7 @@ import numpy as np
 from assemblyrl.errors import CalibrationError
 from assemblyrl.outputs import atomic_write_bytes as write_bytes_atomic
 from assemblyrl.vision.calibrate import PixelModel, as_points, r2_per_axis
-from assemblyrl.vision.detect import DetectionResult
+from assemblyrl.vision.detect import DetectionResult, detection_id
 from assemblyrl.vision.image import to_bgr
 
 #: BGR colours.
@@ -49,11 +49,6 @@ def _fixed(points) -> np.ndarray:
 def _point(p) -> tuple[int, int]:
     """One point with 4 fractional bits, as the tuple `cv2.line` and `cv2.circle` take."""
     return (round(float(p[0]) * 16), round(float(p[1]) * 16))
-
-
-def detection_id(index: int) -> str:
-    """The id of the `index`-th detection (from 0) in overlays and results: D1, D2, ..."""
-    return f"D{index + 1}"
 
 
 def draw_detections(

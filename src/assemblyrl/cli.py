@@ -25,18 +25,14 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
 
-class _HelpWithDefaults(argparse.HelpFormatter):
-    """Help that ends each option with its default, where it has one the help does not say."""
+class _HelpWithDefaults(argparse.ArgumentDefaultsHelpFormatter):
+    """argparse's defaults in help, but not "None", "False", or one the help already says."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if action.default in (None, argparse.SUPPRESS) or action.default is False:
+        if action.default is None or action.default is False or "default" in text:
             return text
-        if "default" in text:
-            return text
-        if action.option_strings or action.nargs in (argparse.OPTIONAL, argparse.ZERO_OR_MORE):
-            text += " (default: %(default)s)"
-        return text
+        return super()._get_help_string(action)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -72,11 +68,17 @@ def json_stdout(enabled: bool) -> Iterator:
         out.close()
 
 
-def _emit(args: argparse.Namespace, report: dict, text: Callable[[dict], str]) -> None:
-    """Print a report: one strict JSON object with --json, else its text."""
+def _report(args: argparse.Namespace, work: Callable[[], dict], text: Callable[[dict], str]) -> int:
+    """Do a command's work and print its report: one strict JSON object with --json (stdout
+    then holds nothing else), else `text` of it (nothing where that is empty)."""
     from assemblyrl.outputs import dumps
 
-    print(dumps(report) if args.json else text(report).rstrip("\n"))
+    with json_stdout(args.json) as out:
+        report = work()
+        line = dumps(report) if args.json else text(report).rstrip("\n")
+        if line:
+            out.write(line + "\n")
+    return 0
 
 
 def _names(registry) -> str:
@@ -141,13 +143,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         tolerance_mm=args.tolerance_mm,
         tolerance_deg=args.tolerance_deg,
     )
-    with json_stdout(args.json) as out:
-        result = run_and_report(request, quiet=args.json)
-        if args.json:
-            from assemblyrl.outputs import dumps
-
-            out.write(dumps(result.to_json()) + "\n")
-    return 0
+    # without --json the run prints its own table as it ends
+    return _report(args, lambda: run_and_report(request, quiet=args.json).to_json(), lambda _: "")
 
 
 def _add_detect(sub) -> None:
@@ -163,8 +160,7 @@ def cmd_detect(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.vision import DetectRequest, run_detect
 
     request = DetectRequest(args.image, "fast" if args.fast else "paper", args.overlay)
-    _emit(args, run_detect(request), _detect_text)
-    return 0
+    return _report(args, lambda: run_detect(request), _detect_text)
 
 
 def _detect_text(report: dict) -> str:
@@ -211,13 +207,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         plot=args.plot,
         save_demos=args.save_demos,
     )
-    with json_stdout(args.json) as out:
-        report = run_calibration(request)
-        text = _calibration_text(report)
-        from assemblyrl.outputs import dumps
-
-        out.write(dumps(report) + "\n" if args.json else text)
-    return 0
+    return _report(args, lambda: run_calibration(request), _calibration_text)
 
 
 def _calibration_text(report: dict) -> str:
@@ -249,12 +239,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.sequencing import PlanRequest, plan_report
 
     request = PlanRequest(args.structure, args.seed, args.planner, args.robot)
-    with json_stdout(args.json) as out:
-        report = plan_report(request)
-        from assemblyrl.outputs import dumps
-
-        out.write(dumps(report) + "\n" if args.json else _plan_text(report))
-    return 0
+    return _report(args, lambda: plan_report(request), _plan_text)
 
 
 def _plan_text(report: dict) -> str:
@@ -300,18 +285,15 @@ def cmd_train(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         **({} if args.episodes is None else {"episodes": args.episodes}),
     )
-    with json_stdout(args.json) as out:
-        report = train(request)
-        from assemblyrl.outputs import dumps
+    return _report(args, lambda: train(request), _train_text)
 
-        out.write(
-            dumps(report) + "\n"
-            if args.json
-            else f"{report['episodes']} episodes ({report['stop_reason']}): cost "
-            f"{report['cost_timesteps']:.0f}, optimum {report['optimal_cost_timesteps']}; "
-            f"Q-table, learning curve and log in {report['out']}\n"
-        )
-    return 0
+
+def _train_text(report: dict) -> str:
+    return (
+        f"{report['episodes']} episodes ({report['stop_reason']}): cost "
+        f"{report['cost_timesteps']:.0f}, optimum {report['optimal_cost_timesteps']}; "
+        f"Q-table, learning curve and log in {report['out']}"
+    )
 
 
 def _add_compare(sub) -> None:
@@ -340,12 +322,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     request = CompareRequest.from_option(
         args.structure, args.layouts, args.seed, args.planners, args.robot, args.out, args.overwrite
     )
-    with json_stdout(args.json) as out:
-        report = compare(request)
-        from assemblyrl.outputs import dumps
-
-        out.write(dumps(report) + "\n" if args.json else _compare_text(report))
-    return 0
+    return _report(args, lambda: compare(request), _compare_text)
 
 
 def _compare_text(report: dict) -> str:

@@ -18,6 +18,7 @@ from pybullet_utils import bullet_client
 
 from assemblyrl.sim.quiet import c_output_silenced
 from assemblyrl.sim.robots.base import LoadedArm, as_array
+from assemblyrl.sim.signals import interrupts_deferred
 from assemblyrl.types import ActionResult, Pose, wrap_angle
 
 POSITION_TOLERANCE = 0.002  # m: a waypoint counts as reached within 2 mm ...
@@ -93,7 +94,7 @@ class IKSolver:
 
     def __init__(self, arm: LoadedArm) -> None:
         self.model = arm.model
-        with c_output_silenced():
+        with c_output_silenced(), interrupts_deferred():
             self._client = bullet_client.BulletClient(connection_mode=p.DIRECT)
         self._client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self._body = self._client.loadURDF(

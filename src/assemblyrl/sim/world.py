@@ -30,6 +30,7 @@ from assemblyrl.sim.gripper import Gripper
 from assemblyrl.sim.motion import ArmController, Clock
 from assemblyrl.sim.quiet import c_output_silenced
 from assemblyrl.sim.robots import ARMS
+from assemblyrl.sim.signals import interrupts_deferred
 from assemblyrl.types import BlockPose, BlockSpec, Pose, Slot, Vec3
 
 WOOD = (0.78, 0.58, 0.34, 1.0)
@@ -177,7 +178,7 @@ class Cell:
         self.layout = layout or CellLayout()
         self.camera = camera or Intrinsics()
         self.mount = mount or WristMount()
-        with c_output_silenced():
+        with c_output_silenced(), interrupts_deferred():
             self.sim = PyBullet(render_mode="human" if gui else "rgb_array", renderer="Tiny")
         self.sim.create_plane(z_offset=-0.4)
         self.sim.create_table(length=1.1, width=1.0, height=0.4, x_offset=-0.3)

@@ -21,14 +21,17 @@ class FakeArm:
         self.slip_after, self.slip_to = slip_after, slip_to
         self.width = 0.08
         self.done: list[str] = []
+        self.passed: list[tuple[str, str | None]] = []
 
-    def move_to(self, pose: Pose, speed: float, label: str) -> ActionResult:
+    def move(self, waypoint, following=None) -> ActionResult:
+        label = waypoint.label
         self.done.append(label)
+        self.passed.append((label, following.label if following is not None else None))
         if label == self.slip_after:
             self.width = self.slip_to
         return ActionResult(label, 10, None, 0.0, 0.0)
 
-    def grip(self, width: float, label: str, min_hold: float | None = None) -> ActionResult:
+    def grip(self, width: float, label: str, min_hold=None, wait: bool = True) -> ActionResult:
         self.done.append(label)
         self.width = 0.025 if width == 0.0 else width  # a 25 mm block stops closing fingers
         return ActionResult(label, 5, None, width=self.width)
@@ -57,6 +60,23 @@ def test_a_full_pick_and_place_with_a_held_block_succeeds():
     assert steps == 6 * 10 + 3 * 5 and len(arm.done) == 9
 
 
+def test_through_moves_are_given_the_move_they_blend_into():
+    arm = FakeArm()
+    after = pick_place(
+        "B2", Pose(-0.1, -0.2, 0.0075), "L1-b", Pose(-0.1, 0.15, 0.0075), BlockSpec()
+    )
+    run_waypoints(arm, waypoints(), following=after[1])
+    passed = dict(arm.passed)
+    assert passed["move above block B1"] == "descend to block B1"
+    assert passed["lift block B1"] == "carry block B1 above slot L1-a"
+    assert passed["carry block B1 above slot L1-a"] == "lower block B1 into slot L1-a"
+    assert passed["retreat from slot L1-a"] == "move above block B2"  # across pick-and-places
+    # a move that ends where the fingers must act is not blended
+    assert passed["descend to block B1"] is None and passed["lower block B1 into slot L1-a"] is None
+    run_waypoints(arm := FakeArm(), waypoints())
+    assert dict(arm.passed)["retreat from slot L1-a"] is None  # the last one stops
+
+
 @pytest.mark.parametrize("label", ["lift block B1", "carry block B1 above slot L1-a"])
 def test_a_block_slipping_out_stops_the_pick_and_place_with_a_reason(label):
     arm = FakeArm(slip_after=label)
@@ -69,7 +89,7 @@ def test_a_block_slipping_out_stops_the_pick_and_place_with_a_reason(label):
 def test_moves_with_empty_fingers_are_not_checked():
     # the fingers are nearly closed during the approach: no block yet, nothing to slip
     arm = FakeArm(slip_after="move above block B1")
-    _, failure = run_waypoints(arm, waypoints()[:1])
+    _, failure = run_waypoints(arm, waypoints()[:2])
     assert failure is None
 
 

@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from assemblyrl.skills import Action, SkillParams, grasp_yaws, grip_yaw, pick_place
+from assemblyrl.skills import Action, Motion, SkillParams, grasp_yaws, grip_yaw, pick_place
 from assemblyrl.types import BlockSpec, Pose
 
 SPEC = BlockSpec()
@@ -19,7 +19,7 @@ def waypoints(start=START, target=TARGET, **kw):
 def test_sequence_is_the_papers_high_level_actions():
     labels = [w.label.split(" ")[0] for w in waypoints()]
     assert labels == [
-        "move", "open", "descend", "grasp", "lift", "carry", "lower", "release", "retreat",
+        "open", "move", "descend", "grasp", "lift", "carry", "lower", "release", "retreat",
     ]  # fmt: skip
     actions = [w.action for w in waypoints()]
     assert actions.count(Action.GRIP) == 3
@@ -38,16 +38,27 @@ def test_heights_are_relative_to_block_centres():
     assert release.z - 0.0114 > 0.0225 - SPEC.size[2] / 2
 
 
-def test_travel_height_lifts_every_move_across_the_cell():
-    w = waypoints(travel_z=0.2)
-    assert w[0].pose.z == pytest.approx(0.2)
-    assert w[5].pose.z == pytest.approx(0.2)
-    assert w[4].pose.z == pytest.approx(0.2)  # lift to the travel height before carrying
+def test_travel_heights_clear_the_build_area_and_the_pick_area():
+    w = waypoints(travel_z=0.2, pick_z=0.1)
+    assert w[5].pose.z == pytest.approx(0.2)  # the carry ends above what may stand there
+    assert w[4].pose.z == pytest.approx(0.1)  # lift clear of the loose blocks before carrying
+    # empty fingers come down from just above the block itself
+    assert w[1].pose.z == pytest.approx(0.0075 + 0.0075 + SkillParams().approach_height)
+
+
+def test_travels_blend_lines_stop_and_the_first_opening_does_not_wait():
+    w = waypoints()
+    moves = {x.label.split(" ")[0]: x for x in w if x.action is Action.MOVE}
+    assert moves["move"].motion is Motion.TRAVEL and moves["carry"].motion is Motion.TRAVEL
+    assert all(moves[k].motion is Motion.LINE for k in ("descend", "lift", "lower", "retreat"))
+    # the arm passes through where no contact is made, and stops where the fingers act
+    assert [k for k, x in moves.items() if x.through] == ["move", "lift", "carry", "retreat"]
+    assert not w[0].wait and w[3].wait and w[7].wait
 
 
 def test_openings_follow_block_width_and_grasp_checks_hold():
     w = waypoints()
-    assert w[1].width == pytest.approx(0.025 + SkillParams().pregrasp_margin)
+    assert w[0].width == pytest.approx(0.025 + SkillParams().pregrasp_margin)
     assert w[3].width == 0.0 and w[3].min_hold == pytest.approx(0.0125)
     assert w[7].width == pytest.approx(0.025 + SkillParams().release_margin)
 

@@ -85,9 +85,19 @@ def _names(registry) -> str:
     return ", ".join(registry)
 
 
+def _add_speed_scale(parser) -> None:
+    parser.add_argument(
+        "--speed-scale",
+        type=float,
+        default=1.0,
+        help="multiply every speed, acceleration and jerk limit by this (0 < F <= 1)",
+    )
+
+
 def _add_run(sub) -> None:
     from assemblyrl.perception import STATE_SOURCES
     from assemblyrl.planning.registry import PLANNERS
+    from assemblyrl.sim.clock import PROFILES
     from assemblyrl.sim.robots import ARMS
     from assemblyrl.vision.detect import METHODS
 
@@ -116,6 +126,17 @@ def _add_run(sub) -> None:
     )
     run.add_argument("--video", type=Path, help="write an animated GIF of the first episode")
     run.add_argument("--picture", type=Path, help="write a PNG of the first episode's result")
+    run.add_argument(
+        "--trace",
+        type=Path,
+        help="write the first episode's joints and finger opening per physics step (CSV)",
+    )
+    run.add_argument(
+        "--motion",
+        default="optimal",
+        help=f"motion profile: {_names(PROFILES)}",
+    )
+    _add_speed_scale(run)
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     run.add_argument("--gui", action="store_true", help="open a PyBullet window (needs a display)")
     run.add_argument("--tolerance-mm", type=float, default=10.0, help="per-block position")
@@ -139,6 +160,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         video=args.video,
         picture=args.picture,
+        trace=args.trace,
+        motion=args.motion,
+        speed_scale=args.speed_scale,
         gui=args.gui,
         tolerance_mm=args.tolerance_mm,
         tolerance_deg=args.tolerance_deg,
@@ -231,6 +255,7 @@ def _add_plan(sub) -> None:
     plan.add_argument("--seed", type=int, default=0, help="the layout, as `run --seed`")
     plan.add_argument("--planner", default="qlearning", help=f"one of: {_names(PLANNERS)}")
     plan.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
+    _add_speed_scale(plan)
     plan.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     plan.set_defaults(handler=cmd_plan)
 
@@ -238,7 +263,7 @@ def _add_plan(sub) -> None:
 def cmd_plan(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.sequencing import PlanRequest, plan_report
 
-    request = PlanRequest(args.structure, args.seed, args.planner, args.robot)
+    request = PlanRequest(args.structure, args.seed, args.planner, args.robot, args.speed_scale)
     return _report(args, lambda: plan_report(request), _plan_text)
 
 
@@ -270,6 +295,7 @@ def _add_train(sub) -> None:
     train.add_argument(
         "--overwrite", action="store_true", help="reuse a non-empty --out (its files go)"
     )
+    _add_speed_scale(train)
     train.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     train.set_defaults(handler=cmd_train)
 
@@ -283,6 +309,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         robot=args.robot,
         out=args.out,
         overwrite=args.overwrite,
+        speed_scale=args.speed_scale,
         **({} if args.episodes is None else {"episodes": args.episodes}),
     )
     return _report(args, lambda: train(request), _train_text)
@@ -312,6 +339,7 @@ def _add_compare(sub) -> None:
     cmp.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     cmp.add_argument("--out", type=Path, help="write the JSON report here")
     cmp.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    _add_speed_scale(cmp)
     cmp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     cmp.set_defaults(handler=cmd_compare)
 
@@ -320,7 +348,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.sequencing import CompareRequest, compare
 
     request = CompareRequest.from_option(
-        args.structure, args.layouts, args.seed, args.planners, args.robot, args.out, args.overwrite
+        args.structure,
+        args.layouts,
+        args.seed,
+        args.planners,
+        args.robot,
+        args.out,
+        args.overwrite,
+        args.speed_scale,
     )
     return _report(args, lambda: compare(request), _compare_text)
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from assemblyrl.backends.base import Manipulator
 from assemblyrl.sim.world import Cell
+from assemblyrl.skills import Action, Motion, Waypoint
 from assemblyrl.types import BlockPose, BlockSpec, Detection, Pose
 from assemblyrl.vision import DetectionResult, DetectParams, detect, world_yaw
 from assemblyrl.vision.calibrate import PixelModel
@@ -62,7 +63,7 @@ def perceive_vision(
     if vision is None:
         raise ValueError("the vision state source needs a VisionConfig")
     observe = cell.observation_pose()
-    moved = backend.move_to(observe, OBSERVE_SPEED, "move to the observation pose")
+    moved = backend.move(observation_move(observe))
     if not moved.ok:
         return Perception((), failure=moved.failure)
     backend.wait(CAPTURE_SECONDS, "capture")
@@ -73,6 +74,13 @@ def perceive_vision(
         for i, d in enumerate(result.detections)
     )
     return Perception(blocks, image, result)
+
+
+def observation_move(observe: Pose) -> Waypoint:
+    """The move to the observation pose: a free travel that ends at rest for the picture."""
+    return Waypoint(
+        Action.MOVE, "move to the observation pose", observe, OBSERVE_SPEED, motion=Motion.TRAVEL
+    )
 
 
 def _block_pose(

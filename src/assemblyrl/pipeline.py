@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from assemblyrl.backends.base import Manipulator, run_waypoints
+from assemblyrl.backends.base import Manipulator, first_move, run_waypoints
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.errors import ConfigError
 from assemblyrl.metrics import EpisodeRecord, StepRecord
@@ -17,9 +17,11 @@ from assemblyrl.perception import STATE_SOURCES, Perception, VisionConfig
 from assemblyrl.planning.costs import GeometricCost, MeasuredCost, SegmentFailure
 from assemblyrl.planning.problem import Plan, SequencingProblem
 from assemblyrl.planning.registry import make_planner
+from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.lab import MoveLab, scene_key
+from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.world import Cell, CellLayout, sample_layout
-from assemblyrl.skills import SkillParams, grasp_variant, pick_place
+from assemblyrl.skills import SkillParams, grasp_variant, pick_height, pick_place
 from assemblyrl.structures.spec import Structure, validate
 from assemblyrl.tasks import BlockCheck, Tolerances, check_block, success
 from assemblyrl.types import BlockPose, BlockSpec, Vec3
@@ -38,6 +40,7 @@ class RunConfig:
     tolerances: Tolerances = field(default_factory=Tolerances)
     skills: SkillParams = field(default_factory=SkillParams)
     layout: CellLayout = field(default_factory=CellLayout)
+    motion: MotionConfig = field(default_factory=MotionConfig)
     gui: bool = False
     settle_s: float = SETTLE_SECONDS
     vision: VisionConfig | None = None
@@ -83,18 +86,20 @@ def scene_costs(config: RunConfig, blocks: Sequence[BlockPose]) -> MeasuredCost:
     block poses), so the model is what the robot can learn, not what only the simulator knows.
     """
     slots = config.structure.slots
-    key = scene_key(config.robot, config.layout, slots, blocks, config.skills)
-    travel_z = travel_height(config.structure, config.layout)
+    key = scene_key(config.robot, config.layout, slots, blocks, config.skills, config.motion)
+    travel_z = travel_heights(config.structure, config.layout, config.skills)
 
     def lab() -> MoveLab:
-        return MoveLab(config.robot, config.layout, slots, blocks, travel_z, config.skills)
+        return MoveLab(
+            config.robot, config.layout, slots, blocks, travel_z, config.skills, config.motion
+        )
 
     by_id = {b.id: b for b in blocks}
 
     def grasp(block: str, slot: str) -> int:
-        b = by_id[block]
-        slot_yaw = config.structure.slot(slot).yaw
-        return grasp_variant(b.pose.yaw, slot_yaw, b.spec.yaw_symmetry, config.skills.yaw_range)
+        b, target = by_id[block], config.layout.slot_pose(config.structure.slot(slot))
+        symmetry, yaws = b.spec.yaw_symmetry, config.skills.yaw_range
+        return grasp_variant(b.pose, target, symmetry, yaws, arm_base(config.robot))
 
     return MeasuredCost.cached(cache_dir() / f"costs-{config.robot}-{key}.json", lab, grasp)
 
@@ -124,10 +129,49 @@ def plan_scene(
             cost.close()
 
 
-def travel_height(structure: Structure, layout: CellLayout, margin: float = 0.03) -> float:
-    """Lowest tool height for moves across the cell: above the finished structure."""
-    top = max(slot.position[2] + slot.block.size[2] / 2 for slot in structure.slots)
-    return layout.build_origin[2] + top + margin
+def arm_base(robot: str) -> tuple[float, ...]:
+    """Where a registered arm's base stands (yaws are chosen relative to it)."""
+    return ARMS[robot].model().base_position
+
+
+def travel_heights(
+    structure: Structure, layout: CellLayout, skills: SkillParams
+) -> dict[str, float]:
+    """For each slot, the tool height its travel ends at before coming down to it.
+
+    The block carried there clears, by the approach height, every block that can already
+    stand when it comes: any slot but those that rest on it (directly or not) or are declared
+    after it. Whatever order a plan takes, nothing standing is higher.
+    """
+    later: dict[str, set[str]] = {s: set() for s in structure.ids}
+    for slot_id in structure.bottom_up_order()[::-1]:  # successors are known before a slot
+        for earlier in structure.predecessors(slot_id):
+            later[earlier] |= {slot_id} | later[slot_id]
+    heights = {}
+    for slot in structure.slots:
+        standing = [s for s in structure.slots if s.id != slot.id and s.id not in later[slot.id]]
+        top = max((s.position[2] + s.block.size[2] / 2 for s in standing), default=0.0)
+        hang = skills.grasp_above_center + slot.block.size[2] / 2
+        heights[slot.id] = layout.build_origin[2] + top + hang + skills.approach_height
+    return heights
+
+
+#: the blocks are at rest for the check when none moves faster than this (m/s, rad/s) ...
+REST_SPEED, REST_TURN = 0.002, 0.02
+REST_STEPS = 3  # ... for this many control steps in a row
+
+
+def settle_blocks(cell: Cell, most_seconds: float) -> int:
+    """Wait until the blocks are measured at rest (or `most_seconds` pass) before the check;
+    returns the control steps waited. The scorer's wait: the assembly is over by then."""
+    cell.controller.stop()
+    steps, still = 0, 0
+    limit = math.ceil(most_seconds / cell.clock.dt - 1e-9)
+    while steps < limit and still < REST_STEPS:
+        cell.clock.tick()
+        steps += 1
+        still = still + 1 if cell.blocks_at_rest(REST_SPEED, REST_TURN) else 0
+    return steps
 
 
 def verify(cell: Cell, config: RunConfig) -> tuple[BlockCheck, ...]:
@@ -262,16 +306,30 @@ def _perceive(config: RunConfig, cell: Cell, backend: Manipulator) -> Perception
 
 
 def _execute(config: RunConfig, cell: Cell, backend: Manipulator, plan, blocks):
-    travel_z = travel_height(config.structure, config.layout)
-    steps: list[StepRecord] = []
-    for block_id, slot_id in plan:
-        block = blocks[block_id]
-        slot = config.structure.slot(slot_id)
+    """Carry out the plan's pick-and-places; each blends into the next one's first move."""
+    travel_z = travel_heights(config.structure, config.layout, config.skills)
+    pick_z = pick_height([slot.block for slot in config.structure.slots], config.skills)
+
+    def waypoints(block_id: str, slot_id: str):
+        block, slot = blocks[block_id], config.structure.slot(slot_id)
         target = config.layout.slot_pose(slot)
-        waypoints = pick_place(
-            block_id, block.pose, slot_id, target, block.spec, travel_z, config.skills
+        return pick_place(
+            block_id,
+            block.pose,
+            slot_id,
+            target,
+            block.spec,
+            travel_z[slot_id],
+            config.skills,
+            arm_base(config.robot),
+            pick_z,
         )
-        taken, failure = run_waypoints(backend, waypoints)
+
+    carries = [waypoints(block_id, slot_id) for block_id, slot_id in plan]
+    steps: list[StepRecord] = []
+    for i, (block_id, slot_id) in enumerate(plan):
+        following = first_move(carries[i + 1]) if i + 1 < len(carries) else None
+        taken, failure = run_waypoints(backend, carries[i], following)
         steps.append(StepRecord(block_id, slot_id, taken, failure))
         if failure is not None:
             return steps, failure
@@ -302,7 +360,7 @@ def _plan_and_execute(config, cell: Cell, backend: Manipulator, perception, rng)
         tuple(planned.steps),
         tuple(steps),
         failure,
-        planned.cost if measured else None,
+        round(planned.cost, 3) if measured else None,
         getattr(problem.cost, "failures", ()),
     )
 
@@ -317,7 +375,7 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
     """
     hooks = hooks or Hooks()
     rng = np.random.default_rng(seed)
-    with Cell(config.robot, gui=config.gui, layout=config.layout) as cell:
+    with Cell(config.robot, gui=config.gui, layout=config.layout, motion=config.motion) as cell:
         model = cell.arm.model
         validate(
             config.structure, model.reach, config.layout.build_origin, model.hand(), config.skills
@@ -332,7 +390,7 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
             hooks.on_perceived(perception)
         done = _plan_and_execute(config, cell, backend, perception, rng)
         timesteps = cell.clock.timesteps - start
-        settle = backend.wait(config.settle_s, "settle before checking").timesteps
+        settle = settle_blocks(cell, config.settle_s)
         checks = verify(cell, config)
         # when every action reported success, the check of the blocks is the only judge left
         failure = done.failure or check_failure(checks, config.structure, config.tolerances)

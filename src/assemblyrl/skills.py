@@ -1,12 +1,17 @@
 """Pick and place as lists of waypoints: pure geometry, no backend calls.
 
-A pick-and-place is: move above the block, open, descend, close, lift, move above the slot,
-descend, open, retreat. Tool-point heights are relative to the block centre; the gripper yaw is
-chosen modulo the block's symmetry so the wrist turns the short way.
+A pick-and-place is: open (while the arm travels), travel above the block, descend, close, lift,
+travel above the slot, lower, open, retreat. Travels are free motion that blends with the
+straight lines around them (the arm passes the points above the block and the slot moving);
+the descents, the lift and the retreat are straight lines, where the fingers are near blocks.
+Tool-point heights are relative to the block centre; the gripper yaw is chosen modulo the
+block's symmetry so the wrist turns the short way.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -18,18 +23,31 @@ class Action(Enum):
     GRIP = "grip"
 
 
+class Motion(Enum):
+    """How a MOVE gets to its pose."""
+
+    TRAVEL = "travel"  # free motion through open space: any path, as fast as the arm allows
+    LINE = "line"  # a straight tool-point line: near blocks, where the path matters
+
+
 @dataclass(frozen=True)
 class Waypoint:
     """One high-level action.
 
     Attributes:
-        action: MOVE (straight line to `pose` at `speed`) or GRIP (fingers to `width`).
+        action: MOVE (to `pose`) or GRIP (fingers to `width`).
         label: name in reports, e.g. ``"descend to block L1-a"``.
         pose: tool-point target for MOVE (gripper pointing down, turned by pose.yaw).
-        speed: Cartesian speed for MOVE (m/s).
+        speed: Cartesian speed for MOVE under the constant profile (m/s); the time-optimal
+            profile moves as fast as the arm's limits (times the speed scale) allow.
         width: finger opening for GRIP (m).
         min_hold: the opening under which no block is between the fingers (m): for a closing
             GRIP nothing was caught; for a MOVE that carries a block, it slipped out.
+        motion: for MOVE, a free TRAVEL or a straight LINE.
+        through: for MOVE, pass `pose` moving and blend into the next move, if one follows
+            with nothing to wait for in between.
+        wait: for GRIP, wait until the fingers are there; otherwise they move while the arm
+            goes on, and the next straight line waits for them.
     """
 
     action: Action
@@ -38,6 +56,9 @@ class Waypoint:
     speed: float = 0.0
     width: float = 0.0
     min_hold: float | None = None
+    motion: Motion = Motion.LINE
+    through: bool = False
+    wait: bool = True
 
 
 @dataclass(frozen=True)
@@ -46,17 +67,20 @@ class SkillParams:
 
     travel_speed: float = 0.5
     approach_speed: float = 0.25
-    approach_height: float = 0.05  # above the block top before descending
+    # the straight descents and lifts: the tool this far above the block top (and a carried
+    # block's bottom this far above what it passes)
+    approach_height: float = 0.015
     # Tool point above the block centre when grasping: the fingertips reach 8.3 mm below the
     # tool point (the Panda's `fingertip_depth`), so they stay ~5 mm above a 15 mm block's
     # bottom face and clear what it rests on (structure validation refuses thinner blocks).
     grasp_above_center: float = 0.006
     place_clearance: float = 0.0005  # release the block resting on its support, not dropped
-    pregrasp_margin: float = 0.02  # opening beyond the block width before grasping
-    release_margin: float = 0.012  # opening beyond the block width to release (narrow gaps)
-    retreat_height: float = 0.05
-    # Tool yaws the wrist reaches with a margin (the Panda's last joint spans +-2.97 rad and
-    # the tool's yaw is 0.785 - q7 when pointing down).
+    pregrasp_margin: float = 0.012  # opening beyond the block width before grasping
+    release_margin: float = 0.008  # opening beyond the block width to release (narrow gaps)
+    retreat_height: float = 0.015
+    # Tool yaws, relative to the arm's heading, the wrist reaches with a margin (the Panda's
+    # last joint spans +-2.90 rad and, pointing down, the tool's yaw is the heading + 0.785 -
+    # q7).
     yaw_range: tuple[float, float] = (-2.0, 3.55)
 
 
@@ -69,32 +93,68 @@ def grip_yaw(block_yaw: float, symmetry: float, reference: float = 0.0) -> float
     return reference + wrap_angle(block_yaw - reference, symmetry)
 
 
+def heading(base: tuple[float, ...] | None, pose: Pose) -> float:
+    """Direction from the arm's base to `pose` about world z (0 without a base)."""
+    if base is None:
+        return 0.0
+    return math.atan2(pose.y - base[1], pose.x - base[0])
+
+
 def grasp_yaws(
-    block_yaw: float, slot_yaw: float, symmetry: float, yaw_range: tuple[float, float]
+    block_yaw: float,
+    slot_yaw: float,
+    symmetry: float,
+    yaw_range: tuple[float, float],
+    headings: tuple[float, float] = (0.0, 0.0),
 ) -> tuple[float, float]:
     """Tool yaws for grasping a block and for releasing it in a slot.
 
-    The yaw over a slot depends on the slot alone (its grip yaw nearest the middle of the
-    wrist's range), so the arm leaves a slot the same way whichever block it put there. The
-    grasp takes the block's symmetric twin nearest that yaw, so the wrist turns the short way
-    in between, unless that twin lies outside the wrist's range; then it takes the other one.
+    Yaws are chosen relative to the arm's heading at each end (`headings`: from the base to
+    the block and to the slot), since the wrist's last joint turns the tool relative to the
+    arm, and the arm turns by the difference in heading on the way: `yaw_range` bounds
+    the yaw relative to the heading. The yaw over a slot depends on the slot alone (its grip
+    yaw nearest the middle of the range), so the arm leaves a slot the same way whichever
+    block it put there. The grasp takes the block's symmetric twin nearest that (relative)
+    yaw, so the wrist turns the short way in between, unless that twin lies outside the
+    range; then it takes the other one.
     """
     low, high = yaw_range
-    place_yaw = grip_yaw(slot_yaw, symmetry, reference=(low + high) / 2)
-    pick_yaw = grip_yaw(block_yaw, symmetry, reference=place_yaw)
-    while pick_yaw < low:
-        pick_yaw += symmetry
-    while pick_yaw > high:
-        pick_yaw -= symmetry
-    return pick_yaw, place_yaw
+    pick_heading, place_heading = headings
+    # The slot's yaw fixes the line the fingers close along, as structure validation checked
+    # it (their clearance to neighbours); turning by half a turn keeps that line.
+    turn = max(symmetry, math.pi)
+    place = grip_yaw(slot_yaw, symmetry, reference=(low + high) / 2) - place_heading
+    while place < low:
+        place += turn
+    while place > high:
+        place -= turn
+    pick = grip_yaw(block_yaw - pick_heading, symmetry, reference=place)
+    while pick < low:
+        pick += symmetry
+    while pick > high:
+        pick -= symmetry
+    return pick + pick_heading, place + place_heading
 
 
 def grasp_variant(
-    block_yaw: float, slot_yaw: float, symmetry: float, yaw_range: tuple[float, float]
+    block: Pose,
+    slot: Pose,
+    symmetry: float,
+    yaw_range: tuple[float, float],
+    base: tuple[float, ...] | None = None,
 ) -> int:
     """Which of a block's symmetric grasps a carry to a slot uses, as a small integer."""
-    pick_yaw, _ = grasp_yaws(block_yaw, slot_yaw, symmetry, yaw_range)
-    return round((pick_yaw - grip_yaw(block_yaw, symmetry)) / symmetry)
+    headings = (heading(base, block), heading(base, slot))
+    pick_yaw, _ = grasp_yaws(block.yaw, slot.yaw, symmetry, yaw_range, headings)
+    return round((pick_yaw - grip_yaw(block.yaw, symmetry)) / symmetry)
+
+
+def pick_height(specs: Sequence[BlockSpec], params: SkillParams | None = None) -> float:
+    """Lowest tool height over the pick area at which a carried block's bottom clears the
+    tallest loose block by the approach height (the tallest carried block, held as grasped)."""
+    q = params or SkillParams()
+    tallest = max(spec.size[2] for spec in specs)
+    return tallest + q.approach_height + q.grasp_above_center + tallest / 2
 
 
 def pick_place(
@@ -105,6 +165,8 @@ def pick_place(
     spec: BlockSpec,
     travel_z: float = 0.0,
     params: SkillParams | None = None,
+    base: tuple[float, ...] | None = None,
+    pick_z: float = 0.0,
 ) -> list[Waypoint]:
     """Waypoints carrying block `block_id` from `start` to `target` (block centres, world).
 
@@ -114,38 +176,70 @@ def pick_place(
         slot_id: the slot's id, for labels.
         target: where the block's centre goes and its yaw.
         spec: the block's size, for heights and openings.
-        travel_z: lowest tool height for moves above the cell (clears what is built).
+        travel_z: lowest tool height above the build area (clears what is built); the
+            travel to a slot ends there, coming down.
+        pick_z: lowest tool height above the pick area (clears the loose blocks, with the
+            one carried); the lift from a block ends there, going up.
         params: speeds, heights and openings.
+        base: where the arm's base stands (world), so yaws are chosen relative to the arm.
     """
     q = params or SkillParams()
     half_height = spec.size[2] / 2
     width = min(spec.size[0], spec.size[1])
     symmetry = spec.yaw_symmetry
-    pick_yaw, place_yaw = grasp_yaws(start.yaw, target.yaw, symmetry, q.yaw_range)
+    headings = (heading(base, start), heading(base, target))
+    pick_yaw, place_yaw = grasp_yaws(start.yaw, target.yaw, symmetry, q.yaw_range, headings)
 
     def at(pose: Pose, dz: float, yaw: float) -> Pose:
         return Pose(pose.x, pose.y, pose.z + dz, yaw)
 
     above = half_height + q.approach_height
-    pick_above = at(start, max(above, travel_z - start.z), pick_yaw)
+    # empty fingers come down from just above the block; a carried block is lifted clear of
+    # the other loose blocks
+    pick_approach = at(start, above, pick_yaw)
+    pick_above = at(start, max(above, pick_z - start.z), pick_yaw)
     place_above = at(target, max(above, travel_z - target.z), place_yaw)
     grasp = at(start, q.grasp_above_center, pick_yaw)
     release = at(target, q.grasp_above_center + q.place_clearance, place_yaw)
     retreat = at(target, q.grasp_above_center + q.retreat_height, place_yaw)
-    move, grip = Action.MOVE, Action.GRIP
+    move, grip, travel, line = Action.MOVE, Action.GRIP, Motion.TRAVEL, Motion.LINE
     # Half the block's width: a held block keeps the fingers at its width, an empty grasp or a
     # block that slipped out lets them close to nothing.
     hold = width * 0.5
     carry = f"carry block {block_id} above slot {slot_id}"
     lower = f"lower block {block_id} into slot {slot_id}"
     return [
-        Waypoint(move, f"move above block {block_id}", pick_above, q.travel_speed),
-        Waypoint(grip, f"open for block {block_id}", width=width + q.pregrasp_margin),
-        Waypoint(move, f"descend to block {block_id}", grasp, q.approach_speed),
+        Waypoint(grip, f"open for block {block_id}", width=width + q.pregrasp_margin, wait=False),
+        Waypoint(
+            move,
+            f"move above block {block_id}",
+            pick_approach,
+            q.travel_speed,
+            motion=travel,
+            through=True,
+        ),
+        Waypoint(move, f"descend to block {block_id}", grasp, q.approach_speed, motion=line),
         Waypoint(grip, f"grasp block {block_id}", width=0.0, min_hold=hold),
-        Waypoint(move, f"lift block {block_id}", pick_above, q.approach_speed, min_hold=hold),
-        Waypoint(move, carry, place_above, q.travel_speed, min_hold=hold),
-        Waypoint(move, lower, release, q.approach_speed, min_hold=hold),
+        Waypoint(
+            move,
+            f"lift block {block_id}",
+            pick_above,
+            q.approach_speed,
+            min_hold=hold,
+            motion=line,
+            through=True,
+        ),
+        Waypoint(
+            move, carry, place_above, q.travel_speed, min_hold=hold, motion=travel, through=True
+        ),
+        Waypoint(move, lower, release, q.approach_speed, min_hold=hold, motion=line),
         Waypoint(grip, f"release block {block_id}", width=width + q.release_margin),
-        Waypoint(move, f"retreat from slot {slot_id}", retreat, q.approach_speed),
+        Waypoint(
+            move,
+            f"retreat from slot {slot_id}",
+            retreat,
+            q.approach_speed,
+            motion=line,
+            through=True,
+        ),
     ]

@@ -24,12 +24,14 @@ def live(monkeypatch):
     real = scene.pick_place
 
     def spy(*args):
-        params.append(args[-1])
+        params.append(next(a for a in args if isinstance(a, SkillParams)))
         return real(*args)
 
     monkeypatch.setattr(scene, "pick_place", spy)
     monkeypatch.setattr(scene, "SimManipulator", lambda cell: None)
-    monkeypatch.setattr(scene, "run_waypoints", lambda backend, w: (12, "grasp: nothing\nheld"))
+    monkeypatch.setattr(
+        scene, "run_waypoints", lambda backend, w, following=None: (12, "grasp: nothing\nheld")
+    )
     return scene.LiveScene(config, blocks), params
 
 

@@ -72,10 +72,21 @@ def test_a_valid_cache_is_used_silently(tmp_path):
         assert model(HOME, "A", "s1") == 52
 
 
+def test_segments_measured_to_the_physics_step_are_read_back(tmp_path):
+    path = tmp_path / f"{KEY}.json"
+    path.write_text(json.dumps(valid_cache(segments={**SEGMENTS, "pick": {"A|0": 20.35}})))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        model = MeasuredCost.cached(path, lambda: pytest.fail("measured again"))
+        assert model(HOME, "A", "s1") == pytest.approx(52.35)
+
+
 @pytest.mark.parametrize(
     "content",
     [
         "",
+        json.dumps(valid_cache(segments={**SEGMENTS, "pick": {"A|0": float("nan")}})),
+        json.dumps(valid_cache(segments={**SEGMENTS, "pick": {"A|0": 0.01}})),
         "{not json",
         "[]",
         json.dumps({"segments": []}),  # raised AttributeError before

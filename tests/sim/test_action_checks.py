@@ -24,7 +24,9 @@ def cell():
 def arm_commands(cell) -> np.ndarray:
     """The arm joint vectors sent to the motors (the clock's command log)."""
     joints = list(cell.arm.model.arm_joints)
-    return np.array([c[3] for c in cell.clock.command_log if list(c[2]) == joints])
+    return np.array(
+        [c[3]["targetPositions"] for c in cell.clock.command_log if list(c[2]) == joints]
+    )
 
 
 @pytest.mark.parametrize("width", [0.09, -0.01, math.nan])
@@ -97,8 +99,8 @@ def test_a_command_beyond_a_joint_limit_is_refused_not_sent(cell):
 
 
 def test_a_block_that_slips_out_is_noticed_when_it_happens(cell):
-    # 1 kg is over the Panda's payload: the block falls out of the fingers during the carry.
-    spec = BlockSpec(mass=1.0)
+    # 5 kg is far over what friction holds (2 x 20 N x mu 1 < 5 kg x g): it falls out on the way.
+    spec = BlockSpec(mass=5.0)
     start, target = Pose(-0.2, -0.2, 0.0075, 0.0), Pose(-0.2, 0.15, 0.0075, 0.0)
     cell.add_block("B1", spec, start)
     waypoints = pick_place("B1", start, "a", target, spec, 0.05)

@@ -48,7 +48,7 @@ def test_all_actions_done_but_blocks_off_their_slots_names_slot_and_tolerance():
 
 
 def test_a_heavy_block_slipping_out_is_the_failure(unvalidated):
-    record = run_episode(RunConfig(one(BlockSpec(mass=1.0))), 100)
+    record = run_episode(RunConfig(one(BlockSpec(mass=5.0))), 100)
     assert not record.success
     assert re.fullmatch(
         r"(lift|carry) block B1.*: the block slipped out of the fingers "
@@ -59,22 +59,24 @@ def test_a_heavy_block_slipping_out_is_the_failure(unvalidated):
 
 
 def test_a_block_wider_than_the_stroke_fails_at_the_opening(unvalidated):
-    record = run_episode(RunConfig(one(BlockSpec(size=(0.075, 0.065, 0.015)))), 100)
+    record = run_episode(RunConfig(one(BlockSpec(size=(0.075, 0.07, 0.015)))), 100)
     assert record.failure == (
-        "open for block B1: 85.0 mm asked for, outside the gripper's stroke of 0 to 80.0 mm"
+        "open for block B1: 82.0 mm asked for, outside the gripper's stroke of 0 to 80.0 mm"
     )
 
 
 def test_fingers_blocked_by_a_close_neighbour_fail_the_release(unvalidated):
-    record = run_episode(RunConfig(cubes(0.005)), 100)
+    # 5 mm is no room for a 16 mm finger: on this layout the fingers jam against the neighbour
+    # (on seed 100 they push it 1.3 mm aside instead, which its check tolerates)
+    record = run_episode(RunConfig(cubes(0.005)), 101)
     assert re.fullmatch(
-        r"release block B2: the fingers stopped at \d+\.\d mm of the 37\.0 mm asked for",
+        r"release block B2: the fingers stopped at \d+\.\d mm of the 33\.0 mm asked for",
         record.failure,
     )
 
 
 def test_a_neighbour_knocked_aside_by_the_fingers_fails_the_check(unvalidated):
-    record = run_episode(RunConfig(cubes(0.015)), 100)
+    record = run_episode(RunConfig(cubes(0.01)), 100)
     assert all(step.failure is None for step in record.steps)
     assert re.fullmatch(
         r"slot a: block B1 ended \d+\.\d mm from its slot \(tolerance 10\.0 mm\)", record.failure

@@ -31,9 +31,10 @@ def test_every_timestep_is_counted():
     structure = resolve_structure("tower:1")
     record = run_episode(RunConfig(structure), 3)
     assert record.timesteps == sum(step.timesteps for step in record.steps)
-    assert record.timesteps > 60 * len(structure.slots)  # ~90 per block with gripper time
+    assert record.timesteps > 35 * len(structure.slots)  # ~50 per block with gripper time
     assert record.assembly_time_s == pytest.approx(record.timesteps / 25)
-    assert record.settle_timesteps == 25
+    # the check waits until the blocks are measured at rest: a few steps, at most a second
+    assert 3 <= record.settle_timesteps <= 25
 
 
 def test_same_seed_same_episode():

@@ -9,7 +9,7 @@ import pytest
 
 import assemblyrl.sim.lab as lab
 from assemblyrl.errors import AssemblyWarning
-from assemblyrl.pipeline import RunConfig, layout_blocks, travel_height
+from assemblyrl.pipeline import RunConfig, layout_blocks, travel_heights
 from assemblyrl.planning.costs import FAILURE_PENALTY, MeasuredCost
 from assemblyrl.planning.problem import HOME
 from assemblyrl.structures import resolve_structure
@@ -23,8 +23,8 @@ def test_a_failed_grasp_is_penalised_reported_and_not_written_to_the_cache(tmp_p
     blocks = layout_blocks(structure, config.layout, np.random.default_rng(0))
     real = lab.run_waypoints
 
-    def grasp_fails(backend, waypoints):
-        steps, failure = real(backend, waypoints)
+    def grasp_fails(backend, waypoints, following=None):
+        steps, failure = real(backend, waypoints, following)
         if any(w.label.startswith("grasp block") for w in waypoints):
             return steps, "grasp block B1: the fingers closed on nothing"
         return steps, failure
@@ -32,7 +32,7 @@ def test_a_failed_grasp_is_penalised_reported_and_not_written_to_the_cache(tmp_p
     monkeypatch.setattr(lab, "run_waypoints", grasp_fails)
 
     def make_lab():
-        travel_z = travel_height(structure, config.layout)
+        travel_z = travel_heights(structure, config.layout, config.skills)
         return lab.MoveLab("panda", config.layout, structure.slots, blocks, travel_z)
 
     path = tmp_path / "costs.json"

@@ -61,7 +61,7 @@ def test_registered_env(source):
     while not done:
         action = int(np.flatnonzero(info["action_mask"])[0])
         obs, reward, terminated, truncated, info = env.step(action)
-        assert reward < -50  # a real pick-and-place takes ~70-100 control timesteps
+        assert reward < -30  # a real pick-and-place takes ~45-60 control timesteps
         total += reward
         done = terminated or truncated
     assert terminated and len(env.unwrapped.plan.steps) == 4

@@ -58,9 +58,9 @@ def test_the_gate_example_fits_the_gripper():
 
 
 def test_a_block_wider_than_the_stroke_allows_is_refused():
-    message = refused(single(BlockSpec(size=(0.075, 0.065, 0.015))), "slot 'a' block is 65.0 mm")
-    assert "fingers must open 85.0 mm, beyond the gripper's 80.0 mm stroke" in message
-    validate(single(BlockSpec(size=(0.075, 0.06, 0.015))), hand=PANDA)  # 60 + 20 mm fits
+    message = refused(single(BlockSpec(size=(0.075, 0.07, 0.015))), "slot 'a' block is 70.0 mm")
+    assert "fingers must open 82.0 mm, beyond the gripper's 80.0 mm stroke" in message
+    validate(single(BlockSpec(size=(0.075, 0.068, 0.015))), hand=PANDA)  # 68 + 12 mm fits
 
 
 def test_the_smaller_side_is_the_width_whatever_the_axes():
@@ -88,13 +88,13 @@ def test_a_grid_of_cubes_is_refused_naming_both_slots():
         for j in range(3)
     )
     message = refused(Structure("grid", slots), "slot 'c00' is too close to slot 'c01'")
-    assert "gap 5.0 mm" in message and "leave at least 25.7 mm free beside it" in message
+    assert "gap 5.0 mm" in message and "leave at least 23.7 mm free beside it" in message
 
 
 def test_finger_clearance_is_measured_along_the_closing_direction():
-    # 25.7 mm is what the fingers, opened 12 mm wider than the block, reach beyond its sides
-    refused(pair(0.024), "slot 'a' is too close to slot 'b'")
-    validate(pair(0.026), hand=PANDA)
+    # 23.7 mm is what the fingers, opened 8 mm wider than the block, reach beyond its sides
+    refused(pair(0.022), "slot 'a' is too close to slot 'b'")
+    validate(pair(0.024), hand=PANDA)
     # along the block's length the fingers (22 mm wide) are in the middle: 5 mm is plenty
     long_pair = Structure(
         "row",

@@ -1,7 +1,9 @@
 """The manipulator protocol every backend (simulator, Kinova Kortex) implements.
 
 Poses are tool-point targets in the robot's world frame with the gripper pointing down; each
-call blocks until the action is over and reports the control timesteps it took.
+call blocks until the action is over and reports the control timesteps it took. Two actions
+may overlap: a move marked `through` is passed moving when the next move is given with it, and
+a grip that does not wait runs while the arm moves on.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from assemblyrl.skills import Action, Waypoint
-from assemblyrl.types import ActionResult, Pose
+from assemblyrl.types import ActionResult
 
 
 @runtime_checkable
@@ -30,12 +32,20 @@ class Manipulator(Protocol):
 
     def __exit__(self, *exc: object) -> None: ...
 
-    def move_to(self, pose: Pose, speed: float, label: str) -> ActionResult:
-        """Move the tool point in a straight line to `pose` at `speed` (m/s)."""
+    def move(self, waypoint: Waypoint, following: Waypoint | None = None) -> ActionResult:
+        """Move the tool point to `waypoint.pose` as its `motion` says (a free travel or a
+        straight line); a `through` waypoint is passed moving toward `following`, the next
+        move, when one is given."""
         ...
 
-    def grip(self, width: float, label: str, min_hold: float | None = None) -> ActionResult:
-        """Open or close the fingers to `width` (m); fail if they end under `min_hold`."""
+    def grip(
+        self, width: float, label: str, min_hold: float | None = None, wait: bool = True
+    ) -> ActionResult:
+        """Open or close the fingers to `width` (m); fail if they end under `min_hold`.
+
+        With `wait` false the fingers move while the arm goes on; the next straight line (or
+        grip, or wait) first waits for them and reports their failure, if any.
+        """
         ...
 
     def gripper_width(self) -> float:
@@ -55,18 +65,45 @@ class Manipulator(Protocol):
         ...
 
 
-def run_waypoints(backend: Manipulator, waypoints: Sequence[Waypoint]) -> tuple[int, str | None]:
+def first_move(waypoints: Sequence[Waypoint]) -> Waypoint | None:
+    """The first MOVE of a list (what a previous list's last `through` move blends into)."""
+    return next((w for w in waypoints if w.action is Action.MOVE), None)
+
+
+def next_move(waypoints: Sequence[Waypoint], following: Waypoint | None) -> Waypoint | None:
+    """The move a `through` move blends into: the next MOVE, if only grips that do not wait
+    come before it (`following` when the list ends first), else None."""
+    for waypoint in waypoints:
+        if waypoint.action is Action.MOVE:
+            return waypoint
+        if waypoint.wait:
+            return None
+    return following
+
+
+def run_waypoints(
+    backend: Manipulator, waypoints: Sequence[Waypoint], following: Waypoint | None = None
+) -> tuple[int, str | None]:
     """Carry out waypoints in order; returns the timesteps taken and the first failure.
+
+    Args:
+        backend: the arm.
+        waypoints: what to do.
+        following: the move that comes after these (the next pick-and-place's first), which
+            the last `through` move blends into; None ends at rest.
 
     A move that carries a block (its waypoint has `min_hold`) is checked afterwards: the
     fingers closing under `min_hold` means the block slipped out on the way.
     """
     steps = 0
-    for waypoint in waypoints:
+    for i, waypoint in enumerate(waypoints):
         if waypoint.action is Action.MOVE:
-            result = backend.move_to(waypoint.pose, waypoint.speed, waypoint.label)
+            after = next_move(waypoints[i + 1 :], following) if waypoint.through else None
+            result = backend.move(waypoint, after)
         else:
-            result = backend.grip(waypoint.width, waypoint.label, waypoint.min_hold)
+            result = backend.grip(
+                waypoint.width, waypoint.label, waypoint.min_hold, wait=waypoint.wait
+            )
         steps += result.timesteps
         if not result.ok:
             return steps, result.failure

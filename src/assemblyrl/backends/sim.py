@@ -7,15 +7,24 @@ import math
 import numpy as np
 
 from assemblyrl.sim.world import Cell
-from assemblyrl.types import ActionResult, Pose
+from assemblyrl.skills import Motion, Waypoint
+from assemblyrl.types import ActionResult
+
+#: after their target stops, the fingers take this long to reach it (s; measured: 10-20 ms)
+FINGERS_CATCH_UP = 0.03
 
 
 class SimManipulator:
-    """Drives a `Cell`'s arm and gripper; the cell's clock counts every timestep."""
+    """Drives a `Cell`'s arm and gripper; the cell's clock counts every timestep.
+
+    Under the `constant` motion profile every action runs on its own, from rest to rest (a
+    grip that need not wait still does, a `through` move still stops).
+    """
 
     def __init__(self, cell: Cell) -> None:
         self.cell = cell
         self.dt = cell.clock.dt
+        self._optimal = cell.motion.profile == "optimal"
 
     def connect(self) -> None:
         """The cell is connected when it is built; nothing to do."""
@@ -30,22 +39,81 @@ class SimManipulator:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def move_to(self, pose: Pose, speed: float, label: str) -> ActionResult:
-        return self.cell.controller.move_linear(pose, speed, label)
+    def move(self, waypoint: Waypoint, following: Waypoint | None = None) -> ActionResult:
+        arm, pose, label = self.cell.controller, waypoint.pose, waypoint.label
+        if not self._optimal:
+            waited = self._finish_grip(label)
+            if waited is not None and not waited.ok:
+                return waited
+            moved = arm.move_linear(pose, waypoint.speed, label)
+            return _after(waited, moved)
+        if waypoint.motion is Motion.TRAVEL:
+            into = (
+                following.pose
+                if following is not None and following.motion is Motion.LINE
+                else None
+            )
+            gripper = self.cell.gripper
+            fingers = 0.0
+            if gripper.pending is not None:  # long enough for the fingers to get there too
+                fingers = gripper.remaining_seconds() + FINGERS_CATCH_UP
+            return arm.travel(pose, label, into, min_duration=fingers)
+        # a straight line goes near blocks: the fingers must be where they were sent first
+        waited = self._finish_grip(label)
+        if waited is not None and not waited.ok:
+            return waited
+        return _after(waited, arm.line(pose, label, through=following is not None))
 
-    def grip(self, width: float, label: str, min_hold: float | None = None) -> ActionResult:
-        return self.cell.gripper.move(width, label, min_hold)
+    def grip(
+        self, width: float, label: str, min_hold: float | None = None, wait: bool = True
+    ) -> ActionResult:
+        earlier = self._finish_grip(label)
+        if earlier is not None and not earlier.ok:
+            return earlier
+        gripper = self.cell.gripper
+        if wait or not self._optimal:
+            stopped = self.cell.controller.stop()
+            done = gripper.move(width, label, min_hold)
+            return _after(earlier, done, stopped)
+        refused = gripper.start(width, label)
+        return refused if refused is not None else ActionResult(label, 0)
+
+    def _finish_grip(self, label: str) -> ActionResult | None:
+        """Wait for a started gripper action, braking the arm first if there is anything to
+        wait for (the arm may not hover on between trajectories)."""
+        gripper = self.cell.gripper
+        if gripper.pending is None:
+            return None
+        stopped = 0 if gripper.settled() else self.cell.controller.stop()
+        done = gripper.finish()
+        return ActionResult(done.label, done.timesteps + stopped, done.failure, width=done.width)
 
     def gripper_width(self) -> float:
         return self.cell.gripper.width()
 
     def wait(self, seconds: float, label: str) -> ActionResult:
+        stopped = self.cell.controller.stop()
         steps = math.ceil(seconds / self.dt - 1e-9)
         self.cell.clock.tick(steps)
-        return ActionResult(label, steps)
+        return ActionResult(label, steps + stopped)
 
     def capture(self) -> np.ndarray:
         return self.cell.capture()
 
     def joint_state(self) -> np.ndarray:
         return self.cell.controller.joint_positions()
+
+
+def _after(earlier: ActionResult | None, result: ActionResult, extra: int = 0) -> ActionResult:
+    """`result` with the timesteps of what had to finish before it added."""
+    before = (earlier.timesteps if earlier is not None else 0) + extra
+    if before == 0:
+        return result
+    return ActionResult(
+        result.label,
+        result.timesteps + before,
+        result.failure,
+        result.position_error,
+        result.angle_error,
+        result.width,
+    )

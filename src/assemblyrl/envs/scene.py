@@ -17,20 +17,21 @@ from assemblyrl.envs.sequencing import SequencingEnv
 from assemblyrl.errors import ConfigError, warn
 from assemblyrl.pipeline import (
     RunConfig,
+    arm_base,
     build_problem,
     layout_blocks,
     scene_costs,
     set_up_cell,
-    travel_height,
+    travel_heights,
 )
 from assemblyrl.planning.costs import FAILURE_PENALTY, MeasuredCost, SegmentFailure
 from assemblyrl.planning.problem import SequencingProblem
 from assemblyrl.sim.world import Cell
-from assemblyrl.skills import pick_place
+from assemblyrl.skills import pick_height, pick_place
 from assemblyrl.structures import Structure, resolve_structure
 
 COST_SOURCES = ("model", "simulation")
-#: a masked action costs more than any pick-and-place in the cell (~70-120 timesteps)
+#: a masked action costs more than any pick-and-place in the cell (~45-70 timesteps)
 INVALID_PENALTY = 300.0
 
 
@@ -47,7 +48,8 @@ class LiveScene:
         self.config = config
         self.blocks = {b.id: b for b in blocks}
         self.cell: Cell | None = None
-        self.travel_z = travel_height(config.structure, config.layout)
+        self.travel_z = travel_heights(config.structure, config.layout, config.skills)
+        self.pick_z = pick_height([s.block for s in config.structure.slots], config.skills)
         self._failures: list[SegmentFailure] = []
 
     @property
@@ -57,17 +59,28 @@ class LiveScene:
 
     def __call__(self, rng: np.random.Generator) -> SequencingProblem:
         self.close()
-        self.cell = Cell(self.config.robot, layout=self.config.layout)
+        self.cell = Cell(self.config.robot, layout=self.config.layout, motion=self.config.motion)
         set_up_cell(self.cell, self.config.structure, list(self.blocks.values()))
         return build_problem(self.config.structure, list(self.blocks.values()), self._execute)
 
     def _execute(self, location: str, block: str, slot: str) -> float:
         b, s = self.blocks[block], self.config.structure.slot(slot)
         target = self.config.layout.slot_pose(s)
+        base = arm_base(self.config.robot)
         waypoints = pick_place(
-            block, b.pose, slot, target, b.spec, self.travel_z, self.config.skills
+            block,
+            b.pose,
+            slot,
+            target,
+            b.spec,
+            self.travel_z[slot],
+            self.config.skills,
+            base,
+            self.pick_z,
         )
-        steps, failure = run_waypoints(SimManipulator(self.cell), waypoints)
+        # the next action is not chosen yet: the retreat leaves moving, as the cost lab's does
+        # (its speed does not depend on where the arm goes next)
+        steps, failure = run_waypoints(SimManipulator(self.cell), waypoints, waypoints[1])
         if failure is None:
             return float(steps)
         record = SegmentFailure(

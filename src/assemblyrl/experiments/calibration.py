@@ -16,9 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.errors import CalibrationError, warn
 from assemblyrl.inputs import show_path
 from assemblyrl.outputs import cache_dir
+from assemblyrl.perception import observation_move
 from assemblyrl.sim.camera import Intrinsics
 from assemblyrl.sim.world import Cell, CellLayout, expected_block_area_px, sample_layout
 from assemblyrl.types import BlockSpec, Pose
@@ -30,7 +32,7 @@ DEFAULT_SAMPLES = 50  # the paper's 50 demonstrations
 #: What a cached calibration means. Bump it whenever the camera, the cell, the detector or
 #: the way demonstrations are collected changes what a fitted model maps: it is part of
 #: `CalibrationSetup.key`, so calibrations cached by older code are never read again.
-CALIBRATION_VERSION = 1
+CALIBRATION_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -67,7 +69,8 @@ def collect_demonstrations(
     pixels, displacements = [], []
     with Cell(setup.robot, layout=setup.layout) as cell:
         observe = cell.observation_pose()
-        moved = cell.controller.move_linear(observe, 0.5, "move to the observation pose")
+        # the same move as an episode's, so the camera ends where it will look from
+        moved = SimManipulator(cell).move(observation_move(observe))
         if not moved.ok:
             raise CalibrationError(f"calibration: {moved.failure}")
         cell.add_block("demo", spec, Pose(*observe.position))

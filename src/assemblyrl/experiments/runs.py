@@ -28,6 +28,7 @@ from assemblyrl.outputs import (
 from assemblyrl.perception import VisionConfig
 from assemblyrl.pipeline import STATE_SOURCES, Hooks, RunConfig, check_layouts, run_episode
 from assemblyrl.planning.registry import PLANNERS
+from assemblyrl.sim.clock import PROFILES, MotionConfig
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.world import CellLayout, require_display
 from assemblyrl.skills import SkillParams
@@ -68,6 +69,9 @@ class RunRequest:
     overwrite: bool = False
     video: Path | None = None
     picture: Path | None = None
+    trace: Path | None = None
+    motion: str = "optimal"
+    speed_scale: float = 1.0
     gui: bool = False
     tolerance_mm: float = 10.0
     tolerance_deg: float = 10.0
@@ -83,6 +87,8 @@ class RunRequest:
         # below a hundredth of a millimetre or degree no simulator or camera can judge a block
         require_number("--tolerance-mm", self.tolerance_mm, 0.01, 1000.0, positive=True)
         require_number("--tolerance-deg", self.tolerance_deg, 0.01, 180.0, positive=True)
+        require_choice("motion profile", self.motion, PROFILES)
+        require_number("--speed-scale", self.speed_scale, maximum=1.0, positive=True)
         if self.state == "truth":
             for option, value in (
                 ("--calibration", self.calibration),
@@ -111,16 +117,19 @@ class RunOutputs:
     folder: RunDirectory
     video: Path | None
     picture: Path | None
+    trace: Path | None = None
 
     @classmethod
     def check(cls, request: RunRequest) -> RunOutputs:
         """Refuse outputs that could not be written or would overwrite each other."""
         video = request.video and check_output_file(request.video, "--video", ".gif")
         picture = request.picture and check_output_file(request.picture, "--picture", ".png")
-        distinct_outputs((("--video", video), ("--picture", picture)))
+        trace = request.trace and check_output_file(request.trace, "--trace", ".csv")
+        options = (("--video", video), ("--picture", picture), ("--trace", trace))
+        distinct_outputs(options)
         folder = RunDirectory(request.out, RUN_FILES, overwrite=request.overwrite)
-        _refuse_run_files(folder, (("--video", video), ("--picture", picture)))
-        return cls(folder, video, picture)
+        _refuse_run_files(folder, options)
+        return cls(folder, video, picture, trace)
 
 
 def _refuse_run_files(folder: RunDirectory, options) -> None:
@@ -163,6 +172,7 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
         planner=request.planner,
         tolerances=tolerances,
         skills=skills,
+        motion=MotionConfig(request.motion, request.speed_scale),
         gui=request.gui,
     )
 
@@ -260,19 +270,29 @@ def run_episodes(
 
 
 def _one_episode(config: RunConfig, request: RunRequest, outputs: RunOutputs, k: int):
+    from assemblyrl.sim.trace import JointTrace
     from assemblyrl.sim.video import VideoRecorder
 
     first, seed = k == 0, request.seed + k
     files: dict[str, bytes] = {}
     recorder = VideoRecorder() if (outputs.video is not None and first) else None
+    trace = JointTrace() if (outputs.trace is not None and first) else None
+    watchers = [w.attach for w in (recorder, trace) if w is not None]
+
+    def watch(cell) -> None:
+        for attach in watchers:
+            attach(cell)
+
     hooks = Hooks(
-        on_cell=recorder.attach if recorder is not None else None,
+        on_cell=watch if watchers else None,
         on_perceived=_overlay_keeper(files, seed),
         on_done=_picture_taker(files, outputs.picture, config) if first else None,
     )
     record = run_episode(config, seed, hooks)
     if recorder is not None:
         files[str(outputs.video.resolve())] = recorder.gif()
+    if trace is not None:
+        files[str(outputs.trace.resolve())] = trace.csv()
     return record, files
 
 

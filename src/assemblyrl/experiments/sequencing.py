@@ -36,11 +36,12 @@ from assemblyrl.pipeline import (
 from assemblyrl.planning.exact import solve
 from assemblyrl.planning.qlearning import QLearningPlanner
 from assemblyrl.planning.registry import PLANNERS
+from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.world import CellLayout
 from assemblyrl.structures import Structure, resolve_structure, validate
 from assemblyrl.structures.io import naming_the_file
-from assemblyrl.validation import require_choice, require_int, require_seed
+from assemblyrl.validation import require_choice, require_int, require_number, require_seed
 
 MAX_LAYOUTS = 10_000
 MAX_TRAIN_EPISODES = 10_000_000
@@ -53,6 +54,12 @@ class _NamesAStructure:
 
     structure: str | Structure
     robot: str
+    speed_scale: float
+
+    @property
+    def motion(self) -> MotionConfig:
+        """The motion the cost lab measures and the episodes run with."""
+        return MotionConfig(speed_scale=self.speed_scale)
 
     @cached_property
     def resolved(self) -> Structure:
@@ -63,6 +70,7 @@ class _NamesAStructure:
     def _check(self, seeds: Sequence[int], planner: str | None = None) -> None:
         """Names first, then the structure against the robot and the layouts of `seeds`."""
         require_choice("robot", self.robot, ARMS)
+        require_number("--speed-scale", self.speed_scale, maximum=1.0, positive=True)
         if planner is not None:
             require_choice("planner", planner, PLANNERS)
         with naming_the_file(self.structure):
@@ -87,6 +95,11 @@ def _percent_over(
     return 100 * (abs(difference) if absolute else difference) / reference
 
 
+def _rounded(timesteps: float | None) -> float | None:
+    """Costs add segments measured to the physics step: a thousandth of a step is plenty."""
+    return None if timesteps is None else round(timesteps, 3)
+
+
 def _optimal(problem) -> float | None:
     try:
         return solve(problem).plan.cost
@@ -102,6 +115,7 @@ class PlanRequest(_NamesAStructure):
     seed: int = 0
     planner: str = "qlearning"
     robot: str = "panda"
+    speed_scale: float = 1.0
 
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
@@ -111,7 +125,9 @@ class PlanRequest(_NamesAStructure):
 def plan_report(request: PlanRequest) -> dict:
     """`assemblyrl plan`: one planner's plan, its cost and the optimum on the learned model."""
     structure, seed, planner, robot = request.resolved, request.seed, request.planner, request.robot
-    config = RunConfig(structure, robot=robot, planner=planner, measure_all=True)
+    config = RunConfig(
+        structure, robot=robot, planner=planner, measure_all=True, motion=request.motion
+    )
     blocks, rng = scene(structure, seed, config.layout)
     start = time.perf_counter()
     with Console(stderr=True).status("measuring manipulation costs in simulation (cached)"):
@@ -124,11 +140,12 @@ def plan_report(request: PlanRequest) -> dict:
         "structure": structure.name,
         "seed": seed,
         "robot": robot,
+        "speed_scale": request.speed_scale,
         "planner": planner,
         "order": [list(step) for step in plan.steps],
-        "cost_timesteps": plan.cost,
+        "cost_timesteps": _rounded(plan.cost),
         "cost_s": plan.cost / 25,
-        "optimal_cost_timesteps": optimal,
+        "optimal_cost_timesteps": _rounded(optimal),
         "gap_percent": gap,
         "seconds": round(seconds, 3),
         "cost_failures": [asdict(f) for f in getattr(problem.cost, "failures", ())],
@@ -145,6 +162,7 @@ class TrainRequest(_NamesAStructure):
     out: Path | None = None
     robot: str = "panda"
     overwrite: bool = False
+    speed_scale: float = 1.0
 
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
@@ -164,7 +182,7 @@ def train(request: TrainRequest) -> dict:
     """`assemblyrl train`: Q-learning with a progress bar; Q-table, curve plot and log saved."""
     folder = request.folder
     structure = request.resolved
-    config = RunConfig(structure, robot=request.robot, planner="qlearning")
+    config = RunConfig(structure, robot=request.robot, planner="qlearning", motion=request.motion)
     blocks, rng = scene(structure, request.seed, config.layout)
     cost = scene_costs(config, blocks)
     problem = build_problem(structure, blocks, cost)
@@ -177,11 +195,12 @@ def train(request: TrainRequest) -> dict:
     report = {
         "structure": structure.name,
         "seed": request.seed,
+        "speed_scale": request.speed_scale,
         "episodes": result.log.episodes,
         "stop_reason": result.log.stop_reason,
         "order": [list(step) for step in result.plan.steps],
-        "cost_timesteps": result.plan.cost,
-        "optimal_cost_timesteps": optimal,
+        "cost_timesteps": _rounded(result.plan.cost),
+        "optimal_cost_timesteps": _rounded(optimal),
         "cost_failures": [asdict(f) for f in cost.failures],
     }
     folder.start()
@@ -253,6 +272,7 @@ class CompareRequest(_NamesAStructure):
     robot: str = "panda"
     out: Path | None = None
     overwrite: bool = False
+    speed_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.seeds:
@@ -276,7 +296,15 @@ class CompareRequest(_NamesAStructure):
 
     @classmethod
     def from_option(
-        cls, structure, layouts: int, seed: int, planners: str, robot, out=None, overwrite=False
+        cls,
+        structure,
+        layouts: int,
+        seed: int,
+        planners: str,
+        robot,
+        out=None,
+        overwrite=False,
+        speed_scale: float = 1.0,
     ):
         """From the command line's values (`planners` comma-separated)."""
         layouts = require_int("--layouts", layouts, 1, MAX_LAYOUTS)
@@ -285,7 +313,8 @@ class CompareRequest(_NamesAStructure):
         if any(not name for name in names) and any(names):
             raise ConfigError(f"--planners {planners!r} has an empty name between commas")
         names = tuple(name for name in names if name)
-        return cls(structure, tuple(range(seed, seed + layouts)), names, robot, out, overwrite)
+        seeds = tuple(range(seed, seed + layouts))
+        return cls(structure, seeds, names, robot, out, overwrite, speed_scale)
 
 
 def compare(request: CompareRequest) -> dict:
@@ -314,7 +343,12 @@ def compare(request: CompareRequest) -> dict:
 
 def _executed(request: CompareRequest, seed: int, planner: str) -> Executed:
     config = RunConfig(
-        request.resolved, robot=request.robot, state="truth", planner=planner, measure_all=True
+        request.resolved,
+        robot=request.robot,
+        state="truth",
+        planner=planner,
+        measure_all=True,
+        motion=request.motion,
     )
     r = run_episode(config, seed)
     return Executed(
@@ -327,6 +361,7 @@ def _keep(request: CompareRequest, rows: Sequence[Executed], complete: bool) -> 
     report = {
         "structure": request.resolved.name,
         "robot": request.robot,
+        "speed_scale": request.speed_scale,
         "complete": complete,
         "layouts_requested": len(request.seeds),
         "runs": [asdict(row) for row in rows],

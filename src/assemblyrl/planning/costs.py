@@ -30,10 +30,11 @@ CONTROL_DT = 1.0 / 25.0
 FAILURE_PENALTY = 1000
 #: Layout of the cost cache file; bump it when the file's fields change. (What a measurement
 #: means is versioned by the measurer, in the key it gives the cache.)
-CACHE_VERSION = 1
-#: Plausible timesteps of one measured segment: every segment takes at least a control step,
-#: and a million (11 hours) is no measurement; a cached value outside is a damaged cache.
-SEGMENT_TIMESTEPS = (1, 1_000_000)
+CACHE_VERSION = 2
+#: Plausible timesteps of one measured segment (fractional: measured to the physics step, a
+#: twentieth of a control step): every segment takes at least a physics step, and a million
+#: (11 hours) is no measurement; a cached value outside is a damaged cache.
+SEGMENT_TIMESTEPS = (0.05, 1_000_000)
 #: A scene's cache is a few kilobytes; anything this large is not one.
 MAX_CACHE_BYTES = 64 << 20
 
@@ -96,7 +97,7 @@ class MeasurementFailed(Exception):
             because an earlier move failed).
     """
 
-    def __init__(self, reason: str, timesteps: int = 0, root: str | None = None) -> None:
+    def __init__(self, reason: str, timesteps: float = 0, root: str | None = None) -> None:
         super().__init__(reason)
         self.reason = " ".join(reason.split())
         self.timesteps = timesteps
@@ -110,22 +111,22 @@ class SegmentMeasurer(Protocol):
     of the block's symmetric grasps the skill uses), so they are measured once per grasp.
     """
 
-    def reach(self, location: str, block: str, slot: str) -> int:
+    def reach(self, location: str, block: str, slot: str) -> float:
         """From `location` (HOME or a slot, after its retreat) to above `block`, opening.
 
         Each method raises `MeasurementFailed` if its segment cannot be carried out.
         """
         ...
 
-    def pick(self, block: str, slot: str) -> int:
+    def pick(self, block: str, slot: str) -> float:
         """Descend to `block`, grasp it (as for `slot`), lift it."""
         ...
 
-    def carry(self, block: str, slot: str) -> int:
+    def carry(self, block: str, slot: str) -> float:
         """From above `block`, holding it, to above `slot`."""
         ...
 
-    def place(self, slot: str) -> int:
+    def place(self, slot: str) -> float:
         """Lower into `slot`, release, retreat."""
         ...
 
@@ -194,7 +195,7 @@ class MeasuredCost:
             model.tables = {name: dict(tables[name]) for name in SEGMENTS}
         return model
 
-    def _segment(self, name: str, key: tuple, *args: str) -> int:
+    def _segment(self, name: str, key: tuple, *args: str) -> float:
         table = self.tables[name]
         joined = "|".join(str(k) for k in key)
         if joined in table:
@@ -206,15 +207,15 @@ class MeasuredCost:
         if self._measurer is None:
             self._measurer = self._factory()
         try:
-            steps = int(getattr(self._measurer, name)(*args))
+            steps = round(float(getattr(self._measurer, name)(*args)), 3)
         except MeasurementFailed as exc:
             return self._failed(name, joined, exc)
         table[joined] = steps
         self.measured += 1
         return steps
 
-    def _failed(self, name: str, joined: str, exc: MeasurementFailed) -> int:
-        penalty = int(exc.timesteps) + FAILURE_PENALTY
+    def _failed(self, name: str, joined: str, exc: MeasurementFailed) -> float:
+        penalty = round(float(exc.timesteps), 3) + FAILURE_PENALTY
         self._penalties[name, joined] = penalty
         self._failures.append(SegmentFailure(name, joined, exc.reason))
         warn(
@@ -300,7 +301,8 @@ def _cache_problem(data: object, key: str | None) -> str | None:
             if not isinstance(entry, str) or len(entry.split("|")) != _KEY_PARTS[name]:
                 return f"{name} has an entry named {quote(entry)}"
             low, high = SEGMENT_TIMESTEPS
-            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            number = isinstance(value, int | float) and not isinstance(value, bool)
+            if not number or not low <= value <= high:  # nan and inf compare False
                 return (
                     f"{name} {quote(entry)} is {quote(value)}, not a number of timesteps "
                     f"from {low} to {high}"

@@ -10,7 +10,7 @@ from __future__ import annotations
 import pybullet as p
 from panda_gym.pybullet import PyBullet
 
-from assemblyrl.sim.motion import Clock
+from assemblyrl.sim.clock import Clock
 from assemblyrl.sim.robots.base import LoadedArm
 from assemblyrl.types import ActionResult
 
@@ -21,16 +21,28 @@ ARRIVED = 5e-4  # m: fingers this close to the target opening have reached it
 # millimetres short, and 1 mm of shortfall still leaves most of the release and pregrasp
 # margins (6 and 10 mm a side).
 WIDTH_TOLERANCE = 1e-3
+SQUEEZE = 2e-3  # m: a closing target this far inside the block holds it with full force
+# m per control step: squeezing fingers creep into the block's contact (0.1-0.3 mm a step);
+# a tenth of a free finger's 4 mm step means they stopped on it
+STOPPED = 4e-4
 
 
 class Gripper:
-    """Opens and closes the fingers of a loaded arm, counting every control step."""
+    """Opens and closes the fingers of a loaded arm, counting every control step.
 
-    def __init__(self, sim: PyBullet, arm: LoadedArm, clock: Clock, max_steps: int = 50) -> None:
+    A gripper action can be started and left to run while the arm moves (`start`), then
+    waited for and checked (`finish`); `move` does both at once. The fingers' target is ramped
+    every physics step at `finger_speed`.
+    """
+
+    def __init__(
+        self, sim: PyBullet, arm: LoadedArm, clock: Clock, finger_speed: float, max_steps: int = 50
+    ) -> None:
         self._client = sim.physics_client
         self.arm = arm
         self.model = arm.model
         self.clock = clock
+        self.finger_speed = finger_speed
         self.max_steps = max_steps
         left, right = self.model.finger_joints
         gear = self._client.createConstraint(
@@ -38,6 +50,10 @@ class Gripper:
         )
         self._client.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50)
         self._target = self.width()
+        self._goal = self._target
+        #: the action started and not yet finished: (width, label)
+        self.pending: tuple[float, str] | None = None
+        clock.drivers.append(self._ramp)
 
     def width(self) -> float:
         """Distance between the fingers (m)."""
@@ -47,12 +63,22 @@ class Gripper:
     def reset(self, width: float) -> None:
         for joint in self.model.finger_joints:
             self._client.resetJointState(self.arm.body, joint, width / 2, 0.0)
-        self._target = width
+        self._target = self._goal = width
+        self.pending = None
         self._drive(width)
 
     def hold(self) -> None:
         """Command the fingers to stay where they are (after a simulator state was restored)."""
-        self._target = self.width()
+        self._target = self._goal = self.width()
+        self.pending = None
+        self._drive(self._target)
+
+    def snapshot(self) -> tuple:
+        """What `restore` needs, besides the simulator state, to go on with a started action."""
+        return (self._target, self._goal, self.pending)
+
+    def restore(self, snapshot: tuple) -> None:
+        self._target, self._goal, self.pending = snapshot
         self._drive(self._target)
 
     def _drive(self, width: float) -> None:
@@ -60,19 +86,27 @@ class Gripper:
         force = [self.model.finger_force] * len(joints)
         self.clock.command(self.arm.body, joints, [width / 2] * len(joints), force)
 
-    def move(self, width: float, label: str, min_hold: float | None = None) -> ActionResult:
-        """Ramp the fingers to `width` until they reach it or stop on an object.
+    def _ramp(self) -> None:
+        if self._target == self._goal:
+            return
+        per_step = 2 * self.finger_speed * self.clock.physics_dt
+        self._target += max(-per_step, min(per_step, self._goal - self._target))
+        self._drive(self._target)
 
-        Args:
-            width: target opening (m); 0 closes fully.
-            label: name used in reports.
-            min_hold: if given, the fingers are closing on a block: the action fails when they
-                end closer than this (nothing was caught between them). Without it the action
-                fails when the fingers end more than `WIDTH_TOLERANCE` from `width` (something
-                blocked them).
+    def remaining_seconds(self) -> float:
+        """How long the started action's ramp still runs (s)."""
+        return abs(self._goal - self._target) / (2 * self.finger_speed)
 
-        Returns:
-            The action's result; a width outside the stroke fails at once, without moving.
+    def settled(self) -> bool:
+        """True if the started action's fingers are where it sent them (nothing to wait for)."""
+        if self.pending is None:
+            return True
+        return self._target == self._goal and abs(self.width() - self._goal) < ARRIVED
+
+    def start(self, width: float, label: str) -> ActionResult | None:
+        """Start moving the fingers to `width` without waiting; a failure if it is refused.
+
+        A width outside the stroke fails at once, without moving.
         """
         stroke = self.model.max_opening
         if not 0.0 <= width <= stroke:  # also refuses nan
@@ -81,29 +115,59 @@ class Gripper:
                 f"of 0 to {stroke * 1000:.1f} mm"
             )
             return ActionResult(label, 0, failure, width=self.width())
-        start = self.clock.timesteps
         # Ramp from where the fingers are: after squeezing a block the target sits at 0, and
         # ramping from there would spend steps "opening" fingers that do not move.
         self._target = self.width()
-        per_step = 2 * self.model.finger_speed * self.clock.dt
-        previous = self.width()
-        for _ in range(self.max_steps):
-            gap = width - self._target
-            self._target += max(-per_step, min(per_step, gap))
-            self._drive(self._target)
-            self.clock.tick()
+        self._goal = width
+        self.pending = (width, label)
+        return None
+
+    def finish(self, min_hold: float | None = None) -> ActionResult:
+        """Wait until the started action's fingers reach their width or stop on an object.
+
+        Args:
+            min_hold: if given, the fingers are closing on a block: the action fails when they
+                end closer than this (nothing was caught between them). Without it the action
+                fails when the fingers end more than `WIDTH_TOLERANCE` from the width asked
+                for (something blocked them).
+        """
+        assert self.pending is not None, "finish() without a started gripper action"
+        width, label = self.pending
+        start = self.clock.timesteps
+        per_step = round(self.clock.dt / self.clock.physics_dt)
+        # the opening over the last control step, checked every physics step: the action
+        # ends at the physics step the fingers arrive or stop, not at the next control step
+        history: list[float] = []
+        for _ in range(self.max_steps * per_step):
             current = self.width()
-            arrived = abs(current - width) < ARRIVED
-            if self._target == width and (arrived or abs(current - previous) < STILL):
+            history.append(current)
+            # fingers squeezing a block stop before their ramp does: once the target is past
+            # them by SQUEEZE the motors push with their full force, and the grip is made
+            squeezing = self._target < current - SQUEEZE
+            ramped = self._target == self._goal or squeezing
+            if ramped and abs(current - width) < ARRIVED:
                 break
-            previous = current
+            still = STOPPED if squeezing else STILL
+            if ramped and len(history) > per_step and abs(current - history[-1 - per_step]) < still:
+                break
+            self.clock.run(1)
         current = self.width()
+        self.pending = None
         return ActionResult(
             label,
             self.clock.timesteps - start,
             self._failure(width, current, label, min_hold),
             width=current,
         )
+
+    def move(self, width: float, label: str, min_hold: float | None = None) -> ActionResult:
+        """Ramp the fingers to `width` until they reach it or stop on an object (see `finish`).
+
+        Returns:
+            The action's result; a width outside the stroke fails at once, without moving.
+        """
+        refused = self.start(width, label)
+        return refused if refused is not None else self.finish(min_hold)
 
     @staticmethod
     def _failure(width: float, current: float, label: str, min_hold: float | None) -> str | None:

@@ -1,30 +1,32 @@
 """A simulated cell that measures pick-and-place segments for the learned cost model.
 
 The lab builds its own copy of the scene (the blocks where the estimate puts them, the
-structure's slots), executes each segment for real — IK, physics, gripper — and counts its
-control timesteps. Between measurements it restores saved simulator states, so every segment
-starts from the state it has in an assembly: the arm after the retreat from a slot (or at
-home), above a block, holding a block, above a slot holding it.
+structure's slots), executes each segment for real — IK, physics, gripper — and measures its
+duration in control timesteps, to the physics step (a twentieth of one). Between measurements
+it restores saved simulator states, so every segment starts from the state it has in an
+assembly, moving where the assembly's arm passes through: the arm leaving a slot after its
+retreat (or at home), arriving above a block, lifting a block, arriving above a slot with it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from assemblyrl.backends.base import run_waypoints
+from assemblyrl.backends.base import first_move, run_waypoints
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.planning.costs import MeasurementFailed
 from assemblyrl.planning.problem import HOME
+from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.world import Cell, CellLayout
-from assemblyrl.skills import SkillParams, Waypoint, grasp_variant, pick_place
+from assemblyrl.skills import SkillParams, Waypoint, grasp_variant, pick_height, pick_place
 from assemblyrl.types import BlockPose, Slot
 
 #: What a measured segment means. Bump it whenever the motion, gripper, skill or simulator
 #: code changes how many timesteps a move takes: it is part of every `scene_key`, so cost
 #: caches measured by older code are never read again.
-MEASUREMENT_VERSION = 1
+MEASUREMENT_VERSION = 2
 
 # indices of each segment's waypoints in `skills.pick_place`
 REACH, PICK, CARRY, PLACE = slice(0, 2), slice(2, 5), slice(5, 6), slice(6, 9)
@@ -44,14 +46,16 @@ class MoveLab:
         layout: CellLayout,
         slots: Sequence[Slot],
         blocks: Sequence[BlockPose],
-        travel_z: float,
+        travel_z: Mapping[str, float],
         skills: SkillParams | None = None,
+        motion: MotionConfig | None = None,
     ) -> None:
-        self.cell = Cell(robot, layout=layout)
+        self.cell = Cell(robot, layout=layout, motion=motion)
         self.backend = SimManipulator(self.cell)
         self.slots = {s.id: s for s in slots}
         self.blocks = {b.id: b for b in blocks}
         self.travel_z = travel_z
+        self.pick_z = pick_height([s.block for s in slots], skills)
         self.skills = skills or SkillParams()
         for block in blocks:
             self.cell.add_block(block.id, block.spec, block.pose)
@@ -65,7 +69,10 @@ class MoveLab:
     def _waypoints(self, block: str, slot: str) -> list[Waypoint]:
         b, s = self.blocks[block], self.slots[slot]
         target = self.cell.layout.slot_pose(s)
-        return pick_place(block, b.pose, slot, target, b.spec, self.travel_z, self.skills)
+        base = self.cell.arm.model.base_position
+        return pick_place(
+            block, b.pose, slot, target, b.spec, self.travel_z[slot], self.skills, base, self.pick_z
+        )
 
     def _any_block(self, slot: str) -> str:
         spec = self.slots[slot].block
@@ -74,16 +81,23 @@ class MoveLab:
     def grasp(self, block: str, slot: str) -> int:
         """Which of the block's symmetric grasps carrying it to `slot` uses."""
         b, s = self.blocks[block], self.slots[slot]
-        return grasp_variant(b.pose.yaw, s.yaw, b.spec.yaw_symmetry, self.skills.yaw_range)
+        target, base = self.cell.layout.slot_pose(s), self.cell.arm.model.base_position
+        return grasp_variant(b.pose, target, b.spec.yaw_symmetry, self.skills.yaw_range, base)
 
-    def _run(self, start: tuple, waypoints, end: tuple | None) -> int:
+    def _run(self, start: tuple, waypoints, end: tuple | None, following) -> float:
+        """Run `waypoints` from a saved state, blending into `following` as an assembly does."""
         self.cell.restore(self._state(start))
-        steps, failure = run_waypoints(self.backend, waypoints)
+        clock = self.cell.clock
+        began = clock.elapsed
+        _, failure = run_waypoints(self.backend, waypoints, following)
+        # to the physics step: a segment's whole-step count would depend on where in a control
+        # step the lab's clock happens to be, which an assembly's is not
+        taken = clock.elapsed - began
         if failure is not None:
-            raise MeasurementFailed(failure, steps)
+            raise MeasurementFailed(failure, taken)
         if end is not None and end not in self._states:
             self._states[end] = self.cell.save()
-        return steps
+        return taken
 
     def _state(self, key: tuple) -> int:
         """A saved state, made on demand from the states before it.
@@ -103,9 +117,8 @@ class MoveLab:
 
     def _make(self, key: tuple) -> None:
         kind = key[0]
-        if kind == "at":  # after placing into slot key[1]: above it, fingers at release
-            waypoints = self._waypoints(self._any_block(key[1]), key[1])
-            self._run(("at", HOME), [waypoints[8], waypoints[7]], key)
+        if kind == "at":  # after placing into slot key[1]: leaving it, its block in place
+            self.place(key[1])
         elif kind == "above":  # above block key[1], opened for the slot key[2]
             self.reach(HOME, key[1], key[2])
         elif kind == "held":  # holding block key[1], grasped for the slot key[2]
@@ -113,25 +126,30 @@ class MoveLab:
         elif kind == "carried":  # above slot key[1], holding its first block
             self.carry(self._any_block(key[1]), key[1])
 
-    def reach(self, location: str, block: str, slot: str) -> int:
+    def reach(self, location: str, block: str, slot: str) -> float:
         end = ("above", block, self._grasp_slot(block, slot))
-        return self._run(("at", location), self._waypoints(block, slot)[REACH], end)
+        waypoints = self._waypoints(block, slot)
+        return self._run(("at", location), waypoints[REACH], end, first_move(waypoints[PICK]))
 
-    def pick(self, block: str, slot: str) -> int:
+    def pick(self, block: str, slot: str) -> float:
         key = self._grasp_slot(block, slot)
+        waypoints = self._waypoints(block, slot)
         return self._run(
-            ("above", block, key), self._waypoints(block, slot)[PICK], ("held", block, key)
+            ("above", block, key), waypoints[PICK], ("held", block, key), waypoints[CARRY][0]
         )
 
-    def carry(self, block: str, slot: str) -> int:
+    def carry(self, block: str, slot: str) -> float:
         end = ("carried", slot) if block == self._any_block(slot) else None
         start = ("held", block, self._grasp_slot(block, slot))
-        return self._run(start, self._waypoints(block, slot)[CARRY], end)
+        waypoints = self._waypoints(block, slot)
+        return self._run(start, waypoints[CARRY], end, first_move(waypoints[PLACE]))
 
-    def place(self, slot: str) -> int:
-        return self._run(
-            ("carried", slot), self._waypoints(self._any_block(slot), slot)[PLACE], None
-        )
+    def place(self, slot: str) -> float:
+        """Lower, release and retreat, leaving moving toward the next block as in an assembly
+        (the retreat's speed does not depend on where the arm goes next)."""
+        block = self._any_block(slot)
+        waypoints = self._waypoints(block, slot)
+        return self._run(("carried", slot), waypoints[PLACE], ("at", slot), waypoints[REACH][1])
 
     def _grasp_slot(self, block: str, slot: str) -> str:
         """The first slot whose carry uses the same grasp of `block` as `slot` (state key)."""
@@ -139,9 +157,11 @@ class MoveLab:
         return next(s for s in self.slots if self.grasp(block, s) == g)
 
 
-def scene_key(robot: str, layout: CellLayout, slots, blocks, skills: SkillParams) -> str:
+def scene_key(
+    robot: str, layout: CellLayout, slots, blocks, skills: SkillParams, motion: MotionConfig
+) -> str:
     """A stable name for a scene's cost table: robot, layout, slots, rounded block poses,
-    skill parameters and `MEASUREMENT_VERSION`."""
+    skill parameters, motion settings and `MEASUREMENT_VERSION`."""
     import hashlib
     import json
     from dataclasses import asdict
@@ -158,6 +178,7 @@ def scene_key(robot: str, layout: CellLayout, slots, blocks, skills: SkillParams
             [asdict(s) for s in slots],
             rounded,
             asdict(skills),
+            asdict(motion),
         ],
         sort_keys=True,
         default=str,

@@ -1,192 +1,99 @@
-"""Inverse kinematics, Cartesian straight-line motion under joint speed limits, and the clock.
+"""The arm controller: time-optimal travels and straight lines executed at the physics rate.
 
-Every control step (1/25 s, panda-gym's rate: 20 physics steps of 2 ms) goes through `Clock.tick`,
-so a move, a gripper action, a retreat or a wait is counted the same way.
+Trajectories are planned in `sim.trajectory` (Ruckig) and followed with position and velocity
+targets every physics step; the `Clock` (`sim.clock`) counts the control steps they take.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import replace
 
 import numpy as np
 import pybullet as p
-import pybullet_data
 from panda_gym.pybullet import PyBullet
-from pybullet_utils import bullet_client
 
-from assemblyrl.sim.quiet import c_output_silenced
-from assemblyrl.sim.robots.base import LoadedArm, as_array
-from assemblyrl.sim.signals import interrupts_deferred
+from assemblyrl.sim.clock import Clock
+from assemblyrl.sim.constant import move_constant
+from assemblyrl.sim.kinematics import IKSolver, down_quaternion, quaternion_angle
+from assemblyrl.sim.robots.base import LoadedArm
+from assemblyrl.sim.trajectory import (
+    TURN_LENGTH,
+    ArmLimits,
+    JointState,
+    LinePath,
+    PlanningFailed,
+    blend_speed,
+    plan_line,
+    plan_stop,
+    plan_travel,
+)
 from assemblyrl.types import ActionResult, Pose, wrap_angle
 
 POSITION_TOLERANCE = 0.002  # m: a waypoint counts as reached within 2 mm ...
 ANGLE_TOLERANCE = math.radians(2.0)  # ... and 2 degrees
-IK_ITERATIONS = 100
-IK_DAMPING = 0.01
-# Shortest step, as a fraction of the path step a move asks for, the speed limiter tries: if a
-# step this short still needs a joint faster than its limit, the IK solution jumps (a
-# singularity or a branch change) and no shorter step would help.
-MIN_STEP_FRACTION = 1e-3
 # IK may put a joint a hair past its limit (damped least squares does not clamp); within this
 # the command is clamped to the limit, where the joint's stop would hold it anyway, and the
 # move's end check still decides whether the target was reached. Beyond it, the move fails.
 LIMIT_TOLERANCE = 0.01  # rad
-
-
-class Clock:
-    """Steps the physics one control step at a time and counts the steps."""
-
-    def __init__(self, sim: PyBullet) -> None:
-        self.sim = sim
-        self.timesteps = 0
-        self.physics_steps = 0
-        self.listeners: list[Callable[[int], None]] = []
-        #: when a list, every motor command is appended as (timestep, body, joints, targets,
-        #: forces), so the same physics can be replayed bare (benchmarks/sim_overhead.py)
-        self.command_log: list | None = None
-
-    def command(self, body: int, joints: list[int], targets: list[float], forces) -> None:
-        """Send position targets to motors (and log them if a log is kept)."""
-        client = self.sim.physics_client
-        client.setJointMotorControlArray(
-            body, joints, p.POSITION_CONTROL, targetPositions=targets, forces=forces
-        )
-        if self.command_log is not None:
-            self.command_log.append((self.timesteps, body, joints, targets, forces))
-
-    @property
-    def dt(self) -> float:
-        return self.sim.dt
-
-    @property
-    def seconds(self) -> float:
-        return self.timesteps * self.dt
-
-    def tick(self, n: int = 1) -> None:
-        for _ in range(n):
-            self.sim.step()
-            self.timesteps += 1
-            self.physics_steps += self.sim.n_substeps
-            for listener in self.listeners:
-                listener(self.timesteps)
-
-
-def down_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    """Orientation of a gripper pointing straight down, turned by `yaw` about world z."""
-    return p.getQuaternionFromEuler((math.pi, 0.0, yaw))
-
-
-def quaternion_angle(q1, q2) -> float:
-    """Angle (rad) of the rotation between two unit quaternions (x, y, z, w)."""
-    dot = abs(float(np.dot(q1, q2)))
-    return 2.0 * math.acos(min(1.0, dot))
-
-
-class IKSolver:
-    """Damped-least-squares IK on a kinematics-only PyBullet client, seeded from given joints.
-
-    A separate client keeps the solver's joint resets out of the physics; seeding from the
-    current joints (not a rest pose) keeps solutions continuous along a path, and many
-    iterations with small damping reach far targets that PyBullet's defaults miss.
-    """
-
-    def __init__(self, arm: LoadedArm) -> None:
-        self.model = arm.model
-        with c_output_silenced(), interrupts_deferred():
-            self._client = bullet_client.BulletClient(connection_mode=p.DIRECT)
-        self._client.setAdditionalSearchPath(pybullet_data.getDataPath())
-        self._body = self._client.loadURDF(
-            self.model.urdf, self.model.base_position, useFixedBase=True
-        )
-        self._movable = [
-            j
-            for j in range(self._client.getNumJoints(self._body))
-            if self._client.getJointInfo(self._body, j)[2] != p.JOINT_FIXED
-        ]
-        self._arm_slots = [self._movable.index(j) for j in self.model.arm_joints]
-        self._damping = [IK_DAMPING] * len(self._movable)
-        info = [self._client.getJointInfo(self._body, j) for j in self.model.arm_joints]
-        #: URDF names of the arm joints, for messages
-        self.joint_names = tuple(i[1].decode() for i in info)
-        #: (lower, upper) position limits of the arm joints (rad), +-inf for continuous joints
-        self.joint_limits = tuple(_limits(i[8], i[9]) for i in info)
-        self.lower = np.asarray([low for low, _ in self.joint_limits])
-        self.upper = np.asarray([high for _, high in self.joint_limits])
-
-    def close(self) -> None:
-        if self._client.isConnected():
-            self._client.disconnect()
-
-    def _set(self, q: np.ndarray) -> None:
-        for joint, angle in zip(self.model.arm_joints, q, strict=True):
-            self._client.resetJointState(self._body, joint, float(angle))
-
-    def forward(self, q: np.ndarray) -> tuple[np.ndarray, tuple[float, ...]]:
-        """Tool-point position and orientation for arm joints `q`."""
-        self._set(q)
-        state = self._client.getLinkState(
-            self._body, self.model.ee_link, computeForwardKinematics=True
-        )
-        return np.asarray(state[4]), state[5]
-
-    def _ik(self, position, orientation, seed: np.ndarray) -> np.ndarray:
-        self._set(seed)
-        solution = self._client.calculateInverseKinematics(
-            self._body,
-            self.model.ee_link,
-            list(position),
-            list(orientation),
-            jointDamping=self._damping,
-            maxNumIterations=IK_ITERATIONS,
-            residualThreshold=1e-7,
-        )
-        return np.asarray([solution[i] for i in self._arm_slots])
-
-    def solve(self, position, orientation, seed: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """Joints putting the tool point at `position`/`orientation`, starting from `seed`.
-
-        Returns:
-            (arm joints, position error in m, orientation error in rad) of the solution.
-        """
-        q = self._ik(position, orientation, seed)
-        reached, quat = self.forward(q)
-        return q, float(np.linalg.norm(reached - position)), quaternion_angle(quat, orientation)
-
-
-def _limits(lower: float, upper: float) -> tuple[float, float]:
-    # URDF continuous joints load with lower > upper (0, -1): PyBullet does not limit them.
-    if lower > upper:
-        return (-math.inf, math.inf)
-    return (lower, upper)
-
-
-@dataclass
-class MotionLimits:
-    """Speed limits and patience of the Cartesian controller."""
-
-    settle_steps: int = 25  # control steps allowed after a path ends to reach the target
-    joint_speed_fraction: float = 0.9  # stay this far inside the URDF's joint speed limits
+SETTLE_STEPS = 25  # control steps allowed after a path ends to reach its target
+# The motors follow a trajectory with position and velocity targets (velocity feed-forward);
+# PyBullet's default position gain of 0.1 tracks within a milliradian, and stiffer gains
+# overshoot the planned accelerations (0.5 passes joint 2's by 25 %).
+TRACKING_GAIN = 0.1
+# A travel between blocks (one that leaves or enters a straight line moving) may not pass this
+# far below the lower of its two ends: where it would, the joint-space path sags toward what
+# stands below, and the move fails before it starts.
+MAX_SAG = 0.003  # m
+# Plan this far inside the joint speed and acceleration limits: the joints track a trajectory
+# with a small lag, and its catching up would otherwise pass the speed limits by about 0.6 % and
+# (joint 2, which carries the arm's weight) the acceleration limit by up to 8 %.
+VELOCITY_MARGIN = 0.99
+ACCELERATION_MARGIN = 0.97
+SAMPLE_SECONDS = 0.01  # how finely planned travels are checked against the Cartesian limits
 
 
 class ArmController:
-    """Moves the tool point along straight Cartesian lines, solving IK every control step."""
+    """Moves the tool point: time-optimal travels and straight lines, or the constant profile.
 
-    def __init__(self, sim: PyBullet, arm: LoadedArm, clock: Clock) -> None:
+    `reference` is the state the arm is commanded to be in; a move that passes its end with
+    velocity (`through`) leaves it moving, and the next move starts from it. Anything that
+    needs the arm at rest first brakes it (`stop`).
+    """
+
+    def __init__(
+        self,
+        sim: PyBullet,
+        arm: LoadedArm,
+        clock: Clock,
+        limits: ArmLimits,
+        profile: str = "optimal",
+    ) -> None:
         self.sim = sim
         self.arm = arm
         self.model = arm.model
         self.clock = clock
+        self.limits = limits
+        #: what trajectories are planned within: the limits, a margin inside
+        self.plan_limits = replace(
+            limits,
+            velocity=tuple(v * VELOCITY_MARGIN for v in limits.velocity),
+            acceleration=tuple(a * ACCELERATION_MARGIN for a in limits.acceleration),
+        )
+        self.profile = profile
         self.ik = IKSolver(arm)
-        self.limits = MotionLimits()
         self._client = sim.physics_client
-        self._velocity_limits = as_array(self.model.velocity_limits)
         self._forces = list(self.model.forces)
-        self.command = self.joint_positions()
+        self._trajectory = None
+        self._t = 0.0
+        self._overrun = 0.0  # how far past its end the last trajectory's last step went (s)
+        self.reference = JointState.at_rest(self.joint_positions())
+        clock.drivers.append(self._drive)
 
     def close(self) -> None:
         self.ik.close()
+
+    # -- state -------------------------------------------------------------------------------
 
     def joint_positions(self) -> np.ndarray:
         states = self._client.getJointStates(self.arm.body, list(self.model.arm_joints))
@@ -196,13 +103,26 @@ class ArmController:
         """Put the arm at joints `q` at rest (episode start only; never during a task)."""
         for joint, angle in zip(self.model.arm_joints, q, strict=True):
             self._client.resetJointState(self.arm.body, joint, float(angle), 0.0)
-        self.command = np.asarray(q, dtype=float)
-        self._drive(self.command)
+        self.hold_at(np.asarray(q, dtype=float))
 
     def hold(self) -> None:
-        """Command the arm to stay where it is (after a simulator state was restored)."""
-        self.command = self.joint_positions()
-        self._drive(self.command)
+        """Command the arm to stay where it is (after a simulator state was restored at rest)."""
+        self.hold_at(self.joint_positions())
+
+    def hold_at(self, q: np.ndarray) -> None:
+        """Command the joints to `q` at rest and keep them there (no trajectory running)."""
+        self._trajectory = None
+        self.reference = JointState.at_rest(q)
+        self._send(self.reference)
+
+    def snapshot(self) -> tuple[JointState, float]:
+        """What `restore` needs, besides the simulator state, to continue a blended move."""
+        return self.reference, self._overrun
+
+    def restore(self, snapshot: tuple[JointState, float]) -> None:
+        self._trajectory = None
+        self.reference, self._overrun = snapshot
+        self._send(self.reference)
 
     def tool_pose(self) -> tuple[np.ndarray, tuple[float, ...]]:
         state = self._client.getLinkState(
@@ -215,77 +135,196 @@ class ArmController:
         rotation = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
         return math.atan2(rotation[1, 0], rotation[0, 0])
 
-    def _drive(self, q: np.ndarray) -> None:
-        self.clock.command(self.arm.body, list(self.model.arm_joints), list(q), self._forces)
+    def _send(self, state: JointState) -> None:
+        gain = None if self.profile == "constant" else TRACKING_GAIN
+        velocities = None if self.profile == "constant" else list(state.dq)
+        joints = list(self.model.arm_joints)
+        self.clock.command(self.arm.body, joints, list(state.q), self._forces, velocities, gain)
 
-    def _error(self, position: np.ndarray, orientation) -> tuple[float, float]:
-        reached, quat = self.tool_pose()
-        return float(np.linalg.norm(reached - position)), quaternion_angle(quat, orientation)
+    def _drive(self) -> None:
+        if self._trajectory is None:
+            return
+        self._t += self.clock.physics_dt
+        self._send(self._trajectory.at(self._t))
+
+    def _follow(self, trajectory) -> int:
+        """Run a planned trajectory to its end; returns the control steps it took.
+
+        A trajectory rarely ends on a physics step: the last step overshoots its end by a
+        fraction of a step. A trajectory that continues a moving one starts that far into
+        itself, so the targets run on without a jump (which would kick the joints).
+        """
+        start = self.clock.timesteps
+        lead = self._overrun if self.reference.moving else 0.0
+        dt = self.clock.physics_dt
+        steps = max(0, math.ceil((trajectory.duration - lead) / dt - 1e-9))
+        self._trajectory, self._t = trajectory, lead
+        self.clock.run(steps)
+        self._trajectory = None
+        self._overrun = lead + steps * dt - trajectory.duration
+        self.reference = trajectory.at(trajectory.duration)
+        self._send(self.reference)
+        return self.clock.timesteps - start
+
+    # -- moves -------------------------------------------------------------------------------
 
     def move_linear(self, target: Pose, speed: float, label: str) -> ActionResult:
-        """Move the tool point in a straight line to `target` (gripper down, turned by yaw).
+        """The constant profile's straight line at `speed` (m/s), from rest to rest."""
+        self.stop()
+        return move_constant(self, target, speed, label)
 
-        The line is followed at `speed` (m/s) or slower where a joint would pass its speed
-        limit; yaw turns at a rate proportional to progress. IK is solved each control step,
-        seeded from the previous command. The move fails, without sending the command, where
-        no step short enough keeps every joint within its speed limit or where a command
-        would pass a joint's position limit.
+    def travel(
+        self, target: Pose, label: str, into: Pose | None = None, min_duration: float = 0.0
+    ) -> ActionResult:
+        """Free, time-optimal joint motion to `target`, taking at least `min_duration` (s).
+
+        With `into`, the arm passes `target` moving toward `into` at the speed the straight
+        line to it starts with, so the line follows without a stop.
         """
         start_steps = self.clock.timesteps
-        start, _ = self.tool_pose()
-        start_yaw = self.tool_yaw()
-        goal = np.asarray(target.position)
-        turn = wrap_angle(target.yaw - start_yaw)
-        distance = float(np.linalg.norm(goal - start))
-        # Turning the wrist also takes time: count 0.3 rad of turn as 1 cm of path.
-        length = max(distance, abs(turn) * 0.033, 1e-9)
-        max_step = speed * self.clock.dt / length
-        progress = 0.0
-        while progress < 1.0:
-            step = min(max_step, 1.0 - progress)
-            q, fraction, failure = self._limited_step(start, goal, start_yaw, turn, progress, step)
-            q, beyond = self._within_limits(q)
-            failure = failure or beyond
-            if failure is not None:
-                return self._stopped(goal, down_quaternion(target.yaw), label, start_steps, failure)
-            progress += step * fraction
-            self.command = q
-            self._drive(q)
-            self.clock.tick()
-        return self._settle(goal, down_quaternion(target.yaw), label, start_steps)
+        quat = down_quaternion(target.yaw)
+        seed = self.ik.posture(target.position, target.yaw)
+        goal, ik_pos, ik_ang = self.ik.solve(target.position, quat, seed)
+        goal, failure = self.within_limits(goal)
+        if failure is None and (ik_pos > POSITION_TOLERANCE or ik_ang > ANGLE_TOLERANCE):
+            failure = f"no joint solution reaches it (IK residual {ik_pos * 1000:.1f} mm)"
+        arrive = np.zeros_like(goal)
+        if failure is None and into is not None:
+            path, failure = self._line(target, into, goal)
+            if path is not None:
+                arrive = path.slope(0.0) * blend_speed(path, self.plan_limits)
+        if failure is None:
+            trajectory, failure = self._plan_travel(goal, arrive, min_duration)
+        if failure is not None:
+            self.stop()
+            return self.stopped(target.position, quat, label, start_steps, failure)
+        self._follow(trajectory)
+        if into is None:
+            return self.settle(target.position, quat, label, start_steps)
+        return self._passed(target.position, quat, label, start_steps)
 
-    def _limited_step(self, start, goal, start_yaw, turn, progress, step):
-        """IK for the next point on the path, shortened so no joint passes its speed limit.
+    def line(self, target: Pose, label: str, through: bool = False) -> ActionResult:
+        """Straight tool-point line to `target`, time-optimal along its length.
 
-        Returns:
-            (joints, fraction of `step` they advance, None), or a failure naming the joint
-            in the last place when even a step of `MIN_STEP_FRACTION` is too fast.
+        It starts at the speed the arm already has along it (after a blended travel) and, with
+        `through`, leaves `target` moving so the next move blends with it.
         """
-        allowed = self._velocity_limits * self.limits.joint_speed_fraction
-        fraction = 1.0
-        while True:
-            s = progress + step * fraction
-            point = start + s * (goal - start)
-            quat = down_quaternion(start_yaw + s * turn)
-            q, _, _ = self.ik.solve(point, quat, self.command)
-            speeds = np.abs(q - self.command) / self.clock.dt
-            ratio = float(np.max(speeds / allowed))
+        start_steps = self.clock.timesteps
+        quat = down_quaternion(target.yaw)
+        here = self._reference_pose()
+        path, failure = self._line(here, target, self.reference.q)
+        if failure is None:
+            slope = path.slope(0.0)
+            entry = float(np.dot(self.reference.dq, slope) / max(np.dot(slope, slope), 1e-12))
+            leave = blend_speed(path, self.plan_limits) if through else 0.0
+            try:
+                trajectory = plan_line(path, entry, leave, self.plan_limits, self.clock.dt)
+            except PlanningFailed as exc:
+                failure = str(exc)
+        if failure is not None:
+            self.stop()
+            return self.stopped(target.position, quat, label, start_steps, failure)
+        self._follow(trajectory)
+        if not through:
+            return self.settle(target.position, quat, label, start_steps)
+        return self._passed(target.position, quat, label, start_steps)
+
+    def stop(self) -> int:
+        """Brake to rest if the arm is still moving from a blended move; returns the steps."""
+        if not self.reference.moving:
+            return 0
+        try:
+            trajectory = plan_stop(self.reference, self.plan_limits, self.clock.dt)
+        except PlanningFailed:  # cannot happen within the limits; hold where it is
+            self.hold()
+            return 0
+        steps = self._follow(trajectory)
+        self.reference = JointState.at_rest(self.reference.q)
+        return steps
+
+    def _reference_pose(self) -> Pose:
+        position, quat = self.ik.forward(self.reference.q)
+        rotation = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        return Pose(*position, math.atan2(rotation[1, 0], rotation[0, 0]))
+
+    def _line(self, start: Pose, end: Pose, seed: np.ndarray) -> tuple[LinePath | None, str | None]:
+        """IK samples along the straight line from `start` to `end`, or why there are none."""
+        a, b = np.asarray(start.position), np.asarray(end.position)
+        turn = wrap_angle(end.yaw - start.yaw)
+        length = max(float(np.linalg.norm(b - a)), abs(turn) * TURN_LENGTH)
+        previous, worst = np.asarray(seed, dtype=float), 0.0
+        problem: list[str] = []
+
+        def solve(f: float) -> np.ndarray:
+            nonlocal previous, worst
+            if f == 0.0:
+                return previous
+            q, error, _ = self.ik.solve(
+                a + f * (b - a), down_quaternion(start.yaw + f * turn), previous
+            )
+            q, beyond = self.within_limits(q)
+            if beyond and not problem:
+                problem.append(beyond)
+            worst, previous = max(worst, error), q
+            return q
+
+        path = LinePath.sample(length, solve)
+        if problem:
+            return None, problem[0]
+        if worst > POSITION_TOLERANCE:
+            return (
+                None,
+                f"the straight line leaves the arm's reach (IK residual {worst * 1000:.1f} mm)",
+            )
+        return path, None
+
+    def _plan_travel(self, goal, arrive, min_duration):
+        """A travel within the joint limits, slowed until the tool keeps its Cartesian ones."""
+        bounds = (self.ik.lower, self.ik.upper)
+        slow_down = 1.0
+        for _ in range(4):
+            try:
+                trajectory = plan_travel(
+                    self.reference,
+                    goal,
+                    arrive / slow_down,
+                    self.plan_limits,
+                    self.clock.dt,
+                    bounds,
+                    min_duration,
+                    slow_down,
+                )
+            except PlanningFailed as exc:
+                return None, str(exc)
+            ratio, sag = self._cartesian_check(trajectory)
+            near_blocks = self.reference.moving or bool(np.any(arrive))
+            if near_blocks and sag > MAX_SAG:
+                return None, (
+                    f"the travel would sag {sag * 1000:.0f} mm below its lower end (at most "
+                    f"{MAX_SAG * 1000:.0f} mm)"
+                )
             if ratio <= 1.0:
-                return q, fraction, None
-            if fraction <= MIN_STEP_FRACTION or not math.isfinite(ratio):
-                return q, fraction, self._too_fast(speeds, allowed, fraction)
-            fraction = max(fraction / (ratio * 1.05), MIN_STEP_FRACTION)
+                return trajectory, None
+            slow_down *= ratio * 1.02
+        return None, "no travel keeps the tool within its Cartesian limits"
 
-    def _too_fast(self, speeds: np.ndarray, allowed: np.ndarray, fraction: float) -> str:
-        j = int(np.argmax(speeds / allowed))
-        return (
-            f"joint {self.ik.joint_names[j]} would have to turn at {speeds[j]:.2f} rad/s, beyond "
-            f"its limit of {allowed[j]:.3f} rad/s ({self.limits.joint_speed_fraction:.0%} of "
-            f"{self._velocity_limits[j]:.3f} rad/s), even on a step cut to {fraction:.1e} of "
-            "the path step"
-        )
+    def _cartesian_check(self, trajectory) -> tuple[float, float]:
+        """How far the tool's planned speed and acceleration go past the Cartesian limits (a
+        ratio the motion must be slowed by, <= 1 when within), and its sag below the lower end."""
+        n = max(3, math.ceil(trajectory.duration / SAMPLE_SECONDS) + 1)
+        ts = np.linspace(0.0, trajectory.duration, n)
+        points = np.asarray([self.ik.forward(trajectory.at(t).q)[0] for t in ts])
+        h = ts[1] - ts[0]
+        speed = np.linalg.norm(np.diff(points, axis=0), axis=1) / h
+        accel = np.linalg.norm(np.diff(points, 2, axis=0), axis=1) / h**2 if n > 3 else [0.0]
+        v_max, a_max, _ = self.limits.cartesian
+        ratio = max(float(np.max(speed)) / v_max, math.sqrt(float(np.max(accel)) / a_max))
+        sag = min(points[0, 2], points[-1, 2]) - float(np.min(points[:, 2]))
+        return ratio, sag
 
-    def _within_limits(self, q: np.ndarray) -> tuple[np.ndarray, str | None]:
+    # -- checks ------------------------------------------------------------------------------
+
+    def within_limits(self, q: np.ndarray) -> tuple[np.ndarray, str | None]:
         """`q` clamped into the joints' position limits, and why it cannot be, or None.
 
         A joint up to `LIMIT_TOLERANCE` past its limit is clamped; further is a failure.
@@ -301,7 +340,13 @@ class ArmController:
             f"limit of {limit:.3f} rad"
         )
 
-    def _stopped(self, goal, quat, label: str, start_steps: int, reason: str) -> ActionResult:
+    def _error(self, position, orientation) -> tuple[float, float]:
+        reached, quat = self.tool_pose()
+        return float(np.linalg.norm(reached - np.asarray(position))), quaternion_angle(
+            quat, orientation
+        )
+
+    def stopped(self, goal, quat, label: str, start_steps: int, reason: str) -> ActionResult:
         """A move abandoned before a command it must not send: the arm holds its last one."""
         pos_err, ang_err = self._error(goal, quat)
         steps = self.clock.timesteps - start_steps
@@ -311,15 +356,27 @@ class ArmController:
         )
         return ActionResult(label, steps, failure, pos_err, ang_err)
 
-    def _settle(self, goal, quat, label: str, start_steps: int) -> ActionResult:
-        q, ik_pos_err, ik_ang_err = self.ik.solve(goal, quat, self.command)
-        q, beyond = self._within_limits(q)
-        if beyond is not None:
-            return self._stopped(goal, quat, label, start_steps, beyond)
-        self.command = q
-        self._drive(q)
+    def _passed(self, goal, quat, label: str, start_steps: int) -> ActionResult:
+        """A move that blends into the next: it must have passed within tolerance of its end."""
         pos_err, ang_err = self._error(goal, quat)
-        for _ in range(self.limits.settle_steps):
+        failure = None
+        if pos_err > POSITION_TOLERANCE or ang_err > ANGLE_TOLERANCE:
+            failure = (
+                f"{label}: the arm passed {pos_err * 1000:.1f} mm and "
+                f"{math.degrees(ang_err):.1f} deg from its waypoint"
+            )
+        return ActionResult(label, self.clock.timesteps - start_steps, failure, pos_err, ang_err)
+
+    def settle(self, goal, quat, label: str, start_steps: int) -> ActionResult:
+        """Hold the end of a move until the tool is within tolerance of it (or give up)."""
+        q, ik_pos_err, ik_ang_err = self.ik.solve(goal, quat, self.reference.q)
+        q, beyond = self.within_limits(q)
+        if beyond is not None:
+            return self.stopped(goal, quat, label, start_steps, beyond)
+        if self.profile == "constant":
+            self.hold_at(q)
+        pos_err, ang_err = self._error(goal, quat)
+        for _ in range(SETTLE_STEPS):
             if pos_err <= POSITION_TOLERANCE and ang_err <= ANGLE_TOLERANCE:
                 break
             self.clock.tick()

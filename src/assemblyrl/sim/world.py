@@ -26,8 +26,9 @@ from assemblyrl.sim.camera import (
     render,
     wrist_view,
 )
+from assemblyrl.sim.clock import Clock, MotionConfig
 from assemblyrl.sim.gripper import Gripper
-from assemblyrl.sim.motion import ArmController, Clock
+from assemblyrl.sim.motion import ArmController
 from assemblyrl.sim.quiet import c_output_silenced
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.signals import interrupts_deferred
@@ -170,6 +171,7 @@ class Cell:
         layout: CellLayout | None = None,
         camera: Intrinsics | None = None,
         mount: WristMount | None = None,
+        motion: MotionConfig | None = None,
     ):
         if robot not in ARMS:
             raise ConfigError(f"unknown robot {robot!r}; choose one of: {', '.join(sorted(ARMS))}")
@@ -183,9 +185,15 @@ class Cell:
         self.sim.create_plane(z_offset=-0.4)
         self.sim.create_table(length=1.1, width=1.0, height=0.4, x_offset=-0.3)
         self.arm = ARMS[robot].load(self.sim)
+        self.motion = motion or MotionConfig()
+        self.limits = self.arm.model.limits(self.motion.speed_scale)
         self.clock = Clock(self.sim)
-        self.controller = ArmController(self.sim, self.arm, self.clock)
-        self.gripper = Gripper(self.sim, self.arm, self.clock)
+        self.controller = ArmController(
+            self.sim, self.arm, self.clock, self.limits, self.motion.profile
+        )
+        self.gripper = Gripper(self.sim, self.arm, self.clock, self.limits.finger_speed)
+        # what the controllers were doing in each saved state (PyBullet saves bodies only)
+        self._saved: dict[int, object] = {}
         self.controller.reset(np.asarray(self.arm.model.home))
         self.gripper.reset(self.arm.model.max_opening)
         self.blocks: dict[str, BlockSpec] = {}
@@ -235,17 +243,21 @@ class Cell:
 
     def save(self) -> int:
         """Save the simulator state (for measurements that start from the same state)."""
-        return self.client.saveState()
+        state = self.client.saveState()
+        self._saved[state] = (self.controller.snapshot(), self.gripper.snapshot())
+        return state
 
     def restore(self, state: int) -> None:
         """Go back to a saved state, with the controllers' commands matching it.
 
-        PyBullet restores bodies, not the motor targets or what the controllers remember, so
-        both are set to the restored joint positions: the next action starts from rest there.
+        PyBullet restores bodies, not the motor targets or what the controllers remember: the
+        arm's controller gets back the motion it had (moving, after a blended move), the fingers
+        the action they were doing.
         """
         self.client.restoreState(state)
-        self.controller.hold()
-        self.gripper.hold()
+        arm, fingers = self._saved[state]
+        self.controller.restore(arm)
+        self.gripper.restore(fingers)
 
     def place_block(self, block_id: str, pose: Pose) -> None:
         """Put a block down at rest at `pose` (calibration fixtures only; never in an episode)."""
@@ -267,6 +279,15 @@ class Cell:
         yaw = math.atan2(rotation[1, 0], rotation[0, 0])
         tilt = math.acos(max(-1.0, min(1.0, rotation[2, 2])))
         return Pose(*position, yaw), tilt
+
+    def blocks_at_rest(self, speed: float, turn: float) -> bool:
+        """True if no block moves faster than `speed` (m/s) nor turns faster than `turn` (rad/s)."""
+        for block_id in self.blocks:
+            body = self.sim._bodies_idx[f"block:{block_id}"]
+            linear, angular = self.client.getBaseVelocity(body)
+            if np.linalg.norm(linear) > speed or np.linalg.norm(angular) > turn:
+                return False
+        return True
 
     def true_poses(self) -> list[BlockPose]:
         """Every block's pose as the simulator knows it (the `truth` state source)."""
@@ -316,7 +337,9 @@ class Cell:
         """A close view of the build area, framed so every slot in `slots` is in the picture.
 
         The camera looks at the centre of the slots' bounding box from far enough away that
-        the box's half-diagonal, times `margin`, fits in the narrower field of view.
+        the box's half-diagonal, times `margin`, fits in the narrower field of view. The arm
+        is drawn at its home pose, out of the way, and put back where it was afterwards (the
+        simulator state is restored: a picture changes nothing).
         """
         x, y, z = self.layout.build_origin
         target, distance = (x, y, z + 0.02), 0.32
@@ -335,4 +358,11 @@ class Cell:
                 half_fov, math.atan(math.tan(half_fov) * intrinsics.width / intrinsics.height)
             )
             distance = max(distance, margin * radius / math.tan(half_fov))
-        return self.snapshot(intrinsics, target, distance, yaw_deg=20.0, pitch_deg=-35.0)
+        state = self.client.saveState()
+        try:
+            for joint, angle in zip(self.arm.model.arm_joints, self.arm.model.home, strict=True):
+                self.client.resetJointState(self.arm.body, joint, angle)
+            return self.snapshot(intrinsics, target, distance, yaw_deg=20.0, pitch_deg=-35.0)
+        finally:
+            self.client.restoreState(state)
+            self.client.removeState(state)

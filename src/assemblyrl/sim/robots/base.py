@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from assemblyrl.sim.trajectory import ArmLimits
 from assemblyrl.structures.spec import Hand
 from assemblyrl.types import Reach, Vec3
 
@@ -23,10 +24,15 @@ class ArmModel:
         finger_joints: indices of the gripper's prismatic finger joints.
         ee_link: the link whose pose is the tool point (between the fingertips).
         home: arm joint angles at the start of an episode.
-        velocity_limits: joint speed limits (rad/s), enforced by the motion controller.
+        velocity_limits: joint speed limits (rad/s), as published by the maker.
+        acceleration_limits: joint acceleration limits (rad/s²).
+        jerk_limits: joint jerk limits (rad/s³).
+        cartesian_limits: the tool point's speed, acceleration and jerk limits (m/s, m/s²,
+            m/s³).
         forces: maximal joint torques (N m) for position control.
         finger_force: squeezing force per finger (N).
-        finger_speed: finger closing/opening speed (m/s per finger).
+        finger_speed: fastest finger closing/opening speed (m/s per finger; the opening
+            changes twice as fast).
         max_opening: largest distance between the fingers (m).
         fingertip_depth: how far the fingertips reach below the tool point (m).
         reach: where the tool point can be placed precisely.
@@ -46,6 +52,9 @@ class ArmModel:
     ee_link: int
     home: tuple[float, ...]
     velocity_limits: tuple[float, ...]
+    acceleration_limits: tuple[float, ...]
+    jerk_limits: tuple[float, ...]
+    cartesian_limits: tuple[float, float, float]
     forces: tuple[float, ...]
     finger_force: float
     finger_speed: float
@@ -57,6 +66,17 @@ class ArmModel:
     finger_thickness: float
     finger_taper: float
     finger_width: float
+
+    def limits(self, scale: float = 1.0) -> ArmLimits:
+        """The published limits, each multiplied by `scale` (a lab's speed fraction)."""
+        return ArmLimits.published(
+            self.velocity_limits,
+            self.acceleration_limits,
+            self.jerk_limits,
+            self.cartesian_limits,
+            self.finger_speed,
+            scale,
+        )
 
     def hand(self) -> Hand:
         """The gripper's facts that structure validation checks blocks against."""

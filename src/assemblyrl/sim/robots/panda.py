@@ -23,11 +23,17 @@ def panda_model(base_position: Vec3 = PANDA_BASE) -> ArmModel:
         ee_link=11,
         # panda-gym's neutral pose: the gripper points down above the table.
         home=(0.00, 0.41, 0.00, -1.85, 0.00, 2.26, 0.79),
+        # Franka's published limits (the URDF's velocities; accelerations, jerks and the
+        # Cartesian ones from Franka's robot and interface specifications).
         velocity_limits=(2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61),
+        acceleration_limits=(15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
+        jerk_limits=(7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0),
+        cartesian_limits=(1.7, 13.0, 6500.0),
         forces=(87.0, 87.0, 87.0, 87.0, 12.0, 120.0, 120.0),
         # panda-gym squeezes with 170 N, which sinks the fingers into a light block and lets it
         # slide; 20 N (the URDF's effort limit) holds a 50 g block by friction without that.
         finger_force=20.0,
+        # the Franka Hand moves each finger at up to 0.05 m/s: the opening at 0.1 m/s
         finger_speed=0.05,
         max_opening=0.08,
         # Finger geometry, measured in PyBullet on the URDF's collision meshes (ray tests in the

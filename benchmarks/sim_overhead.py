@@ -23,27 +23,28 @@ from assemblyrl.pipeline import Hooks, RunConfig, run_episode
 from assemblyrl.structures import resolve_structure
 
 
-def replay_seconds(cell, log: list, timesteps: int) -> tuple[float, float]:
-    """Bare replay of a command log in `cell`; returns (seconds, idle-stepping seconds)."""
-    client, substeps = cell.client, cell.sim.n_substeps
+def replay_seconds(cell, log: list, physics_steps: int) -> tuple[float, float]:
+    """Bare replay of a command log in `cell`; returns (seconds, idle-stepping seconds).
+
+    The log's entries are (physics step, body, joints, `setJointMotorControlArray` keyword
+    arguments); before each physics step k, the commands logged at k are sent again.
+    """
+    client, first = cell.client, cell.clock.physics_steps
     by_step: dict[int, list] = {}
-    for t, *command in log:
-        by_step.setdefault(t, []).append(command)
+    for k, *command in log:
+        by_step.setdefault(k - first, []).append(command)
     state = client.saveState()
     start = time.perf_counter()
-    for _ in range(timesteps * substeps):
+    for _ in range(physics_steps):
         client.stepSimulation()
     idle = time.perf_counter() - start
     client.restoreState(state)
     control = client.POSITION_CONTROL
     start = time.perf_counter()
-    for t in range(timesteps):
-        for body, joints, targets, forces in by_step.get(t, ()):
-            client.setJointMotorControlArray(
-                body, joints, control, targetPositions=targets, forces=forces
-            )
-        for _ in range(substeps):
-            client.stepSimulation()
+    for k in range(physics_steps):
+        for body, joints, kwargs in by_step.get(k, ()):
+            client.setJointMotorControlArray(body, joints, control, **kwargs)
+        client.stepSimulation()
     replay = time.perf_counter() - start
     return replay, idle
 
@@ -60,16 +61,17 @@ def measure(structure: str, seed: int, repeats: int) -> dict:
 
         def keep_log(cell, seen=seen):
             cell.clock.command_log = seen.setdefault("log", [])
-            seen["cell"] = cell
+            seen["cell"], seen["first"] = cell, cell.clock.physics_steps
 
         start = time.perf_counter()
         record = run_episode(config, seed, Hooks(on_cell=keep_log))
         episode = time.perf_counter() - start
         steps = record.timesteps + record.settle_timesteps
+        physics_steps = seen["cell"].clock.physics_steps - seen["first"]
         timed: dict = {}
 
-        def replay(cell, timed=timed, log=seen["log"], steps=steps):
-            timed["replay"], timed["idle"] = replay_seconds(cell, log, steps)
+        def replay(cell, timed=timed, log=seen["log"], physics_steps=physics_steps):
+            timed["replay"], timed["idle"] = replay_seconds(cell, log, physics_steps)
 
         run_episode(config, seed, Hooks(on_cell=replay))
         rows.append((episode, timed["replay"], timed["idle"]))
@@ -81,7 +83,7 @@ def measure(structure: str, seed: int, repeats: int) -> dict:
         "repeats": repeats,
         "success": record.success,
         "timesteps": steps,
-        "physics_steps": steps * 20,
+        "physics_steps": physics_steps,
         "episode_wall_s": round(episode, 4),
         "bare_step_wall_s": round(bare, 4),
         "overhead_ratio": round(episode / bare, 4),

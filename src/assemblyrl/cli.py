@@ -90,7 +90,7 @@ def _add_speed_scale(parser) -> None:
         "--speed-scale",
         type=float,
         default=1.0,
-        help="multiply every speed, acceleration and jerk limit by this (0 < F <= 1)",
+        help="multiply every speed, acceleration and jerk limit by this (0.01 <= F <= 1)",
     )
 
 

@@ -54,6 +54,9 @@ def test_the_constant_profile_is_kept_and_slower():
     constant = run_episode(RunConfig(structure, motion=MotionConfig("constant")), 3)
     assert constant.success, constant.failure
     assert constant.timesteps > 1.1 * optimal.timesteps
+    # its speeds follow the speed scale too
+    half = run_episode(RunConfig(structure, motion=MotionConfig("constant", 0.5)), 3)
+    assert half.success and half.timesteps > 1.5 * constant.timesteps
 
 
 def test_a_travel_into_a_descent_passes_its_waypoint_moving_and_the_fingers_open_meanwhile():

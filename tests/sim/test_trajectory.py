@@ -11,6 +11,7 @@ from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trajectory import (
     JointState,
     LinePath,
+    PlanningFailed,
     blend_speed,
     plan_line,
     plan_stop,
@@ -90,7 +91,14 @@ def test_every_limit_is_scaled_by_the_speed_scale():
     assert half.finger_speed == pytest.approx(LIMITS.finger_speed / 2)
 
 
-@pytest.mark.parametrize("scale", [0.0, -0.5, 1.01, float("nan"), True, "1"])
+def test_an_impossible_plan_is_a_planning_failure_not_a_crash():
+    start = JointState.at_rest(np.zeros(7))
+    too_fast = np.full(7, 10.0)  # arriving faster than any joint may move
+    with pytest.raises(PlanningFailed):
+        plan_travel(start, np.full(7, 0.5), too_fast, LIMITS, DT, BOUNDS)
+
+
+@pytest.mark.parametrize("scale", [0.0, 0.005, -0.5, 1.01, float("nan"), True, "1"])
 def test_a_speed_scale_outside_0_1_is_refused(scale):
     with pytest.raises(ConfigError, match="speed scale"):
         MotionConfig(speed_scale=scale)

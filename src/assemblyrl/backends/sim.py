@@ -92,10 +92,13 @@ class SimManipulator:
         return self.cell.gripper.width()
 
     def wait(self, seconds: float, label: str) -> ActionResult:
+        earlier = self._finish_grip(label)
+        if earlier is not None and not earlier.ok:
+            return earlier
         stopped = self.cell.controller.stop()
         steps = math.ceil(seconds / self.dt - 1e-9)
         self.cell.clock.tick(steps)
-        return ActionResult(label, steps + stopped)
+        return _after(earlier, ActionResult(label, steps), stopped)
 
     def capture(self) -> np.ndarray:
         return self.cell.capture()

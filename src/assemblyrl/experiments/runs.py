@@ -30,6 +30,7 @@ from assemblyrl.pipeline import STATE_SOURCES, Hooks, RunConfig, check_layouts, 
 from assemblyrl.planning.registry import PLANNERS
 from assemblyrl.sim.clock import PROFILES, MotionConfig
 from assemblyrl.sim.robots import ARMS
+from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
 from assemblyrl.sim.world import CellLayout, require_display
 from assemblyrl.skills import SkillParams
 from assemblyrl.structures import resolve_structure, validate
@@ -88,7 +89,7 @@ class RunRequest:
         require_number("--tolerance-mm", self.tolerance_mm, 0.01, 1000.0, positive=True)
         require_number("--tolerance-deg", self.tolerance_deg, 0.01, 180.0, positive=True)
         require_choice("motion profile", self.motion, PROFILES)
-        require_number("--speed-scale", self.speed_scale, maximum=1.0, positive=True)
+        require_number("--speed-scale", self.speed_scale, MIN_SPEED_SCALE, 1.0)
         if self.state == "truth":
             for option, value in (
                 ("--calibration", self.calibration),

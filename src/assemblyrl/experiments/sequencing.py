@@ -38,6 +38,7 @@ from assemblyrl.planning.qlearning import QLearningPlanner
 from assemblyrl.planning.registry import PLANNERS
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.robots import ARMS
+from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
 from assemblyrl.sim.world import CellLayout
 from assemblyrl.structures import Structure, resolve_structure, validate
 from assemblyrl.structures.io import naming_the_file
@@ -70,7 +71,7 @@ class _NamesAStructure:
     def _check(self, seeds: Sequence[int], planner: str | None = None) -> None:
         """Names first, then the structure against the robot and the layouts of `seeds`."""
         require_choice("robot", self.robot, ARMS)
-        require_number("--speed-scale", self.speed_scale, maximum=1.0, positive=True)
+        require_number("--speed-scale", self.speed_scale, MIN_SPEED_SCALE, 1.0)
         if planner is not None:
             require_choice("planner", planner, PLANNERS)
         with naming_the_file(self.structure):

@@ -14,6 +14,7 @@ import pybullet as p
 from panda_gym.pybullet import PyBullet
 
 from assemblyrl.errors import ConfigError
+from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
 
 #: motion profile name -> what it does (see `MotionConfig`)
 PROFILES = {
@@ -29,8 +30,8 @@ class MotionConfig:
     Attributes:
         profile: a name in `PROFILES`.
         speed_scale: every limit (joint and Cartesian speeds, accelerations, jerks, the
-            fingers' speed) is multiplied by this, 0 < speed_scale <= 1, as a lab runs a real
-            arm at a fraction of its maximum.
+            fingers' speed) is multiplied by this, from `MIN_SPEED_SCALE` (0.01) to 1, as a
+            lab runs a real arm at a fraction of its maximum.
     """
 
     profile: str = "optimal"
@@ -42,8 +43,11 @@ class MotionConfig:
                 f"unknown motion profile {self.profile!r}; choose one of: {', '.join(PROFILES)}"
             )
         scale = self.speed_scale
-        if isinstance(scale, bool) or not isinstance(scale, int | float) or not 0 < scale <= 1:
-            raise ConfigError(f"the speed scale must be a number in (0, 1], got {scale!r}")
+        number = isinstance(scale, int | float) and not isinstance(scale, bool)
+        if not number or not MIN_SPEED_SCALE <= scale <= 1:
+            raise ConfigError(
+                f"the speed scale must be a number from {MIN_SPEED_SCALE} to 1, got {scale!r}"
+            )
 
 
 class Clock:

@@ -29,7 +29,8 @@ JOINT_SPEED_FRACTION = 0.9
 
 
 def move_constant(arm: ArmController, target: Pose, speed: float, label: str) -> ActionResult:
-    """Move the tool point in a straight line to `target` at `speed` (m/s), from rest to rest.
+    """Move the tool point in a straight line to `target` at `speed` (m/s) times the speed
+    scale, from rest to rest.
 
     The line is followed at `speed` or slower where a joint would pass its speed limit; yaw
     turns at a rate proportional to progress. The move fails, without sending the command,
@@ -45,7 +46,7 @@ def move_constant(arm: ArmController, target: Pose, speed: float, label: str) ->
     distance = float(np.linalg.norm(goal - start))
     # Turning the wrist also takes time: count 0.3 rad of turn as 1 cm of path.
     length = max(distance, abs(turn) * 0.033, 1e-9)
-    max_step = speed * clock.dt / length
+    max_step = speed * arm.limits.scale * clock.dt / length
     progress = 0.0
     command = arm.reference.q
     while progress < 1.0:
@@ -72,7 +73,7 @@ def _limited_step(arm: ArmController, command, line, progress, step):
         last place when even a step of `MIN_STEP_FRACTION` is too fast.
     """
     start, goal, start_yaw, turn = line
-    velocity = np.asarray(arm.model.velocity_limits)
+    velocity = np.asarray(arm.limits.velocity)  # the speed scale's share of the limits
     allowed = velocity * JOINT_SPEED_FRACTION
     fraction = 1.0
     while True:

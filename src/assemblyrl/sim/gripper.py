@@ -7,6 +7,8 @@ PyBullet does not enforce the URDF's velocity limit and a snapping finger kicks 
 
 from __future__ import annotations
 
+import math
+
 import pybullet as p
 from panda_gym.pybullet import PyBullet
 
@@ -138,27 +140,31 @@ class Gripper:
         # the opening over the last control step, checked every physics step: the action
         # ends at the physics step the fingers arrive or stop, not at the next control step
         history: list[float] = []
-        for _ in range(self.max_steps * per_step):
+        # patience: the ramp's own time (long at a small speed scale) and `max_steps` more
+        ramp = math.ceil(self.remaining_seconds() / self.clock.physics_dt)
+        done = False
+        for _ in range(ramp + self.max_steps * per_step):
             current = self.width()
             history.append(current)
             # fingers squeezing a block stop before their ramp does: once the target is past
             # them by SQUEEZE the motors push with their full force, and the grip is made
             squeezing = self._target < current - SQUEEZE
             ramped = self._target == self._goal or squeezing
-            if ramped and abs(current - width) < ARRIVED:
-                break
             still = STOPPED if squeezing else STILL
-            if ramped and len(history) > per_step and abs(current - history[-1 - per_step]) < still:
+            stopped = len(history) > per_step and abs(current - history[-1 - per_step]) < still
+            if ramped and (abs(current - width) < ARRIVED or stopped):
+                done = True
                 break
             self.clock.run(1)
         current = self.width()
         self.pending = None
-        return ActionResult(
-            label,
-            self.clock.timesteps - start,
-            self._failure(width, current, label, min_hold),
-            width=current,
-        )
+        failure = self._failure(width, current, label, min_hold)
+        if not done:  # neither there nor stopped: never report a grip that is still going on
+            failure = (
+                f"{label}: the fingers were still moving at {current * 1000:.1f} mm after "
+                f"{self.clock.timesteps - start} timesteps"
+            )
+        return ActionResult(label, self.clock.timesteps - start, failure, width=current)
 
     def move(self, width: float, label: str, min_hold: float | None = None) -> ActionResult:
         """Ramp the fingers to `width` until they reach it or stop on an object (see `finish`).

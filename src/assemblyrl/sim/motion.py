@@ -309,16 +309,23 @@ class ArmController:
         return None, "no travel keeps the tool within its Cartesian limits"
 
     def _cartesian_check(self, trajectory) -> tuple[float, float]:
-        """How far the tool's planned speed and acceleration go past the Cartesian limits (a
-        ratio the motion must be slowed by, <= 1 when within), and its sag below the lower end."""
+        """How far the tool's planned speed, acceleration and jerk (10 ms differences) go past
+        the Cartesian limits (a ratio the motion must be slowed by, <= 1 when within), and its
+        sag below the lower end."""
         n = max(3, math.ceil(trajectory.duration / SAMPLE_SECONDS) + 1)
         ts = np.linspace(0.0, trajectory.duration, n)
         points = np.asarray([self.ik.forward(trajectory.at(t).q)[0] for t in ts])
         h = ts[1] - ts[0]
         speed = np.linalg.norm(np.diff(points, axis=0), axis=1) / h
         accel = np.linalg.norm(np.diff(points, 2, axis=0), axis=1) / h**2 if n > 3 else [0.0]
-        v_max, a_max, _ = self.limits.cartesian
-        ratio = max(float(np.max(speed)) / v_max, math.sqrt(float(np.max(accel)) / a_max))
+        jerk = np.linalg.norm(np.diff(points, 3, axis=0), axis=1) / h**3 if n > 4 else [0.0]
+        v_max, a_max, j_max = self.limits.cartesian
+        # slowing a path by k divides speeds by k, accelerations by k², jerks by k³
+        ratio = max(
+            float(np.max(speed)) / v_max,
+            math.sqrt(float(np.max(accel)) / a_max),
+            (float(np.max(jerk)) / j_max) ** (1 / 3),
+        )
         sag = min(points[0, 2], points[-1, 2]) - float(np.min(points[:, 2]))
         return ratio, sag
 

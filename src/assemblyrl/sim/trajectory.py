@@ -23,6 +23,7 @@ from ruckig import (
     InputParameter,
     Result,
     Ruckig,
+    RuckigError,
     Trajectory,
 )
 
@@ -32,6 +33,8 @@ from assemblyrl.errors import ConfigError
 TURN_LENGTH = 0.033
 #: IK samples along a straight line are at most this far apart (m)
 LINE_SAMPLE = 0.002
+#: the slowest speed scale: a hundredth of the published limits (an episode of minutes)
+MIN_SPEED_SCALE = 0.01
 
 
 @dataclass(frozen=True)
@@ -62,9 +65,9 @@ class ArmLimits:
         finger_speed: float,
         scale: float = 1.0,
     ) -> ArmLimits:
-        """The published limits, each multiplied by `scale` (0 < scale <= 1)."""
-        if not 0.0 < scale <= 1.0:  # also refuses nan
-            raise ConfigError(f"the speed scale must be in (0, 1], got {scale}")
+        """The published limits, each multiplied by `scale` (MIN_SPEED_SCALE <= scale <= 1)."""
+        if not MIN_SPEED_SCALE <= scale <= 1.0:  # also refuses nan
+            raise ConfigError(f"the speed scale must be in [{MIN_SPEED_SCALE}, 1], got {scale}")
 
         def times(values) -> tuple[float, ...]:
             return tuple(float(v) * scale for v in values)
@@ -127,7 +130,9 @@ def _ruckig(
     trajectory = Trajectory(dofs)
     try:
         result = Ruckig(dofs, dt).calculate(inp, trajectory)
-    except RuntimeError as exc:  # Ruckig raises on invalid input (a velocity past its limit)
+    # Ruckig raises on invalid input (a velocity past its limit) and on results its Python
+    # binding cannot name (a duration past its range)
+    except (RuckigError, ValueError) as exc:
         raise PlanningFailed(str(exc).strip().splitlines()[0]) from None
     if result not in (Result.Working, Result.Finished):
         raise PlanningFailed(f"Ruckig found no trajectory ({result.name})")
@@ -303,7 +308,7 @@ def plan_stop(start: JointState, limits: ArmLimits, dt: float) -> JointTrajector
     trajectory = Trajectory(dofs)
     try:
         result = Ruckig(dofs, dt).calculate(inp, trajectory)
-    except RuntimeError as exc:
+    except (RuckigError, ValueError) as exc:
         raise PlanningFailed(str(exc).strip().splitlines()[0]) from None
     if result not in (Result.Working, Result.Finished):
         raise PlanningFailed(f"Ruckig found no brake ({result.name})")

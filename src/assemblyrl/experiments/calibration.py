@@ -22,7 +22,13 @@ from assemblyrl.inputs import show_path
 from assemblyrl.outputs import cache_dir
 from assemblyrl.perception import observation_move
 from assemblyrl.sim.camera import Intrinsics
-from assemblyrl.sim.world import Cell, CellLayout, expected_block_area_px, sample_layout
+from assemblyrl.sim.world import (
+    Cell,
+    CellLayout,
+    expected_block_area_px,
+    observation_height,
+    sample_layout,
+)
 from assemblyrl.types import BlockSpec, Pose
 from assemblyrl.vision import DetectParams, detect, fit_and_evaluate, load_model, save_model
 from assemblyrl.vision.calibrate import MODEL_KINDS, CalibrationReport, PixelModel
@@ -74,7 +80,7 @@ def collect_demonstrations(
         if not moved.ok:
             raise CalibrationError(f"calibration: {moved.failure}")
         cell.add_block("demo", spec, Pose(*observe.position))
-        areas = area_range([spec], setup.layout)
+        areas = area_range([spec], observation_height(cell.mount, setup.layout), cell.camera)
         params = DetectParams(method=setup.method, expected_area_px=areas)
         for k in range(setup.samples):
             (pose,) = sample_layout([spec], setup.layout, rng)
@@ -93,9 +99,10 @@ def collect_demonstrations(
     return Demonstrations(np.asarray(pixels), np.asarray(displacements))
 
 
-def area_range(specs, layout: CellLayout, camera: Intrinsics | None = None):
-    """Plausible image areas (px) of single blocks, for telling merged blocks apart."""
-    areas = [expected_block_area_px(camera or Intrinsics(), layout, s) for s in specs]
+def area_range(specs, height: float, camera: Intrinsics):
+    """Plausible image areas (px) of single blocks seen from `height`, for telling merged
+    blocks apart."""
+    areas = [expected_block_area_px(camera, height, s) for s in specs]
     return (0.5 * min(areas), 1.6 * max(areas))
 
 

@@ -31,7 +31,7 @@ from assemblyrl.planning.registry import PLANNERS
 from assemblyrl.sim.clock import PROFILES, MotionConfig
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
-from assemblyrl.sim.world import CellLayout, require_display
+from assemblyrl.sim.world import CellLayout, observation_height, require_display
 from assemblyrl.skills import SkillParams
 from assemblyrl.structures import resolve_structure, validate
 from assemblyrl.structures.io import naming_the_file
@@ -192,7 +192,9 @@ def _vision(request: RunRequest, structure, layout: CellLayout, console: Console
                 progress.update(task, total=setup.samples, advance=1)
 
             model = cached_model(setup, on_sample=advance)
-    areas = area_range([slot.block for slot in structure.slots], layout)
+    arm = ARMS[request.robot].model()
+    height = observation_height(arm.wrist_mount, layout)
+    areas = area_range([slot.block for slot in structure.slots], height, arm.camera)
     return VisionConfig(model, DetectParams(method=method, expected_area_px=areas))
 
 

@@ -57,6 +57,10 @@ class WristMount:
 
     offset: Vec3 = (0.07, 0.0, -0.09)
     up_axis: Vec3 = (0.0, -1.0, 0.0)
+    #: the tool's yaw at the observation pose (rad), which turns the image on the table
+    observe_yaw: float = 0.0
+    #: the camera's height above the table there (m); None: the cell layout's
+    observe_height: float | None = None
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -15,6 +16,43 @@ from assemblyrl.sim.signals import interrupts_deferred
 
 IK_ITERATIONS = 100
 IK_DAMPING = 0.01
+# Where damped least squares ends farther than this from its target (a far or awkward pose;
+# benchmarks/ik.py counts how often), TRAC-IK is asked from the same seed and the better
+# solution is kept.
+FALLBACK_POSITION = 1e-3  # m
+FALLBACK_ANGLE = math.radians(1.0)
+TRAC_IK_TIMEOUT = 0.005  # s
+
+
+class TracIK:
+    """TRAC-IK (`pytracik`) on the arm's URDF chain, from its base to its tool link."""
+
+    def __init__(self, urdf: str, base_link: str, tip_link: str, base_position, limits) -> None:
+        import pytracik
+
+        self._ik = pytracik.ik
+        with c_output_silenced():  # KDL warns on stdout about the root link's inertia
+            self._solver = pytracik.TRAC_IK(
+                base_link,
+                tip_link,
+                Path(urdf).read_text(),
+                TRAC_IK_TIMEOUT,
+                1e-6,
+                pytracik.SolveType.Speed,
+            )
+        # the limits PyBullet read (KDL misses some URDFs' limits); continuous joints: a turn
+        lower, upper = (
+            np.clip(np.asarray(b, dtype=float), -2 * math.pi, 2 * math.pi) for b in limits
+        )
+        pytracik.set_joint_limits(self._solver, lower, upper)
+        self._base = np.asarray(base_position, dtype=float)
+
+    def solve(self, position, orientation, seed: np.ndarray) -> np.ndarray | None:
+        """Joints reaching the pose (world frame; the base is not turned), or None."""
+        x, y, z = np.asarray(position, dtype=float) - self._base
+        qx, qy, qz, qw = orientation
+        out = self._ik(self._solver, np.asarray(seed, dtype=float), x, y, z, qx, qy, qz, qw)
+        return None if out[0] < 0 else np.asarray(out[1:], dtype=float)
 
 
 def down_quaternion(yaw: float) -> tuple[float, float, float, float]:
@@ -58,7 +96,10 @@ class IKSolver:
         self.joint_limits = tuple(_limits(i[8], i[9]) for i in info)
         self.lower = np.asarray([low for low, _ in self.joint_limits])
         self.upper = np.asarray([high for _, high in self.joint_limits])
-        self._home_yaw: float | None = None
+        self._rates: tuple[float, ...] | None = None
+        self._fallback: TracIK | None = None
+        #: how often damped least squares missed and TRAC-IK was asked (for benchmarks)
+        self.fallbacks = 0
 
     def close(self) -> None:
         if self._client.isConnected():
@@ -100,27 +141,81 @@ class IKSolver:
             (arm joints, position error in m, orientation error in rad) of the solution.
         """
         q = self._ik(position, orientation, seed)
+        q, error, angle = q, *self._errors(q, position, orientation)
+        if error > FALLBACK_POSITION or angle > FALLBACK_ANGLE:
+            self.fallbacks += 1
+            other = self.trac_ik().solve(position, orientation, seed)
+            if other is not None:
+                other_error, other_angle = self._errors(other, position, orientation)
+                if (other_error, other_angle) < (error, angle):
+                    q, error, angle = other, other_error, other_angle
+        return q, error, angle
+
+    def _errors(self, q: np.ndarray, position, orientation) -> tuple[float, float]:
         reached, quat = self.forward(q)
-        return q, float(np.linalg.norm(reached - position)), quaternion_angle(quat, orientation)
+        return float(np.linalg.norm(reached - np.asarray(position))), quaternion_angle(
+            quat, orientation
+        )
+
+    def trac_ik(self) -> TracIK:
+        """The TRAC-IK solver of the same chain (made on first use)."""
+        if self._fallback is None:
+            urdf = self.model.urdf
+            if not Path(urdf).is_absolute():
+                urdf = str(Path(pybullet_data.getDataPath()) / urdf)
+            base = self._client.getBodyInfo(self._body)[0].decode()
+            tip = self._client.getJointInfo(self._body, self.model.ee_link)[12].decode()
+            limits = (self.lower, self.upper)
+            self._fallback = TracIK(urdf, base, tip, self.model.base_position, limits)
+        return self._fallback
 
     def posture(self, position, yaw: float) -> np.ndarray:
         """A seed for reaching `position` with the tool turned by `yaw`, gripper down: the home
         posture turned to face the point, its last joint turned for the yaw.
 
         For arms whose first and last joints turn about the vertical when the gripper points
-        down (the Panda, the Gen3), so the tool's yaw moves with the first joint and against
-        the last.
+        down (the Panda, the Gen3); how the tool's heading and yaw follow those two joints
+        (their signs differ from arm to arm) is measured once at home.
         """
         home = np.asarray(self.model.home, dtype=float)
-        if self._home_yaw is None:
-            _, quat = self.forward(home)
-            rotation = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
-            self._home_yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+        if self._rates is None:
+            self._rates = self._posture_rates(home)
+        home_heading, home_yaw, heading_rate, yaw_rate_first, yaw_rate_last = self._rates
         bx, by, _ = self.model.base_position
+        heading = math.atan2(position[1] - by, position[0] - bx)
+        turn = _wrap(heading - home_heading) / heading_rate
         seed = home.copy()
-        seed[0] = math.atan2(position[1] - by, position[0] - bx)
-        seed[-1] = home[-1] + seed[0] - (yaw - self._home_yaw)
+        seed[0] = home[0] + turn
+        seed[-1] = home[-1] + _wrap(yaw - home_yaw - yaw_rate_first * turn) / yaw_rate_last
         return np.clip(seed, self.lower, self.upper)
+
+    def _posture_rates(self, home: np.ndarray, step: float = 1e-3) -> tuple[float, ...]:
+        """At home: the tool's heading and yaw, and their rates with the first and last joint."""
+
+        def heading_and_yaw(q: np.ndarray) -> tuple[float, float]:
+            position, quat = self.forward(q)
+            rotation = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
+            bx, by, _ = self.model.base_position
+            heading = math.atan2(position[1] - by, position[0] - bx)
+            return heading, math.atan2(rotation[1, 0], rotation[0, 0])
+
+        heading, yaw = heading_and_yaw(home)
+        first, last = home.copy(), home.copy()
+        first[0] += step
+        last[-1] += step
+        heading_first, yaw_first = heading_and_yaw(first)
+        _, yaw_last = heading_and_yaw(last)
+        return (
+            heading,
+            yaw,
+            _wrap(heading_first - heading) / step,
+            _wrap(yaw_first - yaw) / step,
+            _wrap(yaw_last - yaw) / step,
+        )
+
+
+def _wrap(angle: float) -> float:
+    return math.remainder(angle, 2 * math.pi)
 
 
 def _limits(lower: float, upper: float) -> tuple[float, float]:

@@ -28,6 +28,7 @@ from assemblyrl.sim.camera import (
 )
 from assemblyrl.sim.clock import Clock, MotionConfig
 from assemblyrl.sim.gripper import Gripper
+from assemblyrl.sim.kinematics import down_quaternion
 from assemblyrl.sim.motion import ArmController
 from assemblyrl.sim.quiet import c_output_silenced
 from assemblyrl.sim.robots import ARMS
@@ -149,9 +150,14 @@ def _try_layout(specs, layout: CellLayout, rng: np.random.Generator, tries: int)
     return poses
 
 
-def expected_block_area_px(camera: Intrinsics, layout: CellLayout, spec: BlockSpec) -> float:
-    """Image area of a block's top face seen from the observation pose (pinhole model)."""
-    scale = camera.focal_px / (layout.camera_height - spec.size[2])
+def observation_height(mount: WristMount, layout: CellLayout) -> float:
+    """The camera's height above the table at the observation pose (m)."""
+    return layout.camera_height if mount.observe_height is None else mount.observe_height
+
+
+def expected_block_area_px(camera: Intrinsics, height: float, spec: BlockSpec) -> float:
+    """Image area of a block's top face seen from `height` above the table (pinhole model)."""
+    scale = camera.focal_px / (height - spec.size[2])
     return spec.size[0] * spec.size[1] * scale**2
 
 
@@ -178,8 +184,9 @@ class Cell:
         if gui:
             require_display()
         self.layout = layout or CellLayout()
-        self.camera = camera or Intrinsics()
-        self.mount = mount or WristMount()
+        model = ARMS[robot].model()
+        self.camera = camera or model.camera
+        self.mount = mount or model.wrist_mount
         with c_output_silenced(), interrupts_deferred():
             self.sim = PyBullet(render_mode="human" if gui else "rgb_array", renderer="Tiny")
         self.sim.create_plane(z_offset=-0.4)
@@ -296,12 +303,15 @@ class Cell:
     def observation_pose(self) -> Pose:
         """The fixed tool pose from which the wrist camera looks straight down at the pick area.
 
-        The gripper points down with yaw 0, so the mount's offset (x, y, z) in the tool frame
-        is (x, -y, -z) in the world; the camera ends centred above the pick area.
+        The gripper points down, turned by the mount's `observe_yaw`, so the camera, `offset`
+        from the tool point in the tool frame, ends centred above the pick area at the
+        mount's observation height (or the layout's camera height).
         """
-        ox, oy, oz = self.mount.offset
-        (cx, cy), height = self.layout.pick_center, self.layout.camera_height
-        return Pose(cx - ox, cy + oy, height + oz, 0.0)
+        yaw = self.mount.observe_yaw
+        rotation = np.asarray(p.getMatrixFromQuaternion(down_quaternion(yaw))).reshape(3, 3)
+        dx, dy, dz = rotation @ np.asarray(self.mount.offset)
+        (cx, cy), height = self.layout.pick_center, observation_height(self.mount, self.layout)
+        return Pose(cx - dx, cy - dy, height - dz, yaw)
 
     def wrist_view(self) -> list[float]:
         """The wrist camera's view matrix at the arm's current pose."""

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from assemblyrl.sim.camera import Intrinsics, WristMount
 from assemblyrl.sim.trajectory import ArmLimits
 from assemblyrl.structures.spec import Hand
 from assemblyrl.types import Reach, Vec3
@@ -42,6 +43,8 @@ class ArmModel:
         finger_thickness: a finger's extent along the closing direction at its tip (m).
         finger_taper: thickness a finger gains per metre above its tip.
         finger_width: a finger's extent across the closing direction (m).
+        wrist_mount: where the wrist camera sits in the tool frame.
+        camera: the wrist camera's intrinsics.
     """
 
     name: str
@@ -66,6 +69,8 @@ class ArmModel:
     finger_thickness: float
     finger_taper: float
     finger_width: float
+    wrist_mount: WristMount = field(default_factory=WristMount)
+    camera: Intrinsics = field(default_factory=Intrinsics)
 
     def limits(self, scale: float = 1.0) -> ArmLimits:
         """The published limits, each multiplied by `scale` (a lab's speed fraction)."""

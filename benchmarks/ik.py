@@ -7,9 +7,10 @@ arm's home posture (a far target, the hard case) and counts a success where its 
 the tool within 1 mm and 1 degree of the pose:
 
 - `pybullet`: PyBullet's damped least squares (100 iterations, damping 0.01), alone;
-- `trac_ik`: TRAC-IK (`pytracik`, 5 ms budget), alone;
-- `solver`: what the cell uses (`IKSolver.solve`): damped least squares, and TRAC-IK from the
-  same seed where it misses.
+- `trac_ik`: TRAC-IK (`pytracik`, in the dev extra; a 5 ms budget, so its answers can vary
+  from run to run), alone;
+- `solver`: what the cell uses (`IKSolver.solve`): damped least squares, started again from
+  fixed seeds where it misses (deterministic).
 
     python benchmarks/ik.py --json
 """
@@ -21,6 +22,7 @@ import json
 import math
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -29,6 +31,34 @@ from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.robots.base import LoadedArm
 
 POSITION, ANGLE = 1e-3, math.radians(1.0)
+TRAC_IK_TIMEOUT = 0.005  # s
+
+
+class TracIK:
+    """TRAC-IK on the arm's URDF chain, from its base to its tool link (world frame in/out)."""
+
+    def __init__(self, ik: IKSolver) -> None:
+        import pytracik
+
+        from assemblyrl.sim.quiet import c_output_silenced
+
+        urdf, base, tip = ik.chain()
+        self._ik = pytracik.ik
+        with c_output_silenced():  # KDL warns about the root link's inertia
+            self._solver = pytracik.TRAC_IK(
+                base, tip, Path(urdf).read_text(), TRAC_IK_TIMEOUT, 1e-6, pytracik.SolveType.Speed
+            )
+        # the limits PyBullet read (KDL misses some URDFs'); continuous joints: a turn each way
+        lower = np.clip(np.where(np.isfinite(ik.lower), ik.lower, -math.pi), -math.pi, math.pi)
+        upper = np.clip(np.where(np.isfinite(ik.upper), ik.upper, math.pi), -math.pi, math.pi)
+        pytracik.set_joint_limits(self._solver, lower, upper)
+        self._base = np.asarray(ik.model.base_position, dtype=float)
+
+    def solve(self, position, orientation, seed):
+        x, y, z = np.asarray(position, dtype=float) - self._base
+        qx, qy, qz, qw = orientation
+        out = self._ik(self._solver, np.asarray(seed, dtype=float), x, y, z, qx, qy, qz, qw)
+        return None if out[0] < 0 else np.asarray(out[1:], dtype=float)
 
 
 def random_poses(ik: IKSolver, count: int, rng: np.random.Generator) -> list[tuple]:
@@ -68,7 +98,7 @@ def measure(ik: IKSolver, poses: list[tuple], solve) -> dict:
 
 
 def solvers(ik: IKSolver) -> dict:
-    trac = ik.trac_ik()
+    trac = TracIK(ik)
     return {
         "pybullet": lambda position, quat, seed: ik._ik(position, quat, seed),
         "trac_ik": trac.solve,

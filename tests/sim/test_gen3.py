@@ -89,12 +89,36 @@ def test_limits_and_speeds_are_kinovas(gen3):
     assert [i[1].decode() for i in info] == [f"joint_{k}" for k in range(1, 8)]
     for k in (0, 2, 4, 6):  # continuous: PyBullet loads them with lower > upper
         assert info[k][8] > info[k][9]
-    for k, limit in ((1, 2.2497), (3, 2.5796), (5, 2.0996)):
+    for k, limit in ((1, 2.24), (3, 2.57), (5, 2.09)):
         assert info[k][8] == pytest.approx(-limit) and info[k][9] == pytest.approx(limit)
     assert [i[11] for i in info] == pytest.approx([1.3963] * 4 + [1.2218] * 3)
     assert model.velocity_limits == pytest.approx([i[11] for i in info])
     fingers = [p.getJointInfo(body, j, client) for j in model.finger_joints]
     assert sum(f[9] for f in fingers) == pytest.approx(model.max_opening) == 0.085
+
+
+def test_the_models_links_and_camera_are_the_urdfs(gen3):
+    client, body, model = gen3
+
+    def name(link):
+        return p.getJointInfo(body, link, client)[12].decode()
+
+    assert name(model.ee_link) == "tool_link"
+    assert [name(f) for f in model.finger_joints] == ["left_finger_link", "right_finger_link"]
+    camera = next(j for j in range(p.getNumJoints(body, client)) if name(j) == "camera_color_frame")
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        for j in range(7):
+            p.resetJointState(body, j, rng.uniform(-2, 2), physicsClientId=client)
+        tool = p.getLinkState(body, model.ee_link, computeForwardKinematics=True,
+                              physicsClientId=client)  # fmt: skip
+        eye = p.getLinkState(body, camera, computeForwardKinematics=True, physicsClientId=client)
+        rotation = np.asarray(p.getMatrixFromQuaternion(tool[5])).reshape(3, 3)
+        mounted = np.asarray(tool[4]) + rotation @ np.asarray(model.wrist_mount.offset)
+        assert np.linalg.norm(mounted - np.asarray(eye[4])) < 1e-4
+        # the camera looks along the tool axis
+        seen = np.asarray(p.getMatrixFromQuaternion(eye[5])).reshape(3, 3)[:, 2]
+        assert np.dot(seen, rotation[:, 2]) > 0.9999
 
 
 def test_ik_reaches_random_reachable_poses():

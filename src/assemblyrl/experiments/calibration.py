@@ -38,7 +38,7 @@ DEFAULT_SAMPLES = 50  # the paper's 50 demonstrations
 #: What a cached calibration means. Bump it whenever the camera, the cell, the detector or
 #: the way demonstrations are collected changes what a fitted model maps: it is part of
 #: `CalibrationSetup.key`, so calibrations cached by older code are never read again.
-CALIBRATION_VERSION = 2
+CALIBRATION_VERSION = 3
 
 
 @dataclass(frozen=True)

@@ -17,42 +17,13 @@ from assemblyrl.sim.signals import interrupts_deferred
 IK_ITERATIONS = 100
 IK_DAMPING = 0.01
 # Where damped least squares ends farther than this from its target (a far or awkward pose;
-# benchmarks/ik.py counts how often), TRAC-IK is asked from the same seed and the better
-# solution is kept.
+# benchmarks/ik.py counts how often), it starts again from other seeds, always the same ones:
+# the arm's usual posture for the target, home, then joint angles drawn from a generator
+# seeded by the target, so a solution never depends on the run (TRAC-IK's, time-budgeted,
+# does; benchmarks/ik.py compares it).
 FALLBACK_POSITION = 1e-3  # m
 FALLBACK_ANGLE = math.radians(1.0)
-TRAC_IK_TIMEOUT = 0.005  # s
-
-
-class TracIK:
-    """TRAC-IK (`pytracik`) on the arm's URDF chain, from its base to its tool link."""
-
-    def __init__(self, urdf: str, base_link: str, tip_link: str, base_position, limits) -> None:
-        import pytracik
-
-        self._ik = pytracik.ik
-        with c_output_silenced():  # KDL warns on stdout about the root link's inertia
-            self._solver = pytracik.TRAC_IK(
-                base_link,
-                tip_link,
-                Path(urdf).read_text(),
-                TRAC_IK_TIMEOUT,
-                1e-6,
-                pytracik.SolveType.Speed,
-            )
-        # the limits PyBullet read (KDL misses some URDFs' limits); continuous joints: a turn
-        lower, upper = (
-            np.clip(np.asarray(b, dtype=float), -2 * math.pi, 2 * math.pi) for b in limits
-        )
-        pytracik.set_joint_limits(self._solver, lower, upper)
-        self._base = np.asarray(base_position, dtype=float)
-
-    def solve(self, position, orientation, seed: np.ndarray) -> np.ndarray | None:
-        """Joints reaching the pose (world frame; the base is not turned), or None."""
-        x, y, z = np.asarray(position, dtype=float) - self._base
-        qx, qy, qz, qw = orientation
-        out = self._ik(self._solver, np.asarray(seed, dtype=float), x, y, z, qx, qy, qz, qw)
-        return None if out[0] < 0 else np.asarray(out[1:], dtype=float)
+RESTARTS = 8
 
 
 def down_quaternion(yaw: float) -> tuple[float, float, float, float]:
@@ -97,7 +68,6 @@ class IKSolver:
         self.lower = np.asarray([low for low, _ in self.joint_limits])
         self.upper = np.asarray([high for _, high in self.joint_limits])
         self._rates: tuple[float, ...] | None = None
-        self._fallback: TracIK | None = None
         #: how often damped least squares missed and TRAC-IK was asked (for benchmarks)
         self.fallbacks = 0
 
@@ -141,33 +111,44 @@ class IKSolver:
             (arm joints, position error in m, orientation error in rad) of the solution.
         """
         q = self._ik(position, orientation, seed)
-        q, error, angle = q, *self._errors(q, position, orientation)
+        error, angle = self._errors(q, position, orientation)
         if error > FALLBACK_POSITION or angle > FALLBACK_ANGLE:
             self.fallbacks += 1
-            other = self.trac_ik().solve(position, orientation, seed)
-            if other is not None:
-                other_error, other_angle = self._errors(other, position, orientation)
+            for other in self._restart_seeds(position, orientation):
+                candidate = self._ik(position, orientation, other)
+                other_error, other_angle = self._errors(candidate, position, orientation)
                 if (other_error, other_angle) < (error, angle):
-                    q, error, angle = other, other_error, other_angle
+                    q, error, angle = candidate, other_error, other_angle
+                if error <= FALLBACK_POSITION and angle <= FALLBACK_ANGLE:
+                    break
         return q, error, angle
+
+    def _restart_seeds(self, position, orientation):
+        """Seeds to start again from, the same for the same target."""
+        rotation = np.asarray(p.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        yield self.posture(position, math.atan2(rotation[1, 0], rotation[0, 0]))
+        yield np.asarray(self.model.home, dtype=float)
+        key = np.round(np.r_[position, orientation], 6).astype(np.float64)
+        rng = np.random.default_rng(np.frombuffer(key.tobytes(), dtype=np.uint32))
+        lower = np.where(np.isfinite(self.lower), self.lower, -math.pi)
+        upper = np.where(np.isfinite(self.upper), self.upper, math.pi)
+        for _ in range(RESTARTS):
+            yield rng.uniform(lower, upper)
+
+    def chain(self) -> tuple[str, str, str]:
+        """The arm's URDF file and the names of its base and tool links (for other solvers)."""
+        urdf = self.model.urdf
+        if not Path(urdf).is_absolute():
+            urdf = str(Path(pybullet_data.getDataPath()) / urdf)
+        base = self._client.getBodyInfo(self._body)[0].decode()
+        tip = self._client.getJointInfo(self._body, self.model.ee_link)[12].decode()
+        return urdf, base, tip
 
     def _errors(self, q: np.ndarray, position, orientation) -> tuple[float, float]:
         reached, quat = self.forward(q)
         return float(np.linalg.norm(reached - np.asarray(position))), quaternion_angle(
             quat, orientation
         )
-
-    def trac_ik(self) -> TracIK:
-        """The TRAC-IK solver of the same chain (made on first use)."""
-        if self._fallback is None:
-            urdf = self.model.urdf
-            if not Path(urdf).is_absolute():
-                urdf = str(Path(pybullet_data.getDataPath()) / urdf)
-            base = self._client.getBodyInfo(self._body)[0].decode()
-            tip = self._client.getJointInfo(self._body, self.model.ee_link)[12].decode()
-            limits = (self.lower, self.upper)
-            self._fallback = TracIK(urdf, base, tip, self.model.base_position, limits)
-        return self._fallback
 
     def posture(self, position, yaw: float) -> np.ndarray:
         """A seed for reaching `position` with the tool turned by `yaw`, gripper down: the home
@@ -186,11 +167,13 @@ class IKSolver:
         turn = _wrap(heading - home_heading) / heading_rate
         seed = home.copy()
         seed[0] = home[0] + turn
-        seed[-1] = home[-1] + _wrap(yaw - home_yaw - yaw_rate_first * turn) / yaw_rate_last
+        # the yaw is not wrapped: skills choose it inside the wrist's range already
+        seed[-1] = home[-1] + (yaw - home_yaw - yaw_rate_first * turn) / yaw_rate_last
         return np.clip(seed, self.lower, self.upper)
 
     def _posture_rates(self, home: np.ndarray, step: float = 1e-3) -> tuple[float, ...]:
-        """At home: the tool's heading and yaw, and their rates with the first and last joint."""
+        """At home: the tool's heading and yaw, and the signs of their rates with the first and
+        last joint (how each turns them)."""
 
         def heading_and_yaw(q: np.ndarray) -> tuple[float, float]:
             position, quat = self.forward(q)
@@ -205,12 +188,14 @@ class IKSolver:
         last[-1] += step
         heading_first, yaw_first = heading_and_yaw(first)
         _, yaw_last = heading_and_yaw(last)
+        # vertical axes turn heading and yaw one for one: only the signs are measured, so
+        # a seed does not depend on finite-difference noise
         return (
             heading,
             yaw,
-            _wrap(heading_first - heading) / step,
-            _wrap(yaw_first - yaw) / step,
-            _wrap(yaw_last - yaw) / step,
+            math.copysign(1.0, _wrap(heading_first - heading)),
+            math.copysign(1.0, _wrap(yaw_first - yaw)),
+            math.copysign(1.0, _wrap(yaw_last - yaw)),
         )
 
 

@@ -51,6 +51,9 @@ MAX_SAG = 0.003  # m
 VELOCITY_MARGIN = 0.99
 ACCELERATION_MARGIN = 0.97
 SAMPLE_SECONDS = 0.01  # how finely planned travels are checked against the Cartesian limits
+# IK samples 2 mm apart along a line move the joints by milliradians; a jump this large is a
+# change of branch (an IK restart landing elsewhere), which a straight line must not take.
+MAX_JUMP = 0.2  # rad
 
 
 class ArmController:
@@ -265,6 +268,9 @@ class ArmController:
             q, beyond = self.within_limits(q)
             if beyond and not problem:
                 problem.append(beyond)
+            jump = float(np.max(np.abs(q - previous)))
+            if jump > MAX_JUMP and not problem:
+                problem.append(f"the joint solution jumps {jump:.2f} rad between two IK samples")
             worst, previous = max(worst, error), q
             return q
 

@@ -30,9 +30,8 @@ def urdf_path() -> str:
     return str(resources.files("assemblyrl.sim.robots").joinpath("assets", URDF))
 
 
-def _vertical_fov(horizontal_deg: float, width: int, height: int) -> float:
-    half = math.radians(horizontal_deg) / 2
-    return 2 * math.degrees(math.atan(math.tan(half) * height / width))
+def _vertical_fov(focal_px: float, height: int) -> float:
+    return 2 * math.degrees(math.atan(height / 2 / focal_px))
 
 
 def gen3_model(base_position: Vec3 = GEN3_BASE) -> ArmModel:
@@ -69,16 +68,17 @@ def gen3_model(base_position: Vec3 = GEN3_BASE) -> ArmModel:
         # The colour sensor on the bracelet, 56.4 mm off the tool axis and 145 mm up it, looks
         # along the tool axis. The image's narrow side runs along that offset, and the arm
         # looks turned a quarter turn, so the image's long side lies along the pick area's;
-        # the fingertips (45 mm off the axis, 153 mm ahead) fill the image's bottom 3
-        # degrees, so the camera looks from 0.55 m, where the pick area spans 28 of its 39.
+        # the fingertips (45 mm off the axis, 153 mm ahead, 16 degrees) stay out of its 31,
+        # and from 0.55 m the pick area spans 28 of them.
         wrist_mount=WristMount(
             offset=(0.05639, 0.0, -0.14505),
             up_axis=(1.0, 0.0, 0.0),
             observe_yaw=math.pi / 2,
             observe_height=0.55,
         ),
-        # the vision module's colour sensor: 65 degrees across a 16:9 image (here 640 x 360)
-        camera=Intrinsics(640, 360, fov_y_deg=_vertical_fov(65.0, 640, 360)),
+        # the vision module's colour sensor as Kinova calibrates it (fx 1297.7 px at 1280 x
+        # 720: 52.5 x 31.0 degrees), here at half that resolution
+        camera=Intrinsics(640, 360, fov_y_deg=_vertical_fov(1297.7, 720)),
     )
 
 

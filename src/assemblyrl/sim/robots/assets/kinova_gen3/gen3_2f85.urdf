@@ -47,7 +47,7 @@
     <parent link="shoulder_link"/>
     <child link="half_arm_1_link"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.2497" upper="2.2497" effort="39" velocity="1.3963"/>
+    <limit lower="-2.24" upper="2.24" effort="39" velocity="1.3963"/>
   </joint>
   <link name="half_arm_1_link">
     <inertial>
@@ -93,7 +93,7 @@
     <parent link="half_arm_2_link"/>
     <child link="forearm_link"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.5796" upper="2.5796" effort="39" velocity="1.3963"/>
+    <limit lower="-2.57" upper="2.57" effort="39" velocity="1.3963"/>
   </joint>
   <link name="forearm_link">
     <inertial>
@@ -139,7 +139,7 @@
     <parent link="spherical_wrist_1_link"/>
     <child link="spherical_wrist_2_link"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.0996" upper="2.0996" effort="9" velocity="1.2218"/>
+    <limit lower="-2.09" upper="2.09" effort="9" velocity="1.2218"/>
   </joint>
   <link name="spherical_wrist_2_link">
     <inertial>
@@ -166,9 +166,9 @@
   </joint>
   <link name="bracelet_link">
     <inertial>
-      <origin xyz="0.000281 0.011402 -0.029798" rpy="0 0 0"/>
-      <mass value="0.5"/>
-      <inertia ixx="0.000587" ixy="3e-06" ixz="3e-06" iyy="0.000369" iyz="-0.000118" izz="0.000609"/>
+      <origin xyz="-0.000281 -0.011402 -0.029798" rpy="0 0 0"/>
+      <mass value="0.5006"/>
+      <inertia ixx="0.000587" ixy="3e-06" ixz="3e-06" iyy="0.000369" iyz="0.000118" izz="0.000609"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.031" rpy="0 0 0"/>

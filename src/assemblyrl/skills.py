@@ -76,7 +76,9 @@ class SkillParams:
     grasp_above_center: float = 0.006
     place_clearance: float = 0.0005  # release the block resting on its support, not dropped
     pregrasp_margin: float = 0.012  # opening beyond the block width before grasping
-    release_margin: float = 0.008  # opening beyond the block width to release (narrow gaps)
+    # opening beyond the block width to release: 5 mm a side frees a block turned a few degrees
+    # between the fingers (4 mm did not, once in 50 walls)
+    release_margin: float = 0.010
     retreat_height: float = 0.015
     # Tool yaws, relative to the arm's heading, the wrist reaches with a margin (the Panda's
     # last joint spans +-2.90 rad and, pointing down, the tool's yaw is the heading + 0.785 -

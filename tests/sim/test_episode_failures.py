@@ -70,7 +70,7 @@ def test_fingers_blocked_by_a_close_neighbour_fail_the_release(unvalidated):
     # (on seed 100 they push it 1.3 mm aside instead, which its check tolerates)
     record = run_episode(RunConfig(cubes(0.005)), 101)
     assert re.fullmatch(
-        r"release block B2: the fingers stopped at \d+\.\d mm of the 33\.0 mm asked for",
+        r"release block B2: the fingers stopped at \d+\.\d mm of the 35\.0 mm asked for",
         record.failure,
     )
 

@@ -88,13 +88,13 @@ def test_a_grid_of_cubes_is_refused_naming_both_slots():
         for j in range(3)
     )
     message = refused(Structure("grid", slots), "slot 'c00' is too close to slot 'c01'")
-    assert "gap 5.0 mm" in message and "leave at least 23.7 mm free beside it" in message
+    assert "gap 5.0 mm" in message and "leave at least 24.7 mm free beside it" in message
 
 
 def test_finger_clearance_is_measured_along_the_closing_direction():
-    # 23.7 mm is what the fingers, opened 8 mm wider than the block, reach beyond its sides
-    refused(pair(0.022), "slot 'a' is too close to slot 'b'")
-    validate(pair(0.024), hand=PANDA)
+    # 24.7 mm is what the fingers, opened 10 mm wider than the block, reach beyond its sides
+    refused(pair(0.023), "slot 'a' is too close to slot 'b'")
+    validate(pair(0.025), hand=PANDA)
     # along the block's length the fingers (22 mm wide) are in the middle: 5 mm is plenty
     long_pair = Structure(
         "row",

@@ -196,6 +196,7 @@ def train(request: TrainRequest) -> dict:
     report = {
         "structure": structure.name,
         "seed": request.seed,
+        "robot": request.robot,
         "speed_scale": request.speed_scale,
         "episodes": result.log.episodes,
         "stop_reason": result.log.stop_reason,

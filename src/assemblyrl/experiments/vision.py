@@ -180,6 +180,7 @@ def run_calibration(request: CalibrateRequest) -> dict:
     if request.save_demos is not None:
         written.append(save_demonstrations_csv(demos, request.save_demos))
     result = {
+        "robot": request.robot,
         "samples": report.samples,
         "holdout_samples": report.holdout_samples,
         "source": source,

@@ -26,7 +26,7 @@ from assemblyrl.types import BlockPose, Slot
 #: What a measured segment means. Bump it whenever the motion, gripper, skill or simulator
 #: code changes how many timesteps a move takes: it is part of every `scene_key`, so cost
 #: caches measured by older code are never read again.
-MEASUREMENT_VERSION = 3
+MEASUREMENT_VERSION = 4
 
 # indices of each segment's waypoints in `skills.pick_place`
 REACH, PICK, CARRY, PLACE = slice(0, 2), slice(2, 5), slice(5, 6), slice(6, 9)

@@ -22,6 +22,7 @@ from assemblyrl.sim.lab import MoveLab, scene_key
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.world import Cell, CellLayout, sample_layout
 from assemblyrl.skills import SkillParams, grasp_variant, pick_height, pick_place
+from assemblyrl.structures.geometry import top_z
 from assemblyrl.structures.spec import Structure, validate
 from assemblyrl.tasks import BlockCheck, Tolerances, check_block, success
 from assemblyrl.types import BlockPose, BlockSpec, Vec3
@@ -143,14 +144,11 @@ def travel_heights(
     stand when it comes: any slot but those that rest on it (directly or not) or are declared
     after it. Whatever order a plan takes, nothing standing is higher.
     """
-    later: dict[str, set[str]] = {s: set() for s in structure.ids}
-    for slot_id in structure.bottom_up_order()[::-1]:  # successors are known before a slot
-        for earlier in structure.predecessors(slot_id):
-            later[earlier] |= {slot_id} | later[slot_id]
     heights = {}
     for slot in structure.slots:
-        standing = [s for s in structure.slots if s.id != slot.id and s.id not in later[slot.id]]
-        top = max((s.position[2] + s.block.size[2] / 2 for s in standing), default=0.0)
+        later = structure.successors(slot.id)
+        standing = [s for s in structure.slots if s.id != slot.id and s.id not in later]
+        top = max((top_z(s) for s in standing), default=0.0)
         hang = skills.grasp_above_center + slot.block.size[2] / 2
         heights[slot.id] = layout.build_origin[2] + top + hang + skills.approach_height
     return heights

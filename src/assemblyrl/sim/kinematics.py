@@ -31,6 +31,12 @@ def down_quaternion(yaw: float) -> tuple[float, float, float, float]:
     return p.getQuaternionFromEuler((math.pi, 0.0, yaw))
 
 
+def yaw_of(quaternion) -> float:
+    """The heading of a frame's x axis about world z (rad): a tool's yaw."""
+    rotation = np.asarray(p.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
+    return math.atan2(rotation[1, 0], rotation[0, 0])
+
+
 def quaternion_angle(q1, q2) -> float:
     """Angle (rad) of the rotation between two unit quaternions (x, y, z, w)."""
     dot = abs(float(np.dot(q1, q2)))
@@ -125,8 +131,7 @@ class IKSolver:
 
     def _restart_seeds(self, position, orientation):
         """Seeds to start again from, the same for the same target."""
-        rotation = np.asarray(p.getMatrixFromQuaternion(orientation)).reshape(3, 3)
-        yield self.posture(position, math.atan2(rotation[1, 0], rotation[0, 0]))
+        yield self.posture(position, yaw_of(orientation))
         yield np.asarray(self.model.home, dtype=float)
         key = np.round(np.r_[position, orientation], 6).astype(np.float64)
         rng = np.random.default_rng(np.frombuffer(key.tobytes(), dtype=np.uint32))
@@ -177,10 +182,8 @@ class IKSolver:
 
         def heading_and_yaw(q: np.ndarray) -> tuple[float, float]:
             position, quat = self.forward(q)
-            rotation = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
             bx, by, _ = self.model.base_position
-            heading = math.atan2(position[1] - by, position[0] - bx)
-            return heading, math.atan2(rotation[1, 0], rotation[0, 0])
+            return math.atan2(position[1] - by, position[0] - bx), yaw_of(quat)
 
         heading, yaw = heading_and_yaw(home)
         first, last = home.copy(), home.copy()

@@ -10,12 +10,11 @@ import math
 from dataclasses import replace
 
 import numpy as np
-import pybullet as p
 from panda_gym.pybullet import PyBullet
 
 from assemblyrl.sim.clock import Clock
 from assemblyrl.sim.constant import move_constant
-from assemblyrl.sim.kinematics import IKSolver, down_quaternion, quaternion_angle
+from assemblyrl.sim.kinematics import IKSolver, down_quaternion, quaternion_angle, yaw_of
 from assemblyrl.sim.robots.base import LoadedArm
 from assemblyrl.sim.trajectory import (
     TURN_LENGTH,
@@ -134,9 +133,7 @@ class ArmController:
         return np.asarray(state[4]), state[5]
 
     def tool_yaw(self) -> float:
-        _, quat = self.tool_pose()
-        rotation = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        return math.atan2(rotation[1, 0], rotation[0, 0])
+        return yaw_of(self.tool_pose()[1])
 
     def _send(self, state: JointState) -> None:
         gain = None if self.profile == "constant" else TRACKING_GAIN
@@ -247,8 +244,7 @@ class ArmController:
 
     def _reference_pose(self) -> Pose:
         position, quat = self.ik.forward(self.reference.q)
-        rotation = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        return Pose(*position, math.atan2(rotation[1, 0], rotation[0, 0]))
+        return Pose(*position, yaw_of(quat))
 
     def _line(self, start: Pose, end: Pose, seed: np.ndarray) -> tuple[LinePath | None, str | None]:
         """IK samples along the straight line from `start` to `end`, or why there are none."""

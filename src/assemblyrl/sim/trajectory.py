@@ -127,6 +127,12 @@ def _ruckig(
         inp.min_position, inp.max_position = bounds
     if min_duration > 0.0:
         inp.minimum_duration = min_duration
+    return _calculate(inp, dt, "trajectory")
+
+
+def _calculate(inp: InputParameter, dt: float, what: str) -> Trajectory:
+    """Ruckig's trajectory for `inp`, or `PlanningFailed` saying why there is none."""
+    dofs = inp.degrees_of_freedom
     trajectory = Trajectory(dofs)
     try:
         result = Ruckig(dofs, dt).calculate(inp, trajectory)
@@ -135,7 +141,7 @@ def _ruckig(
     except (RuckigError, ValueError) as exc:
         raise PlanningFailed(str(exc).strip().splitlines()[0]) from None
     if result not in (Result.Working, Result.Finished):
-        raise PlanningFailed(f"Ruckig found no trajectory ({result.name})")
+        raise PlanningFailed(f"Ruckig found no {what} ({result.name})")
     return trajectory
 
 
@@ -305,11 +311,4 @@ def plan_stop(start: JointState, limits: ArmLimits, dt: float) -> JointTrajector
         list(acceleration),
         list(jerk),
     )
-    trajectory = Trajectory(dofs)
-    try:
-        result = Ruckig(dofs, dt).calculate(inp, trajectory)
-    except (RuckigError, ValueError) as exc:
-        raise PlanningFailed(str(exc).strip().splitlines()[0]) from None
-    if result not in (Result.Working, Result.Finished):
-        raise PlanningFailed(f"Ruckig found no brake ({result.name})")
-    return JointTrajectory(trajectory)
+    return JointTrajectory(_calculate(inp, dt, "brake"))

@@ -266,13 +266,13 @@ def _check_finger_clearance(structure: Structure, hand: Hand, skills: SkillParam
     A slot may be filled unless the order constraints put it after this one; only slots
     whose top is above the fingertips' lowest point at the release are in the fingers' way.
     """
-    later = _successors(structure)
     for slot in structure.slots:
+        later = structure.successors(slot.id)
         tool_z = slot.position[2] + skills.grasp_above_center + skills.place_clearance
         tip_z = tool_z - hand.fingertip_depth
         for other in structure.slots:
             top = geometry.top_z(other)
-            if other is slot or other.id in later[slot.id] or top <= tip_z:
+            if other is slot or other.id in later or top <= tip_z:
                 continue
             # The finger widens upwards; the widest part that can meet `other` is at its top.
             thickness = hand.thickness(top - tip_z)
@@ -318,24 +318,6 @@ def _fingers_hit(
         f"{area * 1e6:.0f} mm²), which may already be filled; leave at least {_mm(needed)} "
         "free beside it",
     )
-
-
-def _successors(structure: Structure) -> dict[str, set[str]]:
-    """For each slot, every slot the order constraints place after it (transitively)."""
-    followers: dict[str, set[str]] = {slot_id: set() for slot_id in structure.ids}
-    for slot_id in structure.ids:
-        for earlier in structure.predecessors(slot_id):
-            followers[earlier].add(slot_id)
-    result = {}
-    for slot_id in structure.ids:
-        seen, todo = set(), list(followers[slot_id])
-        while todo:
-            later = todo.pop()
-            if later not in seen:
-                seen.add(later)
-                todo.extend(followers[later])
-        result[slot_id] = seen
-    return result
 
 
 def _gap(a: np.ndarray, b: np.ndarray) -> float:

@@ -125,6 +125,29 @@ class Structure:
         self.slot(slot_id)
         return self.supports[slot_id] | self._declared[slot_id]
 
+    @cached_property
+    def _later(self) -> Mapping[str, frozenset[str]]:
+        followers: dict[str, set[str]] = {slot_id: set() for slot_id in self.ids}
+        for slot_id in self.ids:
+            for earlier in self.predecessors(slot_id):
+                followers[earlier].add(slot_id)
+        result = {}
+        for slot_id in self.ids:
+            seen, todo = set(), list(followers[slot_id])
+            while todo:
+                later = todo.pop()
+                if later not in seen:
+                    seen.add(later)
+                    todo.extend(followers[later])
+            result[slot_id] = frozenset(seen)
+        return MappingProxyType(result)
+
+    def successors(self, slot_id: str) -> frozenset[str]:
+        """Slots the order constraints place after this one, directly or not: every other
+        slot may already be filled when this one is."""
+        self.slot(slot_id)
+        return self._later[slot_id]
+
     def bottom_up_order(self) -> tuple[str, ...]:
         """A build order that respects every predecessor, lower slots and file order first.
 

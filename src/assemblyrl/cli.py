@@ -323,6 +323,61 @@ def _train_text(report: dict) -> str:
     )
 
 
+def _add_baseline(sub) -> None:
+    from assemblyrl.baselines.settings import ALGORITHMS
+    from assemblyrl.envs import ROBOT_NAMES, STRUCTURE_NAMES
+
+    base = sub.add_parser(
+        "baseline", help="train and evaluate a low-level DDPG/TD3/SAC/TQC + HER agent"
+    )
+    base.add_argument("--algo", required=True, help=f"one of: {_names(ALGORITHMS)}")
+    base.add_argument("--structure", default="tower", help=f"one of: {_names(STRUCTURE_NAMES)}")
+    base.add_argument("--robot", default="panda", help=f"one of: {_names(ROBOT_NAMES)}")
+    base.add_argument("--timesteps", type=int, default=100_000, help="training steps in all")
+    base.add_argument("--n-envs", type=int, default=1, help="parallel envs (subprocesses if > 1)")
+    base.add_argument("--seed", type=int, default=0, help="seed of the learner and the envs")
+    base.add_argument(
+        "--eval-episodes", type=int, default=50, help="held-out layouts evaluated after training"
+    )
+    base.add_argument(
+        "--checkpoint-every", type=int, default=10_000, help="save model and buffer every N steps"
+    )
+    base.add_argument("--out", type=Path, help="output folder (default: a new runs/<timestamp>/)")
+    base.add_argument(
+        "--resume", action="store_true", help="go on from the last checkpoint in --out"
+    )
+    base.add_argument(
+        "--overwrite", action="store_true", help="reuse a non-empty --out (its run files go)"
+    )
+    base.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    base.set_defaults(handler=cmd_baseline)
+
+
+def cmd_baseline(args: argparse.Namespace) -> int:
+    from assemblyrl.experiments.baseline import BaselineRequest, run_baseline
+
+    request = BaselineRequest(
+        algo=args.algo,
+        structure=args.structure,
+        robot=args.robot,
+        timesteps=args.timesteps,
+        n_envs=args.n_envs,
+        seed=args.seed,
+        eval_episodes=args.eval_episodes,
+        out=args.out,
+        resume=args.resume,
+        checkpoint_every=args.checkpoint_every,
+        overwrite=args.overwrite,
+    )
+    return _report(args, lambda: run_baseline(request).to_json(), _baseline_text)
+
+
+def _baseline_text(report: dict) -> str:
+    from assemblyrl.experiments.baseline import BaselineReport
+
+    return BaselineReport(**report).text()
+
+
 def _add_compare(sub) -> None:
     from assemblyrl.planning.registry import PLANNERS
     from assemblyrl.sim.robots import ARMS
@@ -384,6 +439,7 @@ COMMANDS: list[Callable] = [
     _add_plan,
     _add_train,
     _add_compare,
+    _add_baseline,
 ]
 
 

@@ -24,7 +24,7 @@ from assemblyrl.sim.world import Cell, CellLayout, sample_layout
 from assemblyrl.skills import SkillParams, grasp_variant, pick_height, pick_place
 from assemblyrl.structures.geometry import top_z
 from assemblyrl.structures.spec import Structure, validate
-from assemblyrl.tasks import BlockCheck, Tolerances, check_block, success
+from assemblyrl.tasks import BlockCheck, Tolerances, check_block, greedy_match, success
 from assemblyrl.types import BlockPose, BlockSpec, Vec3
 
 SETTLE_SECONDS = 1.0
@@ -180,24 +180,26 @@ def verify(cell: Cell, config: RunConfig) -> tuple[BlockCheck, ...]:
     vision source's ids name detections, not simulator bodies.
     """
     states = {b: cell.block_state(b) for b in cell.blocks}
-    targets = {s.id: config.layout.slot_pose(s) for s in config.structure.slots}
-    pairs = sorted(
-        (math.dist(states[b][0].position, targets[s.id].position), s.id, b)
-        for s in config.structure.slots
-        for b in states
-        if cell.blocks[b] == s.block
+    slots, blocks = config.structure.slots, list(states)
+    targets = [config.layout.slot_pose(s) for s in slots]
+    distance = np.array(
+        [
+            [
+                math.dist(states[b][0].position, target.position)
+                if cell.blocks[b] == slot.block
+                else math.inf
+                for b in blocks
+            ]
+            for slot, target in zip(slots, targets, strict=True)
+        ]
     )
-    checks, used_slots, used_blocks = {}, set(), set()
-    for _, slot_id, block_id in pairs:
-        if slot_id in used_slots or block_id in used_blocks:
-            continue
-        used_slots.add(slot_id)
-        used_blocks.add(block_id)
-        actual, tilt = states[block_id]
-        slot = config.structure.slot(slot_id)
-        checks[slot_id] = check_block(
-            slot_id, block_id, actual, tilt, targets[slot_id], slot.block, config.tolerances
-        )
+    checks = {}
+    for slot, target, index in zip(slots, targets, greedy_match(distance), strict=True):
+        if index >= 0:
+            actual, tilt = states[blocks[index]]
+            checks[slot.id] = check_block(
+                slot.id, blocks[index], actual, tilt, target, slot.block, config.tolerances
+            )
     return tuple(checks[s] for s in config.structure.ids if s in checks)
 
 

@@ -129,6 +129,14 @@ class IKSolver:
                     break
         return q, error, angle
 
+    def track(self, position, orientation, seed: np.ndarray) -> np.ndarray:
+        """One damped-least-squares solve from `seed`, without restarts.
+
+        For servoing, where the target moves a little every control step and the next step
+        corrects what this one missed: a restart could jump to another arm shape mid-motion.
+        """
+        return self._ik(position, orientation, seed)
+
     def _restart_seeds(self, position, orientation):
         """Seeds to start again from, the same for the same target."""
         yield self.posture(position, yaw_of(orientation))

@@ -229,6 +229,27 @@ class ArmController:
             return self.settle(target.position, quat, label, start_steps)
         return self._passed(target.position, quat, label, start_steps)
 
+    def servo(self, q: np.ndarray, seconds: float) -> None:
+        """Head for joints `q` (clamped into their limits) for `seconds`, then stop listening.
+
+        Online trajectory generation, Ruckig's intended use: every call plans a time-optimal
+        trajectory from the commanded motion to `q` at rest and follows it for `seconds`, so
+        a learned policy sending a new target each control step moves the arm smoothly,
+        within its limits, however erratic the targets.
+        """
+        lower, upper = self.ik.lower, self.ik.upper
+        goal = np.clip(q, lower, upper)
+        dt = self.clock.physics_dt
+        trajectory = plan_travel(
+            self.reference, goal, np.zeros_like(goal), self.plan_limits, dt, (lower, upper)
+        )
+        steps = round(seconds / dt)
+        self._trajectory, self._t = trajectory, 0.0
+        self.clock.run(steps)
+        self._trajectory, self._overrun = None, 0.0
+        self.reference = trajectory.at(steps * dt)
+        self._send(self.reference)
+
     def stop(self) -> int:
         """Brake to rest if the arm is still moving from a blended move; returns the steps."""
         if not self.reference.moving:

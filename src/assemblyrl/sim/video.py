@@ -24,6 +24,12 @@ class VideoRecorder:
         self.frames.append(cell.snapshot(self.intrinsics))
         cell.clock.listeners.append(self._on_step)
 
+    def detach(self) -> None:
+        """Stop recording (the frames are kept)."""
+        if self._cell is not None:
+            self._cell.clock.listeners.remove(self._on_step)
+            self._cell = None
+
     def _on_step(self, timestep: int) -> None:
         if timestep % self.every == 0 and self._cell is not None:
             self.frames.append(self._cell.snapshot(self.intrinsics))

@@ -234,6 +234,16 @@ class Cell:
         self.sim.set_base_pose(name, np.asarray(pose.position), np.array([0.0, 0.0, pose.yaw]))
         self.blocks[block_id] = spec
 
+    def remove_block(self, block_id: str) -> None:
+        """Take a block out of the cell, with the contacts PyBullet caches for it.
+
+        A block teleported to a new episode's pose keeps its cached contact impulses, which
+        warm-start the solver differently after every episode; a block created anew does not.
+        """
+        body = self.sim._bodies_idx.pop(f"block:{block_id}")
+        self.client.removeBody(body)
+        del self.blocks[block_id]
+
     def add_ghost(self, slot: Slot) -> None:
         """A translucent, collision-free box showing where a slot's block goes."""
         pose = self.layout.slot_pose(slot)
@@ -279,12 +289,18 @@ class Cell:
             self.client.removeBody(body)
 
     def block_state(self, block_id: str) -> tuple[Pose, float]:
-        """A block's true pose and its tilt (angle between its z axis and world z, rad)."""
+        """A block's true pose and its tilt (rad, 0 to pi/2).
+
+        The tilt is the angle between the block's z axis and the vertical, either way up: a
+        box turned upside down lies on a face as broad and stands as well (a finger landing
+        on its edge can flip it). The yaw is its x axis's heading, the same either way up
+        modulo the box's half-turn symmetry.
+        """
         body = self.sim._bodies_idx[f"block:{block_id}"]
         position, quat = self.client.getBasePositionAndOrientation(body)
         rotation = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
         yaw = math.atan2(rotation[1, 0], rotation[0, 0])
-        tilt = math.acos(max(-1.0, min(1.0, rotation[2, 2])))
+        tilt = math.acos(min(1.0, abs(rotation[2, 2])))
         return Pose(*position, yaw), tilt
 
     def blocks_at_rest(self, speed: float, turn: float) -> bool:

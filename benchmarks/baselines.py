@@ -83,7 +83,8 @@ def comparison_png(reports: list[dict], work: Path, path: Path, window: int = 20
         axes[1, column].set_ylabel("success rate")
         axes[1, column].set_ylim(-0.05, 1.05)
         axes[1, column].set_xlabel("timesteps")
-        axes[0, column].legend()
+        if axes[0, column].lines:
+            axes[0, column].legend()
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -230,12 +230,13 @@ class ArmController:
         return self._passed(target.position, quat, label, start_steps)
 
     def servo(self, q: np.ndarray, seconds: float) -> None:
-        """Head for joints `q` (clamped into their limits) for `seconds`, then stop listening.
+        """Head for joints `q` (clamped into their limits) for `seconds`, then return moving.
 
         Online trajectory generation, Ruckig's intended use: every call plans a time-optimal
         trajectory from the commanded motion to `q` at rest and follows it for `seconds`, so
         a learned policy sending a new target each control step moves the arm smoothly,
-        within its limits, however erratic the targets.
+        within its limits, however erratic the targets. The next call (or any other move)
+        starts from the motion this one left.
         """
         lower, upper = self.ik.lower, self.ik.upper
         goal = np.clip(q, lower, upper)

@@ -16,7 +16,7 @@ import time
 import warnings
 from collections import deque
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import gymnasium as gym
@@ -194,8 +194,8 @@ class Checkpoints:
         model.save_replay_buffer(partial / "replay_buffer.pkl")
         shutil.rmtree(root / name, ignore_errors=True)
         partial.rename(root / name)
-        state = CheckpointState(config, int(model.num_timesteps), round(train_seconds, 2), "")
-        state = replace(state, path=f"checkpoints/{name}")
+        steps, seconds = int(model.num_timesteps), round(train_seconds, 2)
+        state = CheckpointState(config, steps, seconds, f"checkpoints/{name}")
         atomic_write_json(self.index, asdict(state))
         for old in root.iterdir():
             if old.name != name:

@@ -37,8 +37,8 @@ from gymnasium import spaces
 from assemblyrl.errors import ConfigError
 from assemblyrl.pipeline import block_ids, layout_blocks
 from assemblyrl.sim.camera import Intrinsics
-from assemblyrl.sim.kinematics import down_quaternion
-from assemblyrl.sim.world import Cell, CellLayout
+from assemblyrl.sim.kinematics import down_quaternion, yaw_of
+from assemblyrl.sim.world import Cell, CellLayout, pose_and_tilt
 from assemblyrl.structures import Structure, resolve_structure
 from assemblyrl.tasks import GOAL_FIELDS, Tolerances, block_goal, goal_success
 
@@ -184,15 +184,14 @@ class AssemblyGoalEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         state = client.getLinkState(
             cell.arm.body, cell.arm.model.ee_link, computeLinkVelocity=1, computeForwardKinematics=1
         )
-        yaw = cell.controller.tool_yaw()
+        yaw = yaw_of(state[5])
         robot = [*state[4], *state[6], math.cos(yaw), math.sin(yaw), cell.gripper.width()]
         blocks, achieved = [], []
-        for (block_id, spec), body in zip(self._blocks, self._bodies, strict=True):
+        for (_, spec), body in zip(self._blocks, self._bodies, strict=True):
             position, quaternion = client.getBasePositionAndOrientation(body)
             linear, angular = client.getBaseVelocity(body)
             blocks += [*position, *p.getEulerFromQuaternion(quaternion), *linear, *angular]
-            pose, tilt = cell.block_state(block_id)
-            achieved.append(block_goal(pose, tilt, spec))
+            achieved.append(block_goal(*pose_and_tilt(position, quaternion), spec))
         return {
             "observation": np.array(robot + blocks),
             "achieved_goal": np.concatenate(achieved),

@@ -89,8 +89,8 @@ class BaselineRequest:
 
     @cached_property
     def folder(self) -> RunDirectory:
-        if self.resume:
-            return _ExistingRun(self.out)
+        if self.resume:  # the run's own folder, written on in: nothing to refuse or remove
+            return RunDirectory(self.out, (), overwrite=True)
         return RunDirectory(self.out, BASELINE_FILES, self.overwrite)
 
     def config(self) -> dict:
@@ -129,17 +129,6 @@ class BaselineRequest:
                 f"--timesteps {self.timesteps}: the checkpoint in {self.out} is at step "
                 f"{state.timesteps} already; give at least that"
             )
-
-
-class _ExistingRun(RunDirectory):
-    """A run folder that `--resume` writes on in (its files are the run's own)."""
-
-    def __init__(self, path: Path) -> None:
-        self.default, self.option, self.owned, self.overwrite = False, "--out", (), False
-        self.path = Path(path)
-
-    def start(self) -> Path:
-        return self.path
 
 
 @dataclass(frozen=True)

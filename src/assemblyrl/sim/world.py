@@ -167,6 +167,20 @@ def require_display() -> None:
         raise ConfigError("--gui needs a display (DISPLAY is not set); run without --gui")
 
 
+def pose_and_tilt(position, quaternion) -> tuple[Pose, float]:
+    """A block's pose (centre and yaw) and its tilt (rad, 0 to pi/2) from PyBullet's pose.
+
+    The tilt is the angle between the block's z axis and the vertical, either way up: a box
+    turned upside down lies on a face as broad and stands as well (a finger landing on its
+    edge can flip it). The yaw is its x axis's heading, the same either way up modulo the
+    box's half-turn symmetry.
+    """
+    rotation = np.asarray(p.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
+    yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+    tilt = math.acos(min(1.0, abs(rotation[2, 2])))
+    return Pose(*position, yaw), tilt
+
+
 class Cell:
     """One simulated cell: physics client, table, arm (with controller and gripper), blocks."""
 
@@ -289,19 +303,9 @@ class Cell:
             self.client.removeBody(body)
 
     def block_state(self, block_id: str) -> tuple[Pose, float]:
-        """A block's true pose and its tilt (rad, 0 to pi/2).
-
-        The tilt is the angle between the block's z axis and the vertical, either way up: a
-        box turned upside down lies on a face as broad and stands as well (a finger landing
-        on its edge can flip it). The yaw is its x axis's heading, the same either way up
-        modulo the box's half-turn symmetry.
-        """
+        """A block's true pose and its tilt (see `pose_and_tilt`)."""
         body = self.sim._bodies_idx[f"block:{block_id}"]
-        position, quat = self.client.getBasePositionAndOrientation(body)
-        rotation = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        yaw = math.atan2(rotation[1, 0], rotation[0, 0])
-        tilt = math.acos(min(1.0, abs(rotation[2, 2])))
-        return Pose(*position, yaw), tilt
+        return pose_and_tilt(*self.client.getBasePositionAndOrientation(body))
 
     def blocks_at_rest(self, speed: float, turn: float) -> bool:
         """True if no block moves faster than `speed` (m/s) nor turns faster than `turn` (rad/s)."""

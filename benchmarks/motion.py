@@ -32,7 +32,8 @@ from contextlib import contextmanager
 import numpy as np
 
 from assemblyrl.backends.sim import SimManipulator
-from assemblyrl.pipeline import Hooks, RunConfig, run_episode
+from assemblyrl.episode import Hooks, run_episode
+from assemblyrl.pipeline import RunConfig
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trace import JointTrace, check_trace

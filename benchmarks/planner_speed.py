@@ -30,7 +30,8 @@ import time
 
 import numpy as np
 
-from assemblyrl.pipeline import block_ids, build_problem
+from assemblyrl.episode import block_ids
+from assemblyrl.pipeline import build_problem
 from assemblyrl.planning import (
     GreedyPlanner,
     PlanningError,

@@ -19,7 +19,8 @@ import time
 
 import numpy as np
 
-from assemblyrl.pipeline import Hooks, RunConfig, run_episode
+from assemblyrl.episode import Hooks, run_episode
+from assemblyrl.pipeline import RunConfig
 from assemblyrl.structures import resolve_structure
 
 

@@ -55,9 +55,9 @@ def test_moves_that_carry_a_block_check_the_hold():
 
 def test_a_full_pick_and_place_with_a_held_block_succeeds():
     arm = FakeArm()
-    steps, failure = run_waypoints(arm, waypoints())
-    assert failure is None
-    assert steps == 6 * 10 + 3 * 5 and len(arm.done) == 9
+    done = run_waypoints(arm, waypoints())
+    assert done.failure is None and done.failed_at is None and not done.lost_hold
+    assert done.timesteps == 6 * 10 + 3 * 5 and len(arm.done) == 9
 
 
 def test_through_moves_are_given_the_move_they_blend_into():
@@ -80,17 +80,18 @@ def test_through_moves_are_given_the_move_they_blend_into():
 @pytest.mark.parametrize("label", ["lift block B1", "carry block B1 above slot L1-a"])
 def test_a_block_slipping_out_stops_the_pick_and_place_with_a_reason(label):
     arm = FakeArm(slip_after=label)
-    steps, failure = run_waypoints(arm, waypoints())
-    assert failure == f"{label}: the block slipped out of the fingers (they closed to 2.0 mm)"
+    done = run_waypoints(arm, waypoints())
+    assert done.failure == f"{label}: the block slipped out of the fingers (they closed to 2.0 mm)"
+    assert done.failed_at.label == label and done.lost_hold  # a recoverable failure
     assert arm.done[-1] == label  # nothing after it was attempted
-    assert steps == 10 * len([d for d in arm.done if not d.startswith(("open", "grasp"))]) + 10
+    moves = [d for d in arm.done if not d.startswith(("open", "grasp"))]
+    assert done.timesteps == 10 * len(moves) + 10
 
 
 def test_moves_with_empty_fingers_are_not_checked():
     # the fingers are nearly closed during the approach: no block yet, nothing to slip
     arm = FakeArm(slip_after="move above block B1")
-    _, failure = run_waypoints(arm, waypoints()[:2])
-    assert failure is None
+    assert run_waypoints(arm, waypoints()[:2]).failure is None
 
 
 STRUCTURE = tower(1)

@@ -95,7 +95,8 @@ def _add_speed_scale(parser) -> None:
 
 
 def _add_run(sub) -> None:
-    from assemblyrl.perception import STATE_SOURCES
+    from assemblyrl.faults import FAULT_KINDS
+    from assemblyrl.perception import SOURCE_NAMES
     from assemblyrl.planning.registry import PLANNERS
     from assemblyrl.sim.clock import PROFILES
     from assemblyrl.sim.robots import ARMS
@@ -107,7 +108,7 @@ def _add_run(sub) -> None:
     run.add_argument(
         "--state",
         default="vision",
-        help=f"where block poses come from: {_names(STATE_SOURCES)}",
+        help=f"where block poses come from: {', '.join(SOURCE_NAMES)}",
     )
     run.add_argument(
         "--detector", help=f"vision pipeline: {_names(METHODS)} (default: paper; vision only)"
@@ -141,7 +142,25 @@ def _add_run(sub) -> None:
     run.add_argument("--gui", action="store_true", help="open a PyBullet window (needs a display)")
     run.add_argument("--tolerance-mm", type=float, default=10.0, help="per-block position")
     run.add_argument("--tolerance-deg", type=float, default=10.0, help="per-block yaw")
+    run.add_argument(
+        "--inject",
+        type=_fault_list,
+        default=(),
+        help=f"faults to inject, comma-separated: {_names(FAULT_KINDS)}",
+    )
+    run.add_argument(
+        "--fault-rate", type=float, help="chance of each fault at each chance it has (0.2)"
+    )
+    run.add_argument(
+        "--no-inspect",
+        action="store_true",
+        help="the paper's open loop: no look at each placed block, no recovery",
+    )
     run.set_defaults(handler=cmd_run)
+
+
+def _fault_list(text: str) -> tuple[str, ...]:
+    return tuple(kind.strip() for kind in text.split(",") if kind.strip())
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -166,6 +185,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         gui=args.gui,
         tolerance_mm=args.tolerance_mm,
         tolerance_deg=args.tolerance_deg,
+        inject=args.inject,
+        fault_rate=args.fault_rate,
+        inspect=not args.no_inspect,
     )
     # without --json the run prints its own table as it ends
     return _report(args, lambda: run_and_report(request, quiet=args.json).to_json(), lambda _: "")

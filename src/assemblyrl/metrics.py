@@ -7,16 +7,104 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 from assemblyrl.tasks import BlockCheck
+from assemblyrl.types import Pose
 
 
 @dataclass(frozen=True)
 class StepRecord:
-    """One executed (block, slot) step: its control timesteps and how it ended."""
+    """One action of an episode: its control timesteps and how it ended.
+
+    Attributes:
+        block, slot: what it was about ("" for a look at the loose blocks).
+        timesteps: control timesteps it took.
+        failure: why it failed, or None.
+        kind: "carry" (a pick-and-place), "look" (for loose blocks) or "inspect" (a slot).
+        recovery: it was done, or wasted, because of a fault (counted in extra timesteps).
+    """
 
     block: str
     slot: str
     timesteps: int
     failure: str | None = None
+    kind: str = "carry"
+    recovery: bool = False
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The robot's own judgement of a block it placed, from what it saw.
+
+    Attributes:
+        slot, block: the slot and the block placed in it.
+        ok: within tolerance of the slot, standing, its top face seen whole.
+        reason: why not, in words.
+        pose, tilt: where the robot saw the block (None if it did not see it).
+        whole: its top face was seen at its full size at the slot's height.
+    """
+
+    slot: str
+    block: str
+    ok: bool
+    reason: str | None = None
+    pose: Pose | None = None
+    tilt: float | None = None
+    whole: bool | None = None
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """Something the robot noticed going wrong, and when (its own timestep count).
+
+    Attributes:
+        trigger: "empty grasp", "dropped", "misplaced", "missing", "too few blocks" or
+            "noisy image" or "release blocked".
+        slot, block: what it concerned, where known.
+        detail: what was seen, in words.
+        at_timestep: the loop's timesteps when it was noticed.
+    """
+
+    trigger: str
+    slot: str | None
+    block: str | None
+    detail: str
+    at_timestep: int
+
+
+@dataclass(frozen=True)
+class InspectionRecord:
+    """One placement, judged twice: by the robot from its camera, by the scorer from truth."""
+
+    slot: str
+    block: str
+    robot_ok: bool
+    truth_ok: bool
+    reason: str | None = None
+    at_timestep: int = 0
+
+
+@dataclass(frozen=True)
+class FaultRecord:
+    """One injected fault and what became of it.
+
+    Attributes:
+        kind: a name in `assemblyrl.sim.faults.FAULT_KINDS`.
+        at_timestep: the episode's timestep when it was injected.
+        detail: what was done, in words.
+        effective: it put something wrong: a slip or nudge that left its block within
+            tolerance (the scorer's check at the next inspection) did not, nor noise on a
+            frame of the build (only its depth is used); there was nothing to notice.
+        detected: the robot noticed something that follows from it.
+        trigger: what it noticed (a `Recovery.trigger`), if anything.
+        recovered: the robot noticed it, carried on and built the structure.
+    """
+
+    kind: str
+    at_timestep: int
+    detail: str
+    effective: bool
+    detected: bool
+    trigger: str | None
+    recovered: bool
 
 
 @dataclass(frozen=True)
@@ -35,6 +123,10 @@ class EpisodeRecord:
         failure: why the episode failed: the first action failure, else the first slot that
             failed the check (with what was measured); None only for a success.
         settle_timesteps: control timesteps waited before checking.
+        inspections: each placement, the robot's verdict beside the scorer's.
+        recoveries: what the robot noticed going wrong.
+        faults: the faults injected, and whether each was detected and recovered from.
+        extra_timesteps: timesteps spent because of faults (part of `timesteps`).
         predicted_timesteps: the plan's cost on the learned cost model, where one was used.
         cost_failures: moves that failed while the cost model was measured (each charged a
             penalty, not a measured cost), as "segment key: reason".
@@ -51,6 +143,10 @@ class EpisodeRecord:
     settle_timesteps: int = 0
     predicted_timesteps: float | None = None
     cost_failures: tuple[str, ...] = ()
+    inspections: tuple[InspectionRecord, ...] = ()
+    recoveries: tuple[Recovery, ...] = ()
+    faults: tuple[FaultRecord, ...] = ()
+    extra_timesteps: int = 0
 
     @property
     def assembly_time_s(self) -> float:
@@ -67,6 +163,10 @@ class EpisodeRecord:
             "settle_timesteps": self.settle_timesteps,
             "predicted_timesteps": self.predicted_timesteps,
             "cost_failures": list(self.cost_failures),
+            "extra_timesteps": self.extra_timesteps,
+            "faults": [asdict(fault) for fault in self.faults],
+            "recoveries": [asdict(recovery) for recovery in self.recoveries],
+            "inspections": [asdict(inspection) for inspection in self.inspections],
             "steps": [asdict(step) for step in self.steps],
             "blocks": [_block_json(check) for check in self.blocks],
         }
@@ -97,6 +197,47 @@ class Summary:
     median_yaw_error_deg: float | None
     max_position_error_m: float | None
     max_yaw_error_deg: float | None
+    verdicts: Confusion
+    faults_injected: int
+    faults_effective: int
+    faults_detected: int
+    faults_recovered: int
+    mean_extra_timesteps: float
+
+
+@dataclass(frozen=True)
+class Confusion:
+    """The robot's verdicts against the scorer's over every placement.
+
+    Attributes:
+        both_ok: the robot and the truth say the block is within tolerance.
+        missed: the robot says so, the truth does not (a fault it did not see).
+        false_alarm: the robot says it is not, the truth says it is.
+        both_failed: both say it is not.
+    """
+
+    both_ok: int = 0
+    missed: int = 0
+    false_alarm: int = 0
+    both_failed: int = 0
+
+    @property
+    def total(self) -> int:
+        return self.both_ok + self.missed + self.false_alarm + self.both_failed
+
+    @property
+    def agreement(self) -> float | None:
+        """The fraction of placements the two verdicts agree on (None without any)."""
+        return (self.both_ok + self.both_failed) / self.total if self.total else None
+
+    @classmethod
+    def of(cls, inspections: Sequence[InspectionRecord]) -> Confusion:
+        count = {(robot, truth): 0 for robot in (True, False) for truth in (True, False)}
+        for i in inspections:
+            count[(i.robot_ok, i.truth_ok)] += 1
+        return cls(
+            count[(True, True)], count[(True, False)], count[(False, True)], count[(False, False)]
+        )
 
 
 def summarize(records: Sequence[EpisodeRecord]) -> Summary:
@@ -116,4 +257,10 @@ def summarize(records: Sequence[EpisodeRecord]) -> Summary:
         median_yaw_error_deg=statistics.median(yaws) if yaws else None,
         max_position_error_m=max(positions) if positions else None,
         max_yaw_error_deg=max(yaws) if yaws else None,
+        verdicts=Confusion.of([i for r in records for i in r.inspections]),
+        faults_injected=sum(len(r.faults) for r in records),
+        faults_effective=sum(f.effective for r in records for f in r.faults),
+        faults_detected=sum(f.detected for r in records for f in r.faults),
+        faults_recovered=sum(f.recovered for r in records for f in r.faults),
+        mean_extra_timesteps=statistics.fmean(r.extra_timesteps for r in records) if n else 0.0,
     )

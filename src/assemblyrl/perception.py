@@ -1,98 +1,357 @@
-"""State sources: where an episode's block poses come from.
+"""State sources: where the robot's picture of the blocks comes from.
 
-`truth` reads them from the simulator. `vision` does what the paper's robot does: move to the
-observation pose, take one image with the wrist camera, detect the blocks, and map each centre
-(pixels) through the grasp-point regression to the arm displacement that puts the gripper above
-it; the block's yaw comes from its long axis in the image, mapped the same way.
+A state source does two things through the `Manipulator` alone: `look` from a view pose and
+report the loose blocks it sees, and `inspect` a slot just filled and report where its
+block's top face is. `VisionSource` is the paper's robot and more: from a view pose (the
+observation pose first) it takes one frame with the wrist camera, detects the blocks in the
+colour image, keeps each one's top face (the nearest surface in the depth image), tells its
+size from the face and its height, and maps the face's centre through the grasp-point
+regression, corrected for the face's height, to the arm displacement above it. To inspect a
+slot it looks straight down at it and finds the block's top face among the depth image's
+points (`vision.depth.find_top`).
+
+The simulator's own state source (`truth`) lives with the simulator (`assemblyrl.sim.truth`);
+this module never imports it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
 from assemblyrl.backends.base import Manipulator
-from assemblyrl.sim.world import Cell
+from assemblyrl.camera import Frame, back_project, camera_pose
 from assemblyrl.skills import Action, Motion, Waypoint
 from assemblyrl.types import BlockPose, BlockSpec, Detection, Pose
 from assemblyrl.vision import DetectionResult, DetectParams, detect, world_yaw
 from assemblyrl.vision.calibrate import PixelModel
+from assemblyrl.vision.depth import (
+    TopEstimate,
+    covered,
+    find_top,
+    lying_spec,
+    nearest_spec,
+    split_by_height,
+    top_face,
+)
 from assemblyrl.vision.detect import detection_id
+from assemblyrl.vision.image import noise_level, to_gray
 
+#: the state sources an episode can use (made by `assemblyrl.episode.STATE_SOURCES`)
+SOURCE_NAMES = ("truth", "vision")
 OBSERVE_SPEED = 0.5
+#: the label of the move to a slot's view
+LOOK_AT_BUILD = "move to look at the build"
 CAPTURE_SECONDS = 1 / 25  # one camera frame at the control rate
+#: grey levels: a rendered frame's noise is ~0; a camera's a few levels; more is a bad frame
+NOISY_FRAME = 4.0
 
 
 @dataclass(frozen=True)
 class VisionConfig:
-    """The calibrated model and detector settings of the `vision` state source."""
+    """The calibrated model and detector settings of the `vision` state source.
+
+    Attributes:
+        model: the grasp-point regression (pixels -> displacement from the view pose).
+        params: detector settings.
+        reference_depth: depth (m) of the top faces the model was calibrated on; a face at
+            another depth is mapped as the pixel it would have at this one. None: no
+            correction (a camera without depth).
+        size_tolerance: a detection whose length, width or height differs from every block
+            size of the structure by more than this (m) is reported, not used.
+    """
 
     model: PixelModel
     params: DetectParams = field(default_factory=DetectParams)
+    reference_depth: float | None = None
+    size_tolerance: float = 0.008
 
 
 @dataclass(frozen=True)
 class Perception:
-    """What a state source saw.
+    """What a look saw.
 
     Attributes:
-        blocks: estimated loose blocks (world frame).
+        blocks: estimated blocks (world frame); from a look at the build area, the placed
+            ones too.
         image: the RGB image the estimate came from (vision only).
         detections: the detector's output (vision only).
         failure: why no usable estimate was made, if so.
+        unmatched: detections that match none of the structure's block sizes, described.
+        noisy: the frame was noisier than a camera's (`NOISY_FRAME`).
+        timesteps: control timesteps the look took (moving there, the frame).
+        cut: world (x, y) of things the frame's border cuts (a block half in view), where
+            another look, centred there, would see them whole.
+        fallen: blocks seen lying on a side (centre, long axis), to push over before they
+            can be picked.
     """
 
     blocks: tuple[BlockPose, ...]
     image: np.ndarray | None = None
     detections: DetectionResult | None = None
     failure: str | None = None
+    unmatched: tuple[str, ...] = ()
+    noisy: bool = False
+    timesteps: int = 0
+    cut: tuple[tuple[float, float], ...] = ()
+    fallen: tuple[BlockPose, ...] = ()
 
 
-def perceive_truth(
-    cell: Cell, backend: Manipulator, specs: Sequence[BlockSpec], vision: VisionConfig | None
-) -> Perception:
-    return Perception(tuple(cell.true_poses()))
+@dataclass(frozen=True)
+class Fallen:
+    """A detection of a block lying on its side."""
+
+    block: BlockPose
 
 
-def perceive_vision(
-    cell: Cell, backend: Manipulator, specs: Sequence[BlockSpec], vision: VisionConfig | None
-) -> Perception:
-    """Look at the pick area from the observation pose and estimate every block's pose."""
-    if vision is None:
-        raise ValueError("the vision state source needs a VisionConfig")
-    observe = cell.observation_pose()
-    moved = backend.move(observation_move(observe))
-    if not moved.ok:
-        return Perception((), failure=moved.failure)
-    backend.wait(CAPTURE_SECONDS, "capture")
-    image = backend.capture()
-    result = detect(image, vision.params, channels="rgb")
-    blocks = tuple(
-        _block_pose(detection_id(i), d, observe, vision.model, specs)
-        for i, d in enumerate(result.detections)
-    )
-    return Perception(blocks, image, result)
+@dataclass(frozen=True)
+class Inspection:
+    """What the robot saw of a slot it just filled: the top face of its block, if found."""
+
+    estimate: TopEstimate | None
+    timesteps: int = 0
+    failure: str | None = None
 
 
+class StateSource(Protocol):
+    """Where the robot's estimate of the blocks comes from."""
+
+    #: whether a block keeps its id from one look to the next (the simulator's bodies do;
+    #: a camera's detections are numbered afresh each look)
+    stable_ids: bool
+
+    def look(
+        self,
+        backend: Manipulator,
+        view: Pose,
+        specs: Sequence[BlockSpec],
+        known: Sequence[tuple[Pose, BlockSpec]] = (),
+    ) -> Perception:
+        """The blocks seen from tool pose `view` (the camera looking straight down), leaving
+        out those `known` to stand where they are (pose, size): the placed ones."""
+        ...
+
+    def inspect(
+        self,
+        backend: Manipulator,
+        view: Pose,
+        target: Pose,
+        spec: BlockSpec,
+        beside: Sequence[tuple[Pose, BlockSpec]],
+    ) -> Inspection:
+        """The top face of the block that should stand at `target`, seen from `view`."""
+        ...
+
+
+def view_move(view: Pose, label: str = "move to the observation pose") -> Waypoint:
+    """The move to a view pose: a free travel that ends at rest for the picture."""
+    return Waypoint(Action.MOVE, label, view, OBSERVE_SPEED, motion=Motion.TRAVEL)
+
+
+#: the observation move by its old name (calibration uses it)
 def observation_move(observe: Pose) -> Waypoint:
-    """The move to the observation pose: a free travel that ends at rest for the picture."""
-    return Waypoint(
-        Action.MOVE, "move to the observation pose", observe, OBSERVE_SPEED, motion=Motion.TRAVEL
-    )
+    return view_move(observe)
 
 
-def _block_pose(
-    block_id: str, d: Detection, observe: Pose, model: PixelModel, specs: Sequence[BlockSpec]
+def take_frame(
+    backend: Manipulator, view: Pose, label: str
+) -> tuple[Frame | None, int, str | None]:
+    """Move to `view`, hold still for one frame and capture it: (frame, timesteps, failure)."""
+    moved = backend.move(view_move(view, label))
+    if not moved.ok:
+        return None, moved.timesteps, moved.failure
+    waited = backend.wait(CAPTURE_SECONDS, "capture")
+    return backend.capture(), moved.timesteps + waited.timesteps, waited.failure
+
+
+class VisionSource:
+    """The wrist camera's estimate (see the module docstring)."""
+
+    stable_ids = False
+
+    def __init__(self, config: VisionConfig) -> None:
+        self.config = config
+
+    def look(
+        self,
+        backend: Manipulator,
+        view: Pose,
+        specs: Sequence[BlockSpec],
+        known: Sequence[tuple[Pose, BlockSpec]] = (),
+    ) -> Perception:
+        frame, steps, failure = take_frame(backend, view, "move to look at the blocks")
+        if frame is None or failure is not None:
+            return Perception((), failure=failure, timesteps=steps)
+        eye, rotation = camera_pose(backend.tool_pose(), backend.mount)
+        rgb = frame.rgb
+        if known and frame.depth is not None:
+            # the placed blocks are painted out, so a loose block touching them stands alone
+            points = back_project(frame.depth, backend.intrinsics, eye, rotation)
+            rgb = _painted_out(rgb, points, known)
+        result = detect(rgb, self.config.params, channels="rgb")
+        detections = list(result.detections)
+        if frame.depth is not None:  # depth tells apart blocks of two heights touching
+            heights = [spec.size[2] for spec in specs]
+            for outline, rejection in zip(result.rejected_outlines, result.rejected, strict=True):
+                if rejection.reason.startswith(MERGED):
+                    detections += split_by_height(
+                        outline, frame.depth, float(eye[2]), heights, self.config.params.min_area_px
+                    )
+        blocks, unmatched, fallen = [], [], []
+        for i, detection in enumerate(detections):
+            block = self._block(
+                detection_id(i),
+                detection,
+                frame,
+                float(eye[2]),
+                view,
+                specs,
+                backend.intrinsics.focal_px,
+            )
+            if isinstance(block, str):
+                unmatched.append(block)
+            elif isinstance(block, Fallen):
+                fallen.append(block.block)
+            else:
+                blocks.append(block)
+        noisy = noise_level(to_gray(frame.rgb, "rgb")) > NOISY_FRAME
+        cut = tuple(self._cut(result, frame.rgb.shape, view))
+        return Perception(
+            tuple(blocks),
+            frame.rgb,
+            result,
+            None,
+            tuple(unmatched),
+            noisy,
+            steps,
+            cut,
+            tuple(fallen),
+        )
+
+    def _cut(self, result: DetectionResult, shape, view: Pose):
+        """Where the rejected blobs that touch the frame's border are (world x, y)."""
+        height, width = shape[:2]
+        for outline in result.rejected_outlines:
+            points = np.asarray(outline, dtype=float)
+            if len(points) == 0:
+                continue
+            low, high = points.min(axis=0), points.max(axis=0)
+            if (
+                low.min() <= BORDER_PX
+                or high[0] >= width - 1 - BORDER_PX
+                or high[1] >= height - 1 - BORDER_PX
+            ):
+                dx, dy = self.config.model.predict(points.mean(axis=0, keepdims=True))[0]
+                yield (view.x + float(dx), view.y + float(dy))
+
+    def _block(
+        self,
+        block_id: str,
+        d: Detection,
+        frame: Frame,
+        eye_z: float,
+        view: Pose,
+        specs: Sequence[BlockSpec],
+        focal: float,
+    ) -> BlockPose | Fallen | str:
+        """A detection's block pose (a fallen one's), or why it matches no block size."""
+        model = self.config.model
+        face = top_face(d, frame.depth) if frame.depth is not None else None
+        if face is None:  # no depth (or no face in it): the paper's estimate, from the outline
+            spec = _footprint_spec(d, model, specs)
+            return _pose(block_id, d.center_px, d.yaw, spec.size[2] / 2, view, model, spec)
+        face_detection, depth = face
+        top = eye_z - depth
+        long_side, short_side = (s * depth / focal for s in face_detection.size_px)
+        measured = (long_side, short_side, top)
+        spec = nearest_spec(measured, specs, self.config.size_tolerance)
+        lying = (
+            None if spec is not None else lying_spec(measured, specs, self.config.size_tolerance)
+        )
+        if lying is not None:  # on its side: its centre is half its width up
+            center = self._at_reference(face_detection.center_px, depth, frame)
+            pose = _pose(
+                block_id, center, face_detection.yaw, lying.size[1] / 2, view, model, lying
+            )
+            return Fallen(pose)
+        if spec is None:
+            x, y = d.center_px
+            return (
+                f"{block_id} at pixel ({x:.0f}, {y:.0f}): a {long_side * 1000:.0f} x "
+                f"{short_side * 1000:.0f} mm face {top * 1000:.0f} mm up matches no block size "
+                "of the structure"
+            )
+        center = self._at_reference(face_detection.center_px, depth, frame)
+        z = top - spec.size[2] / 2
+        return _pose(block_id, center, face_detection.yaw, z, view, model, spec)
+
+    def _at_reference(self, center, depth: float, frame: Frame):
+        """Where a face's centre would be seen at the calibration's depth (pinhole parallax)."""
+        reference = self.config.reference_depth
+        if reference is None:
+            return center
+        principal = np.array(frame.rgb.shape[1::-1]) / 2
+        return tuple(principal + (np.asarray(center) - principal) * depth / reference)
+
+    def inspect(
+        self,
+        backend: Manipulator,
+        view: Pose,
+        target: Pose,
+        spec: BlockSpec,
+        beside: Sequence[tuple[Pose, BlockSpec]],
+    ) -> Inspection:
+        frame, steps, failure = take_frame(backend, view, LOOK_AT_BUILD)
+        if frame is None or failure is not None:
+            return Inspection(None, steps, failure)
+        if frame.depth is None:
+            return Inspection(None, steps, "the camera gives no depth; a build cannot be checked")
+        eye, rotation = camera_pose(backend.tool_pose(), backend.mount)
+        points = back_project(frame.depth, backend.intrinsics, eye, rotation)
+        return Inspection(find_top(points, target, spec, SEARCH_MARGIN, beside), steps)
+
+
+#: the detector's reasons for blobs that may be blocks run together
+MERGED = ("merged blocks", "not rectangular")
+#: a blob this close (px) to the frame's edge is cut by it
+BORDER_PX = 2
+#: an inspection looks for the block this far (m) beyond its footprint
+SEARCH_MARGIN = 0.035
+
+
+#: the table is where the depth image's points are this close (m) to z = 0
+TABLE_BAND = 0.002
+
+
+def _painted_out(rgb: np.ndarray, points: np.ndarray, known) -> np.ndarray:
+    """`rgb` with the pixels on `known` blocks (grown by 2 mm) in the table's colour."""
+    mask = covered(points, known, margin=0.002)
+    if not mask.any():
+        return rgb
+    table = np.abs(points[..., 2]) < TABLE_BAND
+    out = rgb.copy()
+    out[mask] = np.median(rgb[table], axis=0) if table.any() else np.median(rgb, axis=(0, 1))
+    return out
+
+
+def _pose(
+    block_id: str,
+    center_px,
+    yaw_px: float,
+    z: float,
+    view: Pose,
+    model: PixelModel,
+    spec: BlockSpec,
 ) -> BlockPose:
-    dx, dy = model.predict(np.asarray([d.center_px]))[0]
-    yaw = world_yaw(model, d.center_px, d.yaw)
-    spec = _nearest_spec(d, model, specs)
-    return BlockPose(block_id, Pose(observe.x + dx, observe.y + dy, spec.size[2] / 2, yaw), spec)
+    dx, dy = model.predict(np.asarray([center_px], dtype=float))[0]
+    yaw = world_yaw(model, center_px, yaw_px)
+    return BlockPose(block_id, Pose(view.x + float(dx), view.y + float(dy), z, yaw), spec)
 
 
-def _nearest_spec(d: Detection, model: PixelModel, specs: Sequence[BlockSpec]) -> BlockSpec:
+def _footprint_spec(d: Detection, model: PixelModel, specs: Sequence[BlockSpec]) -> BlockSpec:
     """The structure's block size closest to the detection's footprint, mapped to metres."""
     corners = model.predict(np.asarray(d.corners_px))
     sides = np.linalg.norm(np.roll(corners, -1, axis=0) - corners, axis=1)
@@ -100,9 +359,3 @@ def _nearest_spec(d: Detection, model: PixelModel, specs: Sequence[BlockSpec]) -
     unique = list(dict.fromkeys(specs))
     gaps = [np.linalg.norm(footprint - sorted(s.size[:2], reverse=True)) for s in unique]
     return unique[int(np.argmin(gaps))]
-
-
-StateSource = Callable[[Cell, Manipulator, Sequence[BlockSpec], VisionConfig | None], Perception]
-
-#: state source name -> function(cell, backend, block sizes in the structure, vision config)
-STATE_SOURCES: dict[str, StateSource] = {"truth": perceive_truth, "vision": perceive_vision}

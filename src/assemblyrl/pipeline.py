@@ -1,33 +1,67 @@
-"""Perceive -> plan -> execute -> verify: the only place the stages are wired together."""
+"""Perceive -> plan -> execute -> look -> recover: the only place the stages are wired together.
+
+The loop talks to the robot through the `Manipulator` protocol and to its eyes through a
+`StateSource`, nothing else: it imports nothing from the simulator, so the same loop drives the
+simulated cell and a real arm. It looks at the pick area, plans, and carries the blocks in the
+plan's order; after each placement it looks at the block it placed (`StateSource.inspect`) and
+judges it against its slot with the scorer's own tolerances. When something goes wrong it
+recovers and plans again from what it then sees:
+
+- a grasp that closes on nothing, or a block that slips out on the way: look again (the pick
+  area, then the area between it and the build) and plan again;
+- a block placed out of tolerance, or pushed out of it, that still lies flat: pick it up from
+  where it is seen and place it again (nothing rests on it yet), then plan again;
+- a block not found where it was placed: look for it again, and plan again;
+- a look that finds too few blocks of some size, or a noisy frame: look again.
+
+Each slot gets `MAX_ATTEMPTS` carries and each search `MAX_LOOKS` looks; past them the episode
+fails with the reason. Judging the episode from the simulator's truth is the scorer's job
+(`assemblyrl.sim.scorer`), never this loop's.
+"""
 
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from assemblyrl.backends.base import Manipulator, first_move, run_waypoints
-from assemblyrl.backends.sim import SimManipulator
-from assemblyrl.errors import ConfigError
-from assemblyrl.metrics import EpisodeRecord, StepRecord
-from assemblyrl.outputs import cache_dir
-from assemblyrl.perception import STATE_SOURCES, Perception, VisionConfig
-from assemblyrl.planning.costs import GeometricCost, MeasuredCost, SegmentFailure
-from assemblyrl.planning.problem import Plan, SequencingProblem
-from assemblyrl.planning.registry import make_planner
-from assemblyrl.sim.clock import MotionConfig
-from assemblyrl.sim.lab import MoveLab, scene_key
-from assemblyrl.sim.robots import ARMS
-from assemblyrl.sim.world import Cell, CellLayout, sample_layout
-from assemblyrl.skills import SkillParams, grasp_variant, pick_height, pick_place
-from assemblyrl.structures.geometry import top_z
-from assemblyrl.structures.spec import Structure, validate
-from assemblyrl.tasks import BlockCheck, Tolerances, check_block, greedy_match, success
-from assemblyrl.types import BlockPose, BlockSpec, Vec3
+from assemblyrl.executor import Carrier, travel_heights  # noqa: F401  (travel_heights: API)
+from assemblyrl.judging import check_failure, judge  # noqa: F401  (check_failure: API)
+from assemblyrl.metrics import Recovery, StepRecord, Verdict
+from assemblyrl.perception import (
+    LOOK_AT_BUILD,
+    Perception,
+    StateSource,
+    VisionConfig,
+    view_move,
+)
+from assemblyrl.planning.costs import SegmentFailure
+from assemblyrl.planning.scene import (  # noqa: F401  (build_problem, CostSource: API)
+    COST_AWARE,
+    CostSource,
+    build_problem,
+    plan_scene,
+)
+from assemblyrl.skills import Action, SkillParams, Waypoint, push_start, tip_over
+from assemblyrl.structures.spec import Structure
+from assemblyrl.tasks import Tolerances
+from assemblyrl.types import BlockPose, BlockSpec, Pose
+from assemblyrl.viewpoints import inspection_view, look_views, recentred
+from assemblyrl.workcell import CellLayout, MotionConfig
 
 SETTLE_SECONDS = 1.0
+MAX_ATTEMPTS = 5  # carries into one slot
+#: a release that stuck opens again this much higher (m): the block drops no further
+RELEASE_LIFT = 0.003
+MAX_LOOKS = 3  # searches in a row for a full set of blocks (each of up to MAX_VIEWS views)
+#: two sightings this close (m) are one block
+SAME_BLOCK = 0.015
+#: views added to a look to see blocks its frame cut in two (per frame), and views in all
+MAX_CUT_VIEWS, MAX_VIEWS = 2, 7
 
 
 @dataclass(frozen=True)
@@ -48,364 +82,456 @@ class RunConfig:
     #: cost every planner's plan on the learned model (planners that ignore costs included),
     #: so plans can be compared; otherwise only cost-aware planners pay for measuring it
     measure_all: bool = False
+    #: the closed loop: look at each block after placing it and recover from what goes wrong
+    #: (False: the paper's open loop: one look at the pick area, no checks, no recovery)
+    inspect: bool = True
+    #: faults injected in simulation (`assemblyrl.faults.FAULT_KINDS`) and their rate
+    faults: tuple[str, ...] = ()
+    fault_rate: float = 0.0
+    #: at most this many faults an episode (None: no limit)
+    max_faults: int | None = None
 
 
 @dataclass(frozen=True)
-class Hooks:
-    """Optional callbacks into an episode (video, pictures, overlays); none changes it."""
+class Observers:
+    """Optional callbacks out of the loop (pictures, ghosts, the scorer's own verdicts);
+    none changes what the robot does."""
 
-    on_cell: Callable[[Cell], None] | None = None  # before the arm moves
-    on_perceived: Callable[[Perception], None] | None = None  # after the state estimate
-    on_done: Callable[[Cell], None] | None = None  # after the check
-
-
-def block_ids(structure: Structure) -> list[tuple[str, BlockSpec]]:
-    """One loose block per slot, named B1..Bn in slot order, of that slot's size."""
-    return [(f"B{i + 1}", slot.block) for i, slot in enumerate(structure.slots)]
+    on_perceived: Callable[[Perception], None] | None = None
+    on_placed: Callable[[str], None] | None = None
+    on_inspected: Callable[[Verdict], None] | None = None
 
 
-def build_problem(structure: Structure, blocks: Sequence[BlockPose], cost) -> SequencingProblem:
-    """The sequencing problem of a scene: blocks fit the slots of their own size and mass."""
-    order = structure.bottom_up_order()
-    return SequencingProblem.build(
-        order,
-        {slot_id: structure.predecessors(slot_id) for slot_id in order},
-        [b.id for b in blocks],
-        [(b.id, s.id) for b in blocks for s in structure.slots if b.spec == s.block],
-        cost,
-    )
+@dataclass(frozen=True)
+class Assembly:
+    """What the loop did.
 
-
-#: planners whose plans depend on the cost get the measured model; the others a geometric prior
-COST_AWARE = frozenset({"optimal", "qlearning", "greedy"})
-
-
-def scene_costs(config: RunConfig, blocks: Sequence[BlockPose]) -> MeasuredCost:
-    """The learned manipulation cost of a scene: segments measured in simulation, cached.
-
-    The lab that measures them builds the scene as the robot believes it to be (the estimated
-    block poses), so the model is what the robot can learn, not what only the simulator knows.
+    Attributes:
+        order: the carries that placed a block, as (block id, slot id), in order.
+        steps: every action (looks, carries, inspections) with its timesteps.
+        failure: why the robot gave up, or None if it believes the structure is built.
+        predicted: the first plan's cost on the learned model, where one was used.
+        cost_failures: moves that failed while that model was measured.
+        verdicts: the robot's verdict on each placement.
+        recoveries: what went wrong and was recovered from (or given up on).
+        timesteps: control timesteps of every action.
+        extra_timesteps: those spent because of a recovery (failed carries, looks again,
+            carries again, their inspections).
     """
-    slots = config.structure.slots
-    key = scene_key(config.robot, config.layout, slots, blocks, config.skills, config.motion)
-    travel_z = travel_heights(config.structure, config.layout, config.skills)
 
-    def lab() -> MoveLab:
-        return MoveLab(
-            config.robot, config.layout, slots, blocks, travel_z, config.skills, config.motion
-        )
-
-    by_id = {b.id: b for b in blocks}
-
-    def grasp(block: str, slot: str) -> int:
-        b, target = by_id[block], config.layout.slot_pose(config.structure.slot(slot))
-        symmetry, yaws = b.spec.yaw_symmetry, config.skills.yaw_range
-        return grasp_variant(b.pose, target, symmetry, yaws, arm_base(config.robot))
-
-    return MeasuredCost.cached(cache_dir() / f"costs-{config.robot}-{key}.json", lab, grasp)
+    order: tuple[tuple[str, str], ...]
+    steps: tuple[StepRecord, ...]
+    failure: str | None
+    predicted: float | None
+    cost_failures: tuple[SegmentFailure, ...]
+    verdicts: tuple[Verdict, ...]
+    recoveries: tuple[Recovery, ...]
+    timesteps: int
+    extra_timesteps: int
 
 
-def plan_scene(
+def assemble(
     config: RunConfig,
-    blocks: Sequence[BlockPose],
+    backend: Manipulator,
+    source: StateSource,
     rng: np.random.Generator,
-    home: Vec3 | None = None,
-) -> tuple[Plan, SequencingProblem]:
-    """The configured planner's plan for a scene, and the problem it was made on.
-
-    `home` (the tool position at the start) is needed only by the geometric prior.
-    """
-    if config.planner in COST_AWARE or config.measure_all or home is None:
-        cost = scene_costs(config, blocks)
-    else:
-        slots = {s.id: config.layout.slot_pose(s).position for s in config.structure.slots}
-        cost = GeometricCost(home, {b.id: b.pose.position for b in blocks}, slots)
-    problem = build_problem(config.structure, blocks, cost)
-    try:
-        # the problem lists slots bottom-up, which is the `fixed` planner's order
-        planner = make_planner(config.planner)
-        return planner.plan(problem, rng), problem
-    finally:
-        if isinstance(cost, MeasuredCost):
-            cost.close()
-
-
-def arm_base(robot: str) -> tuple[float, ...]:
-    """Where a registered arm's base stands (yaws are chosen relative to it)."""
-    return ARMS[robot].model().base_position
-
-
-def travel_heights(
-    structure: Structure, layout: CellLayout, skills: SkillParams
-) -> dict[str, float]:
-    """For each slot, the tool height its travel ends at before coming down to it.
-
-    The block carried there clears, by the approach height, every block that can already
-    stand when it comes: any slot but those that rest on it (directly or not) or are declared
-    after it. Whatever order a plan takes, nothing standing is higher.
-    """
-    heights = {}
-    for slot in structure.slots:
-        later = structure.successors(slot.id)
-        standing = [s for s in structure.slots if s.id != slot.id and s.id not in later]
-        top = max((top_z(s) for s in standing), default=0.0)
-        hang = skills.grasp_above_center + slot.block.size[2] / 2
-        heights[slot.id] = layout.build_origin[2] + top + hang + skills.approach_height
-    return heights
-
-
-#: the blocks are at rest for the check when none moves faster than this (m/s, rad/s) ...
-REST_SPEED, REST_TURN = 0.002, 0.02
-REST_STEPS = 3  # ... for this many control steps in a row
-
-
-def settle_blocks(cell: Cell, most_seconds: float) -> int:
-    """Wait until the blocks are measured at rest (or `most_seconds` pass) before the check;
-    returns the control steps waited. The scorer's wait: the assembly is over by then."""
-    cell.controller.stop()
-    steps, still = 0, 0
-    limit = math.ceil(most_seconds / cell.clock.dt - 1e-9)
-    while steps < limit and still < REST_STEPS:
-        cell.clock.tick()
-        steps += 1
-        still = still + 1 if cell.blocks_at_rest(REST_SPEED, REST_TURN) else 0
-    return steps
-
-
-def verify(cell: Cell, config: RunConfig) -> tuple[BlockCheck, ...]:
-    """Check every slot against the block nearest to it, each block counted once.
-
-    Blocks of one size are interchangeable, so a slot is judged by whichever block of its size
-    ended up closest (pairs taken in order of distance), not by the id a plan gave it: the
-    vision source's ids name detections, not simulator bodies.
-    """
-    states = {b: cell.block_state(b) for b in cell.blocks}
-    slots, blocks = config.structure.slots, list(states)
-    targets = [config.layout.slot_pose(s) for s in slots]
-    distance = np.array(
-        [
-            [
-                math.dist(states[b][0].position, target.position)
-                if cell.blocks[b] == slot.block
-                else math.inf
-                for b in blocks
-            ]
-            for slot, target in zip(slots, targets, strict=True)
-        ]
-    )
-    checks = {}
-    for slot, target, index in zip(slots, targets, greedy_match(distance), strict=True):
-        if index >= 0:
-            actual, tilt = states[blocks[index]]
-            checks[slot.id] = check_block(
-                slot.id, blocks[index], actual, tilt, target, slot.block, config.tolerances
-            )
-    return tuple(checks[s] for s in config.structure.ids if s in checks)
-
-
-def check_failure(
-    checks: Sequence[BlockCheck], structure: Structure, tolerances: Tolerances
-) -> str | None:
-    """Why the blocks fail the check, slot by slot (the first in full), or None if they pass.
-
-    Args:
-        checks: `verify`'s checks.
-        structure: the structure they were checked against (a slot without a check had no
-            block of its size left for it).
-        tolerances: the tolerances the checks used.
-    """
-    by_slot = {c.slot: c for c in checks}
-    failed = [s for s in structure.ids if s not in by_slot or not by_slot[s].ok]
-    if not failed:
-        return None
-    first = failed[0]
-    if first in by_slot:
-        reason = _slot_failure(by_slot[first], tolerances)
-    else:
-        reason = f"slot {first}: no block of its size near it"
-    if len(failed) > 1:
-        more = len(failed) - 1
-        reason += f"; {more} more slot{'s' * (more > 1)} failed the check: {', '.join(failed[1:])}"
-    return reason
-
-
-def _slot_failure(check: BlockCheck, tolerances: Tolerances) -> str:
-    problems = []
-    if check.position_error_m > tolerances.position:
-        problems.append(
-            f"ended {_mm(check.position_error_m)} from its slot "
-            f"(tolerance {_mm(tolerances.position)})"
-        )
-    if check.yaw_error_deg > tolerances.yaw_deg:
-        problems.append(
-            f"turned {check.yaw_error_deg:.1f}° from the slot's yaw "
-            f"(tolerance {tolerances.yaw_deg:.1f}°)"
-        )
-    if not check.standing:
-        problems.append(
-            f"not standing (tilt {check.tilt_deg:.0f}°, tolerance {tolerances.tilt_deg:.1f}°)"
-        )
-    if not problems:  # a measurement that compares with nothing (nan) still fails
-        problems.append(
-            f"failed the check ({_mm(check.position_error_m)} from its slot, "
-            f"{check.yaw_error_deg:.1f}° yaw error, tilt {check.tilt_deg:.0f}°)"
-        )
-    return f"slot {check.slot}: block {check.block} " + ", ".join(problems)
-
-
-def _mm(metres: float) -> str:
-    # one decimal, more where that would print a small tolerance or error as 0.0
-    return f"{metres * 1000:.{1 if abs(metres) >= 1e-4 else 3}f} mm"
-
-
-def layout_blocks(
-    structure: Structure, layout: CellLayout, rng: np.random.Generator
-) -> list[BlockPose]:
-    """The loose blocks of an episode: one per slot, at random poses drawn from `rng`."""
-    specs = block_ids(structure)
-    poses = sample_layout([spec for _, spec in specs], layout, rng)
-    return [BlockPose(b, pose, spec) for (b, spec), pose in zip(specs, poses, strict=True)]
-
-
-def check_layouts(structure: Structure, layout: CellLayout, seeds: Sequence[int]) -> None:
-    """Refuse, before any episode, seeds whose loose blocks cannot be laid out.
-
-    Each episode draws its layout first from a generator seeded with its seed, so drawing it
-    here (microseconds to milliseconds) tells exactly whether that episode could start.
-
-    Raises:
-        ConfigError: naming the first seed whose blocks do not fit.
-    """
-    for seed in seeds:
-        try:
-            layout_blocks(structure, layout, np.random.default_rng(seed))
-        except ConfigError as exc:
-            raise ConfigError(f"seed {seed}: {exc}") from None
-
-
-def set_up_cell(cell: Cell, structure: Structure, blocks: Sequence[BlockPose]) -> None:
-    """Put the loose blocks and the slots' ghosts into a fresh cell."""
-    for block in blocks:
-        cell.add_block(block.id, block.spec, block.pose)
-    for slot in structure.slots:
-        cell.add_ghost(slot)
-
-
-def _perceive(config: RunConfig, cell: Cell, backend: Manipulator) -> Perception:
-    perception = STATE_SOURCES[config.state](
-        cell, backend, [s.block for s in config.structure.slots], config.vision
-    )
-    needed, found = len(config.structure.slots), len(perception.blocks)
-    if perception.failure is None and found < needed:
-        reasons = ""
-        if perception.detections is not None and perception.detections.rejected:
-            reasons = "; rejected: " + "; ".join(r.reason for r in perception.detections.rejected)
-        failure = f"{config.state} found {found} blocks, the structure needs {needed}{reasons}"
-        return replace(perception, failure=failure)
-    return perception
-
-
-def _execute(config: RunConfig, cell: Cell, backend: Manipulator, plan, blocks):
-    """Carry out the plan's pick-and-places; each blends into the next one's first move."""
-    travel_z = travel_heights(config.structure, config.layout, config.skills)
-    pick_z = pick_height([slot.block for slot in config.structure.slots], config.skills)
-
-    def waypoints(block_id: str, slot_id: str):
-        block, slot = blocks[block_id], config.structure.slot(slot_id)
-        target = config.layout.slot_pose(slot)
-        return pick_place(
-            block_id,
-            block.pose,
-            slot_id,
-            target,
-            block.spec,
-            travel_z[slot_id],
-            config.skills,
-            arm_base(config.robot),
-            pick_z,
-        )
-
-    carries = [waypoints(block_id, slot_id) for block_id, slot_id in plan]
-    steps: list[StepRecord] = []
-    for i, (block_id, slot_id) in enumerate(plan):
-        following = first_move(carries[i + 1]) if i + 1 < len(carries) else None
-        taken, failure = run_waypoints(backend, carries[i], following)
-        steps.append(StepRecord(block_id, slot_id, taken, failure))
-        if failure is not None:
-            return steps, failure
-        cell.remove_ghost(slot_id)
-    return steps, None
-
-
-@dataclass(frozen=True)
-class _Carried:
-    """What planning and executing one perceived scene did."""
-
-    plan: tuple[tuple[str, str], ...] = ()
-    steps: tuple[StepRecord, ...] = ()
-    failure: str | None = None
-    predicted: float | None = None
-    cost_failures: tuple[SegmentFailure, ...] = ()
-
-
-def _plan_and_execute(config, cell: Cell, backend: Manipulator, perception, rng) -> _Carried:
-    if perception.failure is not None:
-        return _Carried(failure=perception.failure)
-    blocks = {b.id: b for b in perception.blocks}
-    home = tuple(cell.controller.tool_pose()[0])
-    planned, problem = plan_scene(config, list(blocks.values()), rng, home)
-    measured = config.planner in COST_AWARE or config.measure_all
-    steps, failure = _execute(config, cell, backend, planned.steps, blocks)
-    return _Carried(
-        tuple(planned.steps),
-        tuple(steps),
-        failure,
-        round(planned.cost, 3) if measured else None,
-        getattr(problem.cost, "failures", ()),
-    )
-
-
-def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> EpisodeRecord:
-    """Build the structure once in a fresh simulated cell, from a layout drawn from `seed`.
+    costs: CostSource | None = None,
+    observers: Observers | None = None,
+) -> Assembly:
+    """Build `config.structure` with `backend`, seeing through `source` (see the module).
 
     Args:
         config: what to build and how.
-        seed: seeds the block layout and every random choice of the episode.
-        hooks: optional callbacks (video, pictures, overlays).
+        backend: the arm.
+        source: the robot's eyes.
+        rng: every random choice of the planners.
+        costs: the learned cost model, for the first plan of cost-aware planners; plans made
+            again after a recovery use the geometric prior (a partly built scene is not one
+            the cost lab measured). None: the prior for every plan.
+        observers: optional callbacks.
     """
-    hooks = hooks or Hooks()
-    rng = np.random.default_rng(seed)
-    with Cell(config.robot, gui=config.gui, layout=config.layout, motion=config.motion) as cell:
-        model = cell.arm.model
-        validate(
-            config.structure, model.reach, config.layout.build_origin, model.hand(), config.skills
+    return _Assembler(config, backend, source, rng, costs, observers or Observers()).run()
+
+
+class _Replan(Exception):
+    """Something went wrong and was dealt with: plan again from what is now believed."""
+
+
+class _GiveUp(Exception):
+    """The episode cannot go on; the message says why."""
+
+
+class _Assembler:
+    """One run of the loop; its fields are what the robot believes and what it did."""
+
+    def __init__(self, config, backend, source, rng, costs, observers) -> None:
+        self.config, self.backend, self.source = config, backend, source
+        self.rng, self.costs, self.observers = rng, costs, observers
+        self.carrier = Carrier.of(
+            config.structure, config.layout, config.skills, backend.base_position
         )
-        set_up_cell(cell, config.structure, layout_blocks(config.structure, config.layout, rng))
-        if hooks.on_cell is not None:
-            hooks.on_cell(cell)
-        backend = SimManipulator(cell)
-        start = cell.clock.timesteps
-        perception = _perceive(config, cell, backend)
-        if hooks.on_perceived is not None:
-            hooks.on_perceived(perception)
-        done = _plan_and_execute(config, cell, backend, perception, rng)
-        timesteps = cell.clock.timesteps - start
-        settle = settle_blocks(cell, config.settle_s)
-        checks = verify(cell, config)
-        # when every action reported success, the check of the blocks is the only judge left
-        failure = done.failure or check_failure(checks, config.structure, config.tolerances)
-        if hooks.on_done is not None:
-            hooks.on_done(cell)
-        return EpisodeRecord(
-            seed=seed,
-            success=failure is None and success(checks, len(config.structure.slots)),
-            timesteps=timesteps,
-            dt=cell.clock.dt,
-            order=done.plan,
-            steps=done.steps,
-            blocks=checks,
-            failure=failure,
-            settle_timesteps=settle,
-            predicted_timesteps=done.predicted,
-            cost_failures=tuple(f"{f.segment} {f.key}: {f.reason}" for f in done.cost_failures),
+        self.specs = [s.block for s in config.structure.slots]
+        self.filled: dict[str, BlockPose] = {}  # slot -> the block seen in it
+        self.loose: dict[str, BlockPose] = {}
+        self.attempts: Counter[str] = Counter()
+        self.order: list[tuple[str, str]] = []
+        self.steps: list[StepRecord] = []
+        self.verdicts: list[Verdict] = []
+        self.recoveries: list[Recovery] = []
+        self.looks = 0
+        self.predicted: float | None = None
+        self.cost_failures: tuple[SegmentFailure, ...] = ()
+        self.plans = 0
+
+    def run(self) -> Assembly:
+        failure = None
+        try:
+            self._look(recovery=False)
+            while len(self.filled) < len(self.config.structure.slots):
+                try:
+                    self._carry_plan()
+                except _Replan:
+                    continue
+        except _GiveUp as exc:
+            failure = str(exc)
+        return Assembly(
+            tuple(self.order),
+            tuple(self.steps),
+            failure,
+            self.predicted,
+            self.cost_failures,
+            tuple(self.verdicts),
+            tuple(self.recoveries),
+            sum(s.timesteps for s in self.steps),
+            sum(s.timesteps for s in self.steps if s.recovery),
         )
+
+    def _release_again(self, block, slot_id, done, waypoints, following) -> None:
+        """The fingers stopped short as they opened (a finger pad caught on the block): close
+        on the block again and open once more, then retreat as the carry would have; the
+        inspection tells whether the block stayed. Fingers that close on nothing find the
+        block gone: look for it."""
+        self._noticed("release blocked", slot_id, block.id, done.failure)
+        grasp, release, retreat = waypoints[3], done.failed_at, waypoints[-1]
+        regrip = self.backend.grip(0.0, f"grip block {block.id} again", grasp.min_hold)
+        steps, failure = regrip.timesteps, regrip.failure
+        if regrip.ok:  # open again from a little higher: the pads leave the block's edges
+            here = self.backend.tool_pose()
+            up = Pose(here.x, here.y, here.z + RELEASE_LIFT, here.yaw)
+            lifted = self.backend.move(Waypoint(Action.MOVE, f"lift block {block.id} a little", up))
+            opened = self.backend.grip(release.width, f"release block {block.id} again")
+            steps += lifted.timesteps + opened.timesteps
+            failure = lifted.failure or opened.failure
+        if failure is None:
+            left = run_waypoints(self.backend, [retreat], following)
+            steps, failure = steps + left.timesteps, left.failure
+        self._record(StepRecord(block.id, slot_id, steps, failure, "carry", True))
+        if not regrip.ok:
+            self._noticed("missing", slot_id, block.id, regrip.failure)
+            self._rise(slot_id, block.id)
+            self._look(recovery=True)
+            raise _Replan
+        if failure is not None:
+            raise _GiveUp(failure)
+
+    def _rise(self, slot_id: str, block_id: str) -> None:
+        """Straight up from wherever a carry stopped to the height the robot looks from, so
+        the travel to look is free of what is below."""
+        here = self.backend.tool_pose()
+        height = look_views(self.config.layout, self.backend)[0].z
+        if here.z >= height:
+            return
+        up = Waypoint(Action.MOVE, "rise to look again", Pose(here.x, here.y, height, here.yaw))
+        moved = self.backend.move(up)
+        self._record(StepRecord(block_id, slot_id, moved.timesteps, moved.failure, "look", True))
+        if not moved.ok:
+            raise _GiveUp(moved.failure)
+
+    # -- bookkeeping -------------------------------------------------------------------------
+
+    def _record(self, step: StepRecord) -> None:
+        self.steps.append(step)
+
+    def _noticed(self, trigger: str, slot: str | None, block: str | None, detail: str) -> None:
+        now = sum(s.timesteps for s in self.steps)
+        self.recoveries.append(Recovery(trigger, slot, block, " ".join(detail.split()), now))
+
+    # -- looking for loose blocks ------------------------------------------------------------
+
+    def _look(self, recovery: bool) -> None:
+        """Look until every empty slot has a loose block of its size (or give up)."""
+        problem = ""
+        looks = MAX_LOOKS if self.config.inspect else 1
+        for attempt in range(looks):
+            seen, noisy, problem, fallen = self._search(recovery or attempt > 0)
+            if problem and fallen and attempt + 1 < looks and self.config.inspect:
+                self._push_over(fallen)
+                continue
+            if noisy and attempt + 1 < looks:
+                self._noticed("noisy image", None, None, "a frame was noisier than a camera's")
+                continue
+            if not problem:
+                self.loose = {b.id: b for b in seen}
+                return
+            self._noticed("too few blocks", None, None, problem)
+        raise _GiveUp(f"after {looks} looks {problem}" if looks > 1 else problem)
+
+    def _search(self, recovery: bool) -> tuple[list[BlockPose], bool, str, list[BlockPose]]:
+        """One search: the look views in turn (and views centred on blocks a frame cut in
+        two) until the empty slots' blocks are all seen. Returns what was seen, whether a
+        frame was noisy, what is still missing, in words ("" if nothing), and the blocks seen
+        lying on a side."""
+        seen: list[BlockPose] = []
+        fallen: list[BlockPose] = []
+        noisy, problem, unreachable = False, "", []
+        views = list(look_views(self.config.layout, self.backend))
+        if not self.config.inspect:
+            views = views[:1]  # the paper's one look
+        for _ in range(MAX_VIEWS):
+            if not views:
+                break
+            view = views.pop(0)
+            perception = self._look_once(view, recovery)
+            if perception.failure is not None:  # that view cannot be had: the others may do
+                unreachable.append(
+                    f"no look from ({view.x:.2f}, {view.y:.2f}): {perception.failure}"
+                )
+                continue
+            noisy |= perception.noisy
+            seen += [b for b in self._loose_in(perception) if not _seen(b, seen)]
+            fallen += [b for b in perception.fallen if not _seen(b, fallen)]
+            problem = self._shortfall(seen, perception)
+            if not problem:
+                break
+            if views or perception.cut:  # the search goes on: the robot has noticed
+                self._noticed("too few blocks", None, None, problem)
+            if self.config.inspect:
+                mount = self.backend.mount
+                cut = perception.cut[:MAX_CUT_VIEWS]
+                views[:0] = [recentred(view, xy, mount) for xy in cut]
+        if problem and unreachable:
+            problem += "; " + "; ".join(unreachable)
+        if not seen and unreachable:
+            problem = "; ".join(unreachable)
+        return seen, noisy, problem, fallen
+
+    def _push_over(self, fallen: Sequence[BlockPose]) -> None:
+        """Push each block seen lying on a side over onto a broad face (`skills.tip_over`),
+        from a side where the fingers come down clear of the blocks known to stand."""
+        clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
+        known = [(b.pose, b.spec) for b in self.filled.values()]
+        for block in fallen:
+            free = [
+                side for side in (1, -1) if _room(push_start(block.pose, block.spec, side), known)
+            ]
+            if not free:
+                self._noticed(
+                    "fallen",
+                    None,
+                    block.id,
+                    f"block {block.id} lies on a side, with no room beside it to push it over",
+                )
+                continue
+            self._noticed("fallen", None, block.id, f"block {block.id} lies on a side")
+            depth = self.backend.fingertip_depth
+            waypoints = tip_over(
+                block.id, block.pose, block.spec, free[0], depth, clear, self.config.skills
+            )
+            done = run_waypoints(self.backend, waypoints)
+            self._record(StepRecord(block.id, "", done.timesteps, done.failure, "carry", True))
+            if done.failure is not None:
+                raise _GiveUp(done.failure)
+
+    def _look_once(self, view: Pose, recovery: bool) -> Perception:
+        self.looks += 1
+        known = [(b.pose, b.spec) for b in self.filled.values()]
+        perception = self.source.look(self.backend, view, self.specs, known)
+        self._record(StepRecord("", "", perception.timesteps, perception.failure, "look", recovery))
+        if self.observers.on_perceived is not None:
+            self.observers.on_perceived(perception)
+        return perception
+
+    def _loose_in(self, perception: Perception) -> list[BlockPose]:
+        """The blocks a look saw that are not where placed blocks are believed to be, named
+        after the look (detection ids repeat from one look to the next)."""
+        believed = list(self.filled.values())
+        loose = [
+            b for b in perception.blocks if not any(same_place(b.pose, p.pose) for p in believed)
+        ]
+        if self.looks == 1 or self.source.stable_ids:
+            return loose
+        return [BlockPose(f"{b.id}/{self.looks}", b.pose, b.spec) for b in loose]
+
+    def _shortfall(self, seen: Sequence[BlockPose], perception: Perception) -> str:
+        """Which empty slots have no loose block of their size, in words ("" if none)."""
+        need = Counter(s.block for s in self.config.structure.slots if s.id not in self.filled)
+        have = Counter(b.spec for b in seen)
+        short = [
+            f"{n - have[spec]} of size {_size(spec)}" for spec, n in need.items() if have[spec] < n
+        ]
+        if not short:
+            return ""
+        words = f"the empty slots need {', '.join(short)} more than were seen"
+        if perception.unmatched:
+            words += "; unmatched: " + "; ".join(perception.unmatched)
+        if perception.detections is not None and perception.detections.rejected:
+            words += "; rejected: " + "; ".join(r.reason for r in perception.detections.rejected)
+        return words
+
+    # -- carrying ----------------------------------------------------------------------------
+
+    def _carry_plan(self) -> None:
+        """Plan the empty slots with the loose blocks and carry the plan out."""
+        remaining = [s for s in self.config.structure.ids if s not in self.filled]
+        home = self.backend.tool_pose().position
+        costs = self.costs if self.plans == 0 else None
+        plan, problem = plan_scene(
+            self.config, list(self.loose.values()), self.rng, home, costs, remaining
+        )
+        if (
+            self.plans == 0
+            and costs is not None
+            and self.config.planner
+            in COST_AWARE | ({self.config.planner} if self.config.measure_all else set())
+        ):
+            self.predicted = round(plan.cost, 3)
+            self.cost_failures = tuple(getattr(problem.cost, "failures", ()))
+        self.plans += 1
+        steps = list(plan.steps)
+        for i, (block_id, slot_id) in enumerate(steps):
+            after = steps[i + 1] if i + 1 < len(steps) else None
+            self._place(self.loose.pop(block_id), slot_id, after)
+
+    def _place(self, block: BlockPose, slot_id: str, after: tuple[str, str] | None) -> None:
+        """Carry `block` into `slot_id` and look at it; carry it again while it lies flat
+        out of tolerance. Raises `_Replan` after any recovery."""
+        recovered = False
+        while True:
+            if self.attempts[slot_id] >= MAX_ATTEMPTS:
+                mine = [r.detail for r in self.recoveries if r.slot == slot_id]
+                last = mine[-1] if mine else "no reason"
+                raise _GiveUp(f"slot {slot_id}: {MAX_ATTEMPTS} carries failed; the last: {last}")
+            again = recovered or self.attempts[slot_id] > 0
+            self.attempts[slot_id] += 1
+            seen = self._carry(block, slot_id, after, again)
+            if seen is None:
+                if recovered:
+                    raise _Replan
+                return
+            block, recovered = seen, True
+
+    def _carry(self, block, slot_id, after, again: bool) -> BlockPose | None:
+        """One carry and its inspection: None if the block is in its slot, or the block as
+        now seen, to carry again."""
+        waypoints = self.carrier.waypoints(block, slot_id)
+        view = None
+        if self.config.inspect:
+            # the tool keeps the yaw it released at: the wrist need not turn to look
+            filled = list(self.filled)
+            view = inspection_view(
+                self.config.structure,
+                self.config.layout,
+                self.backend,
+                slot_id,
+                filled,
+                waypoints[-1].pose.yaw,
+            )
+        following = _following(self.carrier, view, after and (self.loose.get(after[0]), after[1]))
+        done = run_waypoints(self.backend, waypoints, following)
+        failed = done.failure is not None
+        # a carry whose block is placed all the same (a blocked release) was no waste
+        wasted = failed and not _blocked_release(done.failed_at)
+        self._record(
+            StepRecord(block.id, slot_id, done.timesteps, done.failure, "carry", again or wasted)
+        )
+        if failed and not self.config.inspect:
+            raise _GiveUp(done.failure)
+        if failed and _blocked_release(done.failed_at):
+            self._release_again(block, slot_id, done, waypoints, following)
+        elif failed:
+            if not done.lost_hold:
+                raise _GiveUp(done.failure)
+            trigger = "empty grasp" if done.failed_at.action is Action.GRIP else "dropped"
+            self._noticed(trigger, slot_id, block.id, done.failure)
+            self._rise(slot_id, block.id)
+            self._look(recovery=True)
+            raise _Replan
+        self.order.append((block.id, slot_id))
+        if self.observers.on_placed is not None:
+            self.observers.on_placed(slot_id)
+        if not self.config.inspect:
+            self.filled[slot_id] = block
+            return None
+        return self._inspect(block, slot_id, view, again)
+
+    def _inspect(self, block: BlockPose, slot_id: str, view: Pose | None, again: bool):
+        slot = self.config.structure.slot(slot_id)
+        target = self.config.layout.slot_pose(slot)
+        beside = [(b.pose, b.spec) for b in self.filled.values()]
+        seen = self.source.inspect(self.backend, view, target, slot.block, beside)
+        self._record(StepRecord(block.id, slot_id, seen.timesteps, seen.failure, "inspect", again))
+        verdict = judge(slot_id, block.id, seen, target, slot.block, self.config.tolerances)
+        self.verdicts.append(verdict)
+        if self.observers.on_inspected is not None:
+            self.observers.on_inspected(verdict)
+        if seen.failure is not None:
+            raise _GiveUp(seen.failure)
+        if verdict.ok:
+            self.filled[slot_id] = BlockPose(block.id, verdict.pose, block.spec)
+            return None
+        lies_flat = verdict.whole and verdict.tilt <= math.radians(self.config.tolerances.tilt_deg)
+        if lies_flat:
+            self._noticed("misplaced", slot_id, block.id, verdict.reason)
+            return BlockPose(block.id, verdict.pose, block.spec)
+        self._noticed("missing", slot_id, block.id, verdict.reason)
+        self._look(recovery=True)
+        raise _Replan
+
+
+def _blocked_release(waypoint: Waypoint | None) -> bool:
+    """The failed action was the release (the grip that opens and waits, holding nothing)."""
+    return (
+        waypoint is not None
+        and waypoint.action is Action.GRIP
+        and waypoint.min_hold is None
+        and waypoint.wait
+    )
+
+
+def _following(carrier: Carrier, view: Pose | None, after) -> object:
+    """The move the retreat from a slot blends into: the inspection's view, else the next
+    carry's first move, else none (the arm stops)."""
+    if view is not None:
+        return view_move(view, LOOK_AT_BUILD)
+    if after and after[0] is not None:
+        return first_move(carrier.waypoints(*after))
+    return None
+
+
+#: closed fingers coming down to push need this much room (m) from any standing block's side
+PUSH_ROOM = 0.02
+
+
+def _room(point: tuple[float, float], known: Sequence[tuple[Pose, BlockSpec]]) -> bool:
+    """No known block's footprint comes within `PUSH_ROOM` of `point`."""
+    for pose, spec in known:
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        dx, dy = point[0] - pose.x, point[1] - pose.y
+        along = max(0.0, abs(c * dx + s * dy) - spec.size[0] / 2)
+        across = max(0.0, abs(-s * dx + c * dy) - spec.size[1] / 2)
+        if math.hypot(along, across) < PUSH_ROOM:
+            return False
+    return True
+
+
+def _seen(block: BlockPose, seen: Sequence[BlockPose]) -> bool:
+    return any(same_place(block.pose, other.pose) for other in seen)
+
+
+def _size(spec: BlockSpec) -> str:
+    return " x ".join(f"{side * 1000:.0f}" for side in spec.size) + " mm"
+
+
+def same_place(a: Pose, b: Pose) -> bool:
+    """Two sightings of one block (or a sighting of a block where one is believed to be)."""
+    return math.dist(a.position[:2], b.position[:2]) < SAME_BLOCK and abs(a.z - b.z) < SAME_BLOCK

@@ -245,3 +245,72 @@ def pick_place(
             through=True,
         ),
     ]
+
+
+#: pushing a block over: the closed fingers start this far (m) from the face they push, ...
+PUSH_CLEARANCE = 0.02
+#: ... push at this fraction of the block's standing height, ...
+PUSH_HEIGHT = 0.6
+#: ... and go this far (m) past the block's middle (it tips long before)
+PUSH_THROUGH = 0.01
+
+
+def tip_over(
+    block_id: str,
+    lying: Pose,
+    spec: BlockSpec,
+    side: int,
+    fingertip_depth: float,
+    clear_z: float,
+    params: SkillParams | None = None,
+) -> list[Waypoint]:
+    """Waypoints that push a block lying on its side over onto its broad face.
+
+    A block on its side (its width standing up) cannot be grasped across its width from above;
+    closed fingers come down beside it (`push_start`) and push its upper part across, so it
+    tips over onto a broad face and can be picked.
+
+    Args:
+        block_id: for labels.
+        lying: where it lies: its centre and its long axis's yaw.
+        spec: its size (its width is its height as it lies, its height its thickness).
+        side: +1 or -1: which side of it the fingers come down on (see `push_start`).
+        fingertip_depth: how far the fingertips reach below the tool point.
+        clear_z: a tool height that clears everything around (the travels' height).
+        params: speeds.
+    """
+    q = params or SkillParams()
+    _, width, height = spec.size
+    across = _across(lying, side)
+    # the fingers close along the tool's y axis: turn it along the block's length
+    yaw = wrap_angle(lying.yaw + math.pi / 2, math.pi)
+    tool_z = PUSH_HEIGHT * width + fingertip_depth
+    start = -(height / 2 + PUSH_CLEARANCE)
+    end = PUSH_THROUGH
+
+    def at(offset: float, z: float) -> Pose:
+        return Pose(lying.x + offset * across[0], lying.y + offset * across[1], z, yaw)
+
+    move, travel = Action.MOVE, Motion.TRAVEL
+    return [
+        Waypoint(Action.GRIP, f"close to push block {block_id}", width=0.0),
+        Waypoint(
+            move, f"move beside block {block_id}", at(start, clear_z), q.travel_speed, motion=travel
+        ),
+        Waypoint(move, f"come down beside block {block_id}", at(start, tool_z), q.approach_speed),
+        Waypoint(move, f"push block {block_id} over", at(end, tool_z), q.approach_speed),
+        Waypoint(move, f"rise from block {block_id}", at(end, clear_z), q.approach_speed),
+    ]
+
+
+def _across(lying: Pose, side: int) -> tuple[float, float]:
+    """The push's direction: across the lying block's length, from `side` to the other."""
+    c, s = math.cos(lying.yaw), math.sin(lying.yaw)
+    return (-side * -s, -side * c)
+
+
+def push_start(lying: Pose, spec: BlockSpec, side: int) -> tuple[float, float]:
+    """Where (x, y) the closed fingers come down to push a lying block over from `side`."""
+    across = _across(lying, side)
+    start = -(spec.size[2] / 2 + PUSH_CLEARANCE)
+    return (lying.x + start * across[0], lying.y + start * across[1])

@@ -6,8 +6,11 @@ import numpy as np
 import pytest
 
 import assemblyrl.envs.scene as scene
+import assemblyrl.executor as executor
+from assemblyrl.backends.base import Executed
+from assemblyrl.episode import layout_blocks
 from assemblyrl.errors import AssemblyWarning
-from assemblyrl.pipeline import RunConfig, layout_blocks
+from assemblyrl.pipeline import RunConfig
 from assemblyrl.planning.costs import FAILURE_PENALTY, SegmentFailure
 from assemblyrl.planning.problem import HOME
 from assemblyrl.skills import SkillParams
@@ -21,16 +24,18 @@ def live(monkeypatch):
     config = RunConfig(structure, skills=SkillParams(travel_speed=0.3))
     blocks = layout_blocks(structure, config.layout, np.random.default_rng(0))
     params = []
-    real = scene.pick_place
+    real = executor.pick_place
 
-    def spy(*args):
+    def spy(*args):  # the one executor's waypoints, with the skills it was given
         params.append(next(a for a in args if isinstance(a, SkillParams)))
         return real(*args)
 
-    monkeypatch.setattr(scene, "pick_place", spy)
+    monkeypatch.setattr(executor, "pick_place", spy)
     monkeypatch.setattr(scene, "SimManipulator", lambda cell: None)
     monkeypatch.setattr(
-        scene, "run_waypoints", lambda backend, w, following=None: (12, "grasp: nothing\nheld")
+        scene,
+        "run_waypoints",
+        lambda backend, w, following=None: Executed(12, "grasp: nothing\nheld"),
     )
     return scene.LiveScene(config, blocks), params
 

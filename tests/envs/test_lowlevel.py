@@ -13,7 +13,9 @@ from scripted import ScriptedAssembler
 import assemblyrl  # noqa: F401  (registers the environments)
 from assemblyrl.envs import ROBOT_NAMES, STRUCTURE_NAMES, env_id
 from assemblyrl.envs.lowlevel import MAX_STEP
-from assemblyrl.pipeline import RunConfig, layout_blocks, verify
+from assemblyrl.episode import layout_blocks
+from assemblyrl.pipeline import RunConfig
+from assemblyrl.sim.scorer import verify
 from assemblyrl.tasks import success
 
 pytestmark = pytest.mark.sim

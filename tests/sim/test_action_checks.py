@@ -104,8 +104,9 @@ def test_a_block_that_slips_out_is_noticed_when_it_happens(cell):
     start, target = Pose(-0.2, -0.2, 0.0075, 0.0), Pose(-0.2, 0.15, 0.0075, 0.0)
     cell.add_block("B1", spec, start)
     waypoints = pick_place("B1", start, "a", target, spec, 0.05)
-    _, failure = run_waypoints(SimManipulator(cell), waypoints)
-    assert failure is not None
+    done = run_waypoints(SimManipulator(cell), waypoints)
+    failure = done.failure
+    assert failure is not None and done.lost_hold
     assert failure.startswith(("lift block B1: ", "carry block B1 above slot a: "))
     assert "the block slipped out of the fingers (they closed to" in failure
     assert cell.block_state("B1")[0].z < 0.02  # it is back on the table

@@ -8,8 +8,9 @@ import re
 
 import pytest
 
-import assemblyrl.pipeline as pipeline
-from assemblyrl.pipeline import RunConfig, run_episode
+import assemblyrl.episode as episode
+from assemblyrl.episode import run_episode
+from assemblyrl.pipeline import MAX_ATTEMPTS, RunConfig
 from assemblyrl.structures import Structure, resolve_structure
 from assemblyrl.tasks import Tolerances
 from assemblyrl.types import BlockSpec, Slot
@@ -20,7 +21,7 @@ CUBE = BlockSpec(size=(0.025, 0.025, 0.025))
 
 @pytest.fixture
 def unvalidated(monkeypatch):
-    monkeypatch.setattr(pipeline, "validate", lambda *args, **kwargs: None)
+    monkeypatch.setattr(episode, "validate", lambda *args, **kwargs: None)
 
 
 def one(block: BlockSpec) -> Structure:
@@ -36,8 +37,9 @@ def cubes(gap: float) -> Structure:
 
 
 def test_all_actions_done_but_blocks_off_their_slots_names_slot_and_tolerance():
-    # a 0.01 mm tolerance no real placement meets
-    config = RunConfig(resolve_structure("tower:1"), tolerances=Tolerances(position=1e-5))
+    # a 0.01 mm tolerance no real placement meets; the open loop does not look, the scorer does
+    tower = resolve_structure("tower:1")
+    config = RunConfig(tower, tolerances=Tolerances(position=1e-5), inspect=False)
     record = run_episode(config, 3)
     assert not record.success
     assert all(step.failure is None for step in record.steps)
@@ -47,8 +49,20 @@ def test_all_actions_done_but_blocks_off_their_slots_names_slot_and_tolerance():
     )
 
 
+def test_the_closed_loop_sees_the_same_misplacement_and_gives_up_after_its_attempts():
+    tower = resolve_structure("tower:1")
+    record = run_episode(RunConfig(tower, tolerances=Tolerances(position=1e-5)), 3)
+    assert not record.success
+    assert re.fullmatch(
+        rf"slot L1-a: {MAX_ATTEMPTS} carries failed; the last: slot L1-a: block B1 ended "
+        r"\d+\.\d+ mm from its slot \(tolerance 0\.010 mm\)",
+        record.failure,
+    )
+    assert [r.trigger for r in record.recoveries] == ["misplaced"] * MAX_ATTEMPTS
+
+
 def test_a_heavy_block_slipping_out_is_the_failure(unvalidated):
-    record = run_episode(RunConfig(one(BlockSpec(mass=5.0))), 100)
+    record = run_episode(RunConfig(one(BlockSpec(mass=5.0)), inspect=False), 100)
     assert not record.success
     assert re.fullmatch(
         r"(lift|carry) block B1.*: the block slipped out of the fingers "
@@ -59,7 +73,7 @@ def test_a_heavy_block_slipping_out_is_the_failure(unvalidated):
 
 
 def test_a_block_wider_than_the_stroke_fails_at_the_opening(unvalidated):
-    record = run_episode(RunConfig(one(BlockSpec(size=(0.075, 0.07, 0.015)))), 100)
+    record = run_episode(RunConfig(one(BlockSpec(size=(0.075, 0.07, 0.015))), inspect=False), 100)
     assert record.failure == (
         "open for block B1: 82.0 mm asked for, outside the gripper's stroke of 0 to 80.0 mm"
     )
@@ -68,7 +82,7 @@ def test_a_block_wider_than_the_stroke_fails_at_the_opening(unvalidated):
 def test_fingers_blocked_by_a_close_neighbour_fail_the_release(unvalidated):
     # 5 mm is no room for a 16 mm finger: on this layout the fingers jam against the neighbour
     # (on seed 100 they push it 1.3 mm aside instead, which its check tolerates)
-    record = run_episode(RunConfig(cubes(0.005)), 101)
+    record = run_episode(RunConfig(cubes(0.005), inspect=False), 101)
     assert re.fullmatch(
         r"release block B2: the fingers stopped at \d+\.\d mm of the 35\.0 mm asked for",
         record.failure,
@@ -76,7 +90,7 @@ def test_fingers_blocked_by_a_close_neighbour_fail_the_release(unvalidated):
 
 
 def test_a_neighbour_knocked_aside_by_the_fingers_fails_the_check(unvalidated):
-    record = run_episode(RunConfig(cubes(0.01)), 100)
+    record = run_episode(RunConfig(cubes(0.01), inspect=False), 100)
     assert all(step.failure is None for step in record.steps)
     assert re.fullmatch(
         r"slot a: block B1 ended \d+\.\d mm from its slot \(tolerance 10\.0 mm\)", record.failure

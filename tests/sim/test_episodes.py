@@ -2,7 +2,8 @@ from pathlib import Path
 
 import pytest
 
-from assemblyrl.pipeline import RunConfig, run_episode
+from assemblyrl.episode import run_episode
+from assemblyrl.pipeline import RunConfig
 from assemblyrl.structures import load_structure, resolve_structure
 from assemblyrl.tasks import Tolerances
 

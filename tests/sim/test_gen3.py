@@ -7,8 +7,9 @@ import pybullet as p
 import pytest
 
 from assemblyrl.backends.sim import SimManipulator
+from assemblyrl.episode import run_episode
 from assemblyrl.perception import observation_move
-from assemblyrl.pipeline import RunConfig, run_episode
+from assemblyrl.pipeline import RunConfig
 from assemblyrl.sim.kinematics import IKSolver
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.robots.base import LoadedArm

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 import assemblyrl.sim.lab as lab
+from assemblyrl.backends.base import Executed
+from assemblyrl.episode import layout_blocks
 from assemblyrl.errors import AssemblyWarning
-from assemblyrl.pipeline import RunConfig, layout_blocks, travel_heights
+from assemblyrl.pipeline import RunConfig, travel_heights
 from assemblyrl.planning.costs import FAILURE_PENALTY, MeasuredCost
 from assemblyrl.planning.problem import HOME
 from assemblyrl.structures import resolve_structure
@@ -24,10 +26,10 @@ def test_a_failed_grasp_is_penalised_reported_and_not_written_to_the_cache(tmp_p
     real = lab.run_waypoints
 
     def grasp_fails(backend, waypoints, following=None):
-        steps, failure = real(backend, waypoints, following)
+        done = real(backend, waypoints, following)
         if any(w.label.startswith("grasp block") for w in waypoints):
-            return steps, "grasp block B1: the fingers closed on nothing"
-        return steps, failure
+            return Executed(done.timesteps, "grasp block B1: the fingers closed on nothing")
+        return done
 
     monkeypatch.setattr(lab, "run_waypoints", grasp_fails)
 

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from assemblyrl.backends.sim import SimManipulator
+from assemblyrl.episode import Hooks, run_episode
 from assemblyrl.experiments.runs import RunRequest, run_and_report
-from assemblyrl.pipeline import Hooks, RunConfig, run_episode
+from assemblyrl.pipeline import RunConfig
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trace import JointTrace, check_trace

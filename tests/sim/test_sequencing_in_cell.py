@@ -10,8 +10,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import assemblyrl  # noqa: F401  (registers the environments)
+from assemblyrl.episode import run_episode
 from assemblyrl.experiments.sequencing import CompareRequest, PlanRequest, compare, plan_report
-from assemblyrl.pipeline import RunConfig, run_episode
+from assemblyrl.pipeline import RunConfig
 from assemblyrl.structures import resolve_structure
 
 pytestmark = pytest.mark.sim
@@ -99,7 +100,9 @@ def test_plan_and_train_cli(tmp_path):
 
 
 def test_run_executes_a_learned_plan():
-    config = RunConfig(resolve_structure("tower:1"), state="truth", planner="qlearning")
+    # the open loop: the cost model predicts pick-and-places, not the looks between them
+    tower = resolve_structure("tower:1")
+    config = RunConfig(tower, state="truth", planner="qlearning", inspect=False)
     record = run_episode(config, 8)
     assert record.success and record.predicted_timesteps is not None
     assert abs(record.predicted_timesteps - record.timesteps) <= 0.03 * record.timesteps

@@ -8,10 +8,11 @@ import sys
 import numpy as np
 import pytest
 
+from assemblyrl.episode import run_episode
 from assemblyrl.experiments.calibration import CalibrationSetup, cached_model, calibrate
 from assemblyrl.experiments.scenes import render_scenes, write_scenes
 from assemblyrl.perception import VisionConfig
-from assemblyrl.pipeline import RunConfig, run_episode
+from assemblyrl.pipeline import RunConfig
 from assemblyrl.structures import resolve_structure
 from assemblyrl.vision import DetectParams, detect
 
@@ -102,11 +103,12 @@ def test_vision_counts_the_look(vision):
     structure = resolve_structure("tower:1")
     truth = run_episode(RunConfig(structure, state="truth"), 5)
     seen = run_episode(RunConfig(structure, state="vision", vision=vision), 5)
-    # moving to the observation pose and the capture frame are part of the assembly time,
-    # on top of the pick-and-place steps
-    assert truth.timesteps == sum(s.timesteps for s in truth.steps)
-    look = seen.timesteps - sum(s.timesteps for s in seen.steps)
-    assert look >= 10  # the move to the observation pose (~20 steps) and one capture frame
+    # every action is a step of the record, the looks too, and nothing else takes time
+    for record in (truth, seen):
+        assert record.timesteps == sum(s.timesteps for s in record.steps)
+    looks = [s.timesteps for s in seen.steps if s.kind == "look"]
+    assert looks[0] >= 10  # the move to the observation pose (~20 steps) and one frame
+    assert [s.timesteps for s in truth.steps if s.kind == "look"] == [0]  # truth: no move
 
 
 def cli(*args):

@@ -9,20 +9,29 @@ a grip that does not wait runs while the arm moves on.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from assemblyrl.camera import Frame, Intrinsics, WristMount
 from assemblyrl.skills import Action, Waypoint
-from assemblyrl.types import ActionResult
+from assemblyrl.types import ActionResult, Pose, Vec3
 
 
 @runtime_checkable
 class Manipulator(Protocol):
-    """A robot arm with a parallel gripper and a wrist camera."""
+    """A robot arm with a parallel gripper and a wrist camera (colour and depth)."""
 
     #: seconds per control timestep
     dt: float
+    #: where the arm's base stands (world; yaws are chosen relative to it)
+    base_position: Vec3
+    #: the wrist camera's intrinsics and where it sits on the tool
+    intrinsics: Intrinsics
+    mount: WristMount
+    #: how far the fingertips reach below the tool point (m)
+    fingertip_depth: float
 
     def connect(self) -> None: ...
 
@@ -56,8 +65,12 @@ class Manipulator(Protocol):
         """Hold still for `seconds`."""
         ...
 
-    def capture(self) -> np.ndarray:
-        """An RGB image (H, W, 3, uint8) from the wrist camera."""
+    def capture(self) -> Frame:
+        """A frame from the wrist camera: RGB (H, W, 3, uint8) and depth (m)."""
+        ...
+
+    def tool_pose(self) -> Pose:
+        """Where the tool point is now, and its yaw (the gripper pointing down)."""
         ...
 
     def joint_state(self) -> np.ndarray:
@@ -81,10 +94,29 @@ def next_move(waypoints: Sequence[Waypoint], following: Waypoint | None) -> Wayp
     return following
 
 
+@dataclass(frozen=True)
+class Executed:
+    """What carrying out a list of waypoints did.
+
+    Attributes:
+        timesteps: control timesteps taken, up to the end or the failure.
+        failure: why it stopped early, or None.
+        failed_at: the waypoint that failed.
+        lost_hold: the failure was the fingers closing on nothing: an empty grasp, or a block
+            that slipped out on the way (which a robot can recover from), not a move that
+            could not be made.
+    """
+
+    timesteps: int
+    failure: str | None = None
+    failed_at: Waypoint | None = None
+    lost_hold: bool = False
+
+
 def run_waypoints(
     backend: Manipulator, waypoints: Sequence[Waypoint], following: Waypoint | None = None
-) -> tuple[int, str | None]:
-    """Carry out waypoints in order; returns the timesteps taken and the first failure.
+) -> Executed:
+    """Carry out waypoints in order, up to the first failure.
 
     Args:
         backend: the arm.
@@ -106,12 +138,17 @@ def run_waypoints(
             )
         steps += result.timesteps
         if not result.ok:
-            return steps, result.failure
+            empty = waypoint.action is Action.GRIP and waypoint.min_hold is not None
+            empty = empty and result.width is not None and result.width < waypoint.min_hold
+            return Executed(steps, result.failure, waypoint, lost_hold=empty)
         if waypoint.action is Action.MOVE and waypoint.min_hold is not None:
             width = backend.gripper_width()
             if width < waypoint.min_hold:
-                return steps, (
+                return Executed(
+                    steps,
                     f"{waypoint.label}: the block slipped out of the fingers "
-                    f"(they closed to {width * 1000:.1f} mm)"
+                    f"(they closed to {width * 1000:.1f} mm)",
+                    waypoint,
+                    lost_hold=True,
                 )
-    return steps, None
+    return Executed(steps)

@@ -6,9 +6,11 @@ import math
 
 import numpy as np
 
+from assemblyrl.camera import Frame
+from assemblyrl.sim.kinematics import yaw_of
 from assemblyrl.sim.world import Cell
 from assemblyrl.skills import Motion, Waypoint
-from assemblyrl.types import ActionResult
+from assemblyrl.types import ActionResult, Pose
 
 #: after their target stops, the fingers take this long to reach it (s; measured: 10-20 ms)
 FINGERS_CATCH_UP = 0.03
@@ -24,6 +26,10 @@ class SimManipulator:
     def __init__(self, cell: Cell) -> None:
         self.cell = cell
         self.dt = cell.clock.dt
+        self.base_position = tuple(cell.arm.model.base_position)
+        self.intrinsics = cell.camera
+        self.mount = cell.mount
+        self.fingertip_depth = cell.arm.model.fingertip_depth
         self._optimal = cell.motion.profile == "optimal"
 
     def connect(self) -> None:
@@ -100,8 +106,12 @@ class SimManipulator:
         self.cell.clock.tick(steps)
         return _after(earlier, ActionResult(label, steps), stopped)
 
-    def capture(self) -> np.ndarray:
-        return self.cell.capture()
+    def capture(self) -> Frame:
+        return self.cell.capture_frame()
+
+    def tool_pose(self) -> Pose:
+        position, quaternion = self.cell.controller.tool_pose()
+        return Pose(*(float(v) for v in position), yaw_of(quaternion))
 
     def joint_state(self) -> np.ndarray:
         return self.cell.controller.joint_positions()

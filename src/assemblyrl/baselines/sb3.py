@@ -364,7 +364,8 @@ def evaluate(model, robot: str, structure: str, episodes: int, label: str) -> Ev
 
 def _episode(env, model, seed: int, recorder) -> tuple[float, int, int, int, bool]:
     """One deterministic episode: (return, length, blocks placed, blocks moved, success)."""
-    from assemblyrl.pipeline import RunConfig, verify
+    from assemblyrl.pipeline import RunConfig
+    from assemblyrl.sim.scorer import verify
 
     obs, info = env.reset(seed=seed)
     start = obs["achieved_goal"].reshape(-1, GOAL_FIELDS)[:, :3]

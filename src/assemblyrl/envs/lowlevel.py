@@ -34,8 +34,8 @@ import numpy as np
 import pybullet as p
 from gymnasium import spaces
 
+from assemblyrl.episode import block_ids, layout_blocks
 from assemblyrl.errors import ConfigError
-from assemblyrl.pipeline import block_ids, layout_blocks
 from assemblyrl.sim.camera import Intrinsics
 from assemblyrl.sim.kinematics import down_quaternion, yaw_of
 from assemblyrl.sim.world import Cell, CellLayout, pose_and_tilt

@@ -14,20 +14,13 @@ import numpy as np
 from assemblyrl.backends.base import run_waypoints
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.envs.sequencing import SequencingEnv
+from assemblyrl.episode import arm_base, layout_blocks, scene_costs, set_up_cell
 from assemblyrl.errors import ConfigError, warn
-from assemblyrl.pipeline import (
-    RunConfig,
-    arm_base,
-    build_problem,
-    layout_blocks,
-    scene_costs,
-    set_up_cell,
-    travel_heights,
-)
+from assemblyrl.executor import Carrier
+from assemblyrl.pipeline import RunConfig, build_problem
 from assemblyrl.planning.costs import FAILURE_PENALTY, MeasuredCost, SegmentFailure
 from assemblyrl.planning.problem import SequencingProblem
 from assemblyrl.sim.world import Cell
-from assemblyrl.skills import pick_height, pick_place
 from assemblyrl.structures import Structure, resolve_structure
 
 COST_SOURCES = ("model", "simulation")
@@ -48,8 +41,8 @@ class LiveScene:
         self.config = config
         self.blocks = {b.id: b for b in blocks}
         self.cell: Cell | None = None
-        self.travel_z = travel_heights(config.structure, config.layout, config.skills)
-        self.pick_z = pick_height([s.block for s in config.structure.slots], config.skills)
+        base = arm_base(config.robot)
+        self.carrier = Carrier.of(config.structure, config.layout, config.skills, base)
         self._failures: list[SegmentFailure] = []
 
     @property
@@ -64,23 +57,11 @@ class LiveScene:
         return build_problem(self.config.structure, list(self.blocks.values()), self._execute)
 
     def _execute(self, location: str, block: str, slot: str) -> float:
-        b, s = self.blocks[block], self.config.structure.slot(slot)
-        target = self.config.layout.slot_pose(s)
-        base = arm_base(self.config.robot)
-        waypoints = pick_place(
-            block,
-            b.pose,
-            slot,
-            target,
-            b.spec,
-            self.travel_z[slot],
-            self.config.skills,
-            base,
-            self.pick_z,
-        )
+        waypoints = self.carrier.waypoints(self.blocks[block], slot)
         # the next action is not chosen yet: the retreat leaves moving, as the cost lab's does
         # (its speed does not depend on where the arm goes next)
-        steps, failure = run_waypoints(SimManipulator(self.cell), waypoints, waypoints[1])
+        done = run_waypoints(SimManipulator(self.cell), waypoints, waypoints[1])
+        steps, failure = done.timesteps, done.failure
         if failure is None:
             return float(steps)
         record = SegmentFailure(

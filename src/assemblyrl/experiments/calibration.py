@@ -33,12 +33,15 @@ from assemblyrl.types import BlockSpec, Pose
 from assemblyrl.vision import DetectParams, detect, fit_and_evaluate, load_model, save_model
 from assemblyrl.vision.calibrate import MODEL_KINDS, CalibrationReport, PixelModel
 from assemblyrl.vision.demonstrations import Demonstrations
+from assemblyrl.vision.depth import top_face
 
 DEFAULT_SAMPLES = 50  # the paper's 50 demonstrations
 #: What a cached calibration means. Bump it whenever the camera, the cell, the detector or
 #: the way demonstrations are collected changes what a fitted model maps: it is part of
 #: `CalibrationSetup.key`, so calibrations cached by older code are never read again.
-CALIBRATION_VERSION = 3
+CALIBRATION_VERSION = 4
+#: the block the demonstrations image (the paper's)
+CALIBRATION_BLOCK = BlockSpec()
 
 
 @dataclass(frozen=True)
@@ -71,7 +74,7 @@ def collect_demonstrations(
             does not show exactly one block.
     """
     rng = np.random.default_rng(setup.seed)
-    spec = BlockSpec()
+    spec = CALIBRATION_BLOCK
     pixels, displacements = [], []
     with Cell(setup.robot, layout=setup.layout) as cell:
         observe = cell.observation_pose()
@@ -85,14 +88,17 @@ def collect_demonstrations(
         for k in range(setup.samples):
             (pose,) = sample_layout([spec], setup.layout, rng)
             cell.place_block("demo", pose)
-            result = detect(cell.capture(), params, channels="rgb")
+            frame = cell.capture_frame()
+            result = detect(frame.rgb, params, channels="rgb")
             if len(result.detections) != 1:
                 reasons = "; ".join(r.reason for r in result.rejected) or "nothing found"
                 raise CalibrationError(
                     f"calibration sample {k}: expected one block in view, "
                     f"found {len(result.detections)} ({reasons})"
                 )
-            pixels.append(result.detections[0].center_px)
+            # the top face's centre, as an episode's estimate takes it (see `perception`)
+            face = top_face(result.detections[0], frame.depth)
+            pixels.append((face[0] if face is not None else result.detections[0]).center_px)
             displacements.append((pose.x - observe.x, pose.y - observe.y))
             if on_sample is not None:
                 on_sample(k)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -63,17 +64,25 @@ class RunResult:
             "complete": self.complete,
             "stopped": self.stopped,
             "episodes_requested": self.requested,
-            **asdict(self.summary),
+            **self._summary_json(),
             "tolerances": asdict(self.tolerances),
             "runs": [r.to_json() for r in self.records],
         }
 
+    def _summary_json(self) -> dict:
+        summary = asdict(self.summary)
+        summary["verdicts"]["agreement"] = self.summary.verdicts.agreement
+        return summary
+
+
+COLUMNS = ("seed", "success", "timesteps", "time (s)", "worst block", "faults", "recoveries")
+
 
 def print_summary(console: Console, result: RunResult, out: Path) -> None:
-    """A table of the episodes and one line of totals."""
+    """A table of the episodes and the totals: success, times, faults, verdicts."""
     title = f"{result.structure} with {result.robot}"
     table = Table(title=f"{title} (state {result.state}, planner {result.planner})")
-    for column in ("seed", "success", "timesteps", "time (s)", "worst block", "failure"):
+    for column in (*COLUMNS, "extra timesteps", "failure"):
         table.add_column(column)
     for run in result.records:
         worst = max(run.blocks, key=lambda b: b.position_error_m, default=None)
@@ -83,10 +92,29 @@ def print_summary(console: Console, result: RunResult, out: Path) -> None:
             str(run.timesteps),
             f"{run.assembly_time_s:.2f}",
             f"{worst.slot} {worst.position_error_m * 1000:.1f} mm" if worst else "",
+            _faults(run),
+            _recoveries(run),
+            str(run.extra_timesteps),
             run.failure or "",
         )
     console.print(table)
     summary = result.summary
+    confusion = summary.verdicts
+    if confusion.total:
+        console.print(
+            f"robot's verdict vs the truth over {confusion.total} placements: "
+            f"{confusion.agreement:.1%} agree ({confusion.both_ok} both ok, "
+            f"{confusion.both_failed} both failed, {confusion.missed} missed, "
+            f"{confusion.false_alarm} false alarms)",
+            soft_wrap=True,
+        )
+    if summary.faults_injected:
+        console.print(
+            f"faults: {summary.faults_injected} injected, {summary.faults_effective} took "
+            f"effect, {summary.faults_detected} detected, {summary.faults_recovered} in "
+            f"episodes that built; mean extra timesteps {summary.mean_extra_timesteps:.1f}",
+            soft_wrap=True,
+        )
     error = summary.median_position_error_m
     median = "n/a" if error is None else f"{error * 1000:.2f} mm"
     console.print(
@@ -95,3 +123,18 @@ def print_summary(console: Console, result: RunResult, out: Path) -> None:
         f"{median}; results in {out}",
         soft_wrap=True,
     )
+
+
+def _faults(run) -> str:
+    """Each fault's kind, marked ✓ if the robot noticed it, ✗ if not, - if it did nothing."""
+    marks = []
+    for fault in run.faults:
+        mark = "✓" if fault.detected else ("✗" if fault.effective else "-")
+        marks.append(f"{fault.kind}{mark}")
+    return " ".join(marks)
+
+
+def _recoveries(run) -> str:
+    """What the robot noticed, by kind, with counts: "dropped, too few blocks x2"."""
+    counts = Counter(r.trigger for r in run.recoveries)
+    return ", ".join(f"{t} x{n}" if n > 1 else t for t, n in counts.items())

@@ -16,8 +16,14 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from assemblyrl.episode import STATE_SOURCES, Hooks, check_layouts, run_episode
 from assemblyrl.errors import AssemblyError, ConfigError, Interrupted, warn
-from assemblyrl.experiments.calibration import CalibrationSetup, area_range, cached_model
+from assemblyrl.experiments.calibration import (
+    CALIBRATION_BLOCK,
+    CalibrationSetup,
+    area_range,
+    cached_model,
+)
 from assemblyrl.experiments.run_report import RunResult, print_summary
 from assemblyrl.metrics import EpisodeRecord
 from assemblyrl.outputs import (
@@ -26,9 +32,10 @@ from assemblyrl.outputs import (
     distinct_outputs,
 )
 from assemblyrl.perception import VisionConfig
-from assemblyrl.pipeline import STATE_SOURCES, Hooks, RunConfig, check_layouts, run_episode
+from assemblyrl.pipeline import RunConfig
 from assemblyrl.planning.registry import PLANNERS
 from assemblyrl.sim.clock import PROFILES, MotionConfig
+from assemblyrl.sim.faults import FAULT_KINDS
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
 from assemblyrl.sim.world import CellLayout, observation_height, require_display
@@ -43,6 +50,7 @@ from assemblyrl.vision.draw import draw_detections
 
 DEFAULT_DETECTOR = "paper"
 MAX_EPISODES = 100_000
+DEFAULT_FAULT_RATE = 0.2
 #: files a run writes into its folder (what --overwrite removes, and nothing else)
 RUN_FILES = ("episodes.jsonl", "config.json", "results.json", "overlays")
 #: how often results.json is rewritten while a run goes (each rewrite holds every record, so
@@ -76,6 +84,9 @@ class RunRequest:
     gui: bool = False
     tolerance_mm: float = 10.0
     tolerance_deg: float = 10.0
+    inject: tuple[str, ...] = ()
+    fault_rate: float | None = None  # None: DEFAULT_FAULT_RATE when faults are injected
+    inspect: bool = True
 
     def __post_init__(self) -> None:
         require_choice("robot", self.robot, ARMS)
@@ -102,6 +113,27 @@ class RunRequest:
                     )
         if self.overwrite and self.out is None:
             warn("--overwrite has no effect without --out (the default folder is always new)")
+        self._check_faults()
+
+    def _check_faults(self) -> None:
+        for kind in self.inject:
+            require_choice("fault kind (--inject)", kind, FAULT_KINDS)
+        if len(set(self.inject)) != len(self.inject):
+            raise ConfigError(f"--inject names a fault twice: {','.join(self.inject)}")
+        if self.fault_rate is not None:
+            require_number("--fault-rate", self.fault_rate, 0.0, 1.0)
+            if not self.inject:
+                warn("--fault-rate has no effect without --inject")
+        camera = sorted({"miss", "noise"} & set(self.inject))
+        if camera and self.state == "truth":
+            warn(f"--inject {','.join(camera)} changes camera frames: no effect with --state truth")
+
+    @property
+    def rate(self) -> float:
+        """The fault rate in effect (0 without faults)."""
+        if not self.inject:
+            return 0.0
+        return DEFAULT_FAULT_RATE if self.fault_rate is None else self.fault_rate
 
     @property
     def detector_method(self) -> str:
@@ -175,6 +207,9 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
         skills=skills,
         motion=MotionConfig(request.motion, request.speed_scale),
         gui=request.gui,
+        inspect=request.inspect,
+        faults=request.inject,
+        fault_rate=request.rate,
     )
 
 
@@ -194,8 +229,11 @@ def _vision(request: RunRequest, structure, layout: CellLayout, console: Console
             model = cached_model(setup, on_sample=advance)
     arm = ARMS[request.robot].model()
     height = observation_height(arm.wrist_mount, layout)
-    areas = area_range([slot.block for slot in structure.slots], height, arm.camera)
-    return VisionConfig(model, DetectParams(method=method, expected_area_px=areas))
+    specs = [slot.block for slot in structure.slots]
+    areas = area_range(specs, height, arm.camera)
+    # the calibration images default blocks: their top faces are this far from the camera
+    reference = height - CALIBRATION_BLOCK.size[2]
+    return VisionConfig(model, DetectParams(method=method, expected_area_px=areas), reference)
 
 
 def _progress(console: Console) -> Progress:
@@ -308,10 +346,16 @@ def _png(bgr) -> bytes:
 def _overlay_keeper(files: dict[str, bytes], seed: int):
     """A callback keeping the detection overlay (red outlines, as the paper's figure 6)."""
 
+    looks = 0
+
     def keep(perception) -> None:
+        nonlocal looks
         if perception.image is not None and perception.detections is not None:
+            looks += 1
             overlay = draw_detections(perception.image, perception.detections, channels="rgb")
-            files[f"overlays/seed-{seed}.png"] = _png(overlay)
+            # the first look's is the paper's figure; looks again after a fault get their own
+            name = f"seed-{seed}" if looks == 1 else f"seed-{seed}-look-{looks}"
+            files[f"overlays/{name}.png"] = _png(overlay)
 
     return keep
 

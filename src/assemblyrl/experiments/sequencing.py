@@ -18,21 +18,14 @@ import numpy as np
 from rich.console import Console
 from rich.progress import Progress
 
+from assemblyrl.episode import check_layouts, layout_blocks, run_episode, scene_costs
 from assemblyrl.errors import ConfigError, Interrupted, PlanningError, warn
 from assemblyrl.outputs import (
     RunDirectory,
     atomic_write_json,
     check_output_file,
 )
-from assemblyrl.pipeline import (
-    RunConfig,
-    build_problem,
-    check_layouts,
-    layout_blocks,
-    plan_scene,
-    run_episode,
-    scene_costs,
-)
+from assemblyrl.pipeline import RunConfig, build_problem, plan_scene
 from assemblyrl.planning.exact import solve
 from assemblyrl.planning.qlearning import QLearningPlanner
 from assemblyrl.planning.registry import PLANNERS
@@ -132,7 +125,7 @@ def plan_report(request: PlanRequest) -> dict:
     blocks, rng = scene(structure, seed, config.layout)
     start = time.perf_counter()
     with Console(stderr=True).status("measuring manipulation costs in simulation (cached)"):
-        plan, problem = plan_scene(config, blocks, rng)
+        plan, problem = plan_scene(config, blocks, rng, costs=lambda b: scene_costs(config, b))
         seconds = time.perf_counter() - start
         optimal = _optimal(problem)
     problem.cost.close()
@@ -351,6 +344,9 @@ def _executed(request: CompareRequest, seed: int, planner: str) -> Executed:
         planner=planner,
         measure_all=True,
         motion=request.motion,
+        # the open loop: the plans are compared on their pick-and-places, which the cost
+        # model predicts, not on the looks at the build the closed loop adds between them
+        inspect=False,
     )
     r = run_episode(config, seed)
     return Executed(

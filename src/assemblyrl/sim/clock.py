@@ -8,46 +8,11 @@ arm's joint controllers do at 1 kHz, so a trajectory is followed smoothly, not i
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import pybullet as p
 from panda_gym.pybullet import PyBullet
 
-from assemblyrl.errors import ConfigError
-from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
-
-#: motion profile name -> what it does (see `MotionConfig`)
-PROFILES = {
-    "optimal": "time-optimal, jerk-limited trajectories within the arm's limits, blended",
-    "constant": "straight lines at a constant speed, stopping at every waypoint (as before)",
-}
-
-
-@dataclass(frozen=True)
-class MotionConfig:
-    """How the arm moves.
-
-    Attributes:
-        profile: a name in `PROFILES`.
-        speed_scale: every limit (joint and Cartesian speeds, accelerations, jerks, the
-            fingers' speed) is multiplied by this, from `MIN_SPEED_SCALE` (0.01) to 1, as a
-            lab runs a real arm at a fraction of its maximum.
-    """
-
-    profile: str = "optimal"
-    speed_scale: float = 1.0
-
-    def __post_init__(self) -> None:
-        if self.profile not in PROFILES:
-            raise ConfigError(
-                f"unknown motion profile {self.profile!r}; choose one of: {', '.join(PROFILES)}"
-            )
-        scale = self.speed_scale
-        number = isinstance(scale, int | float) and not isinstance(scale, bool)
-        if not number or not MIN_SPEED_SCALE <= scale <= 1:
-            raise ConfigError(
-                f"the speed scale must be a number from {MIN_SPEED_SCALE} to 1, got {scale!r}"
-            )
+from assemblyrl.workcell import PROFILES, MotionConfig  # noqa: F401  (their home before)
 
 
 class Clock:

@@ -83,6 +83,13 @@ class Gripper:
         self._target, self._goal, self.pending = snapshot
         self._drive(self._target)
 
+    def command(self, width: float) -> None:
+        """Send the fingers to `width` at once, outside any action (for fault injection: a
+        grip that gives way, then closes on whatever is left)."""
+        self._target = self._goal = width
+        self.pending = None
+        self._drive(width)
+
     def _drive(self, width: float) -> None:
         joints = list(self.model.finger_joints)
         force = [self.model.finger_force] * len(joints)

@@ -16,11 +16,12 @@ import numpy as np
 
 from assemblyrl.backends.base import first_move, run_waypoints
 from assemblyrl.backends.sim import SimManipulator
+from assemblyrl.executor import Carrier
 from assemblyrl.planning.costs import MeasurementFailed
 from assemblyrl.planning.problem import HOME
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.world import Cell, CellLayout
-from assemblyrl.skills import SkillParams, Waypoint, grasp_variant, pick_height, pick_place
+from assemblyrl.skills import SkillParams, Waypoint, grasp_variant
 from assemblyrl.types import BlockPose, Slot
 
 #: What a measured segment means. Bump it whenever the motion, gripper, skill or simulator
@@ -54,9 +55,9 @@ class MoveLab:
         self.backend = SimManipulator(self.cell)
         self.slots = {s.id: s for s in slots}
         self.blocks = {b.id: b for b in blocks}
-        self.travel_z = travel_z
-        self.pick_z = pick_height([s.block for s in slots], skills)
         self.skills = skills or SkillParams()
+        base = tuple(self.cell.arm.model.base_position)
+        self.carrier = Carrier(slots, layout, travel_z, self.skills, base)
         for block in blocks:
             self.cell.add_block(block.id, block.spec, block.pose)
         self._states: dict[tuple[str, ...], int] = {("at", HOME): self.cell.save()}
@@ -67,12 +68,7 @@ class MoveLab:
         self.cell.close()
 
     def _waypoints(self, block: str, slot: str) -> list[Waypoint]:
-        b, s = self.blocks[block], self.slots[slot]
-        target = self.cell.layout.slot_pose(s)
-        base = self.cell.arm.model.base_position
-        return pick_place(
-            block, b.pose, slot, target, b.spec, self.travel_z[slot], self.skills, base, self.pick_z
-        )
+        return self.carrier.waypoints(self.blocks[block], slot)
 
     def _any_block(self, slot: str) -> str:
         spec = self.slots[slot].block
@@ -89,7 +85,7 @@ class MoveLab:
         self.cell.restore(self._state(start))
         clock = self.cell.clock
         began = clock.elapsed
-        _, failure = run_waypoints(self.backend, waypoints, following)
+        failure = run_waypoints(self.backend, waypoints, following).failure
         # to the physics step: a segment's whole-step count would depend on where in a control
         # step the lab's clock happens to be, which an assembly's is not
         taken = clock.elapsed - began

@@ -53,6 +53,9 @@ SAMPLE_SECONDS = 0.01  # how finely planned travels are checked against the Cart
 # IK samples 2 mm apart along a line move the joints by milliradians; a jump this large is a
 # change of branch (an IK restart landing elsewhere), which a straight line must not take.
 MAX_JUMP = 0.2  # rad
+#: a line starts from the motion the arm has only if at most this fraction of the joints'
+#: speed is across the line's direction (else the part across would be dropped at once)
+ACROSS_LINE = 0.05
 
 
 class ArmController:
@@ -213,6 +216,14 @@ class ArmController:
         quat = down_quaternion(target.yaw)
         here = self._reference_pose()
         path, failure = self._line(here, target, self.reference.q)
+        if failure is None and self.reference.moving:
+            # a line can only go on from a motion along it: one across it brakes first
+            slope = path.slope(0.0)
+            along = np.dot(self.reference.dq, slope) / max(np.dot(slope, slope), 1e-12)
+            across = self.reference.dq - along * slope
+            if np.linalg.norm(across) > ACROSS_LINE * np.linalg.norm(self.reference.dq):
+                self.stop()
+                path, failure = self._line(here, target, self.reference.q)
         if failure is None:
             slope = path.slope(0.0)
             entry = float(np.dot(self.reference.dq, slope) / max(np.dot(slope, slope), 1e-12))

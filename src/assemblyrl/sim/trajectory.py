@@ -28,13 +28,13 @@ from ruckig import (
 )
 
 from assemblyrl.errors import ConfigError
+from assemblyrl.workcell import MIN_SPEED_SCALE
 
 #: a wrist turn counts as this much path per radian when a line also turns the tool (m/rad)
 TURN_LENGTH = 0.033
 #: IK samples along a straight line are at most this far apart (m)
 LINE_SAMPLE = 0.002
 #: the slowest speed scale: a hundredth of the published limits (an episode of minutes)
-MIN_SPEED_SCALE = 0.01
 
 
 @dataclass(frozen=True)

@@ -10,12 +10,12 @@ import math
 import os
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
 from panda_gym.pybullet import PyBullet
 
+from assemblyrl.camera import observation_pose
 from assemblyrl.errors import ConfigError
 from assemblyrl.sim.camera import (
     Frame,
@@ -28,42 +28,17 @@ from assemblyrl.sim.camera import (
 )
 from assemblyrl.sim.clock import Clock, MotionConfig
 from assemblyrl.sim.gripper import Gripper
-from assemblyrl.sim.kinematics import down_quaternion
 from assemblyrl.sim.motion import ArmController
 from assemblyrl.sim.quiet import c_output_silenced
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.signals import interrupts_deferred
 from assemblyrl.types import BlockPose, BlockSpec, Pose, Slot, Vec3
+from assemblyrl.workcell import CellLayout
 
 WOOD = (0.78, 0.58, 0.34, 1.0)
 GHOST = (0.2, 0.6, 1.0, 0.25)
 BLOCK_FRICTION = 1.0
 BLOCK_SPINNING_FRICTION = 0.001
-
-
-@dataclass(frozen=True)
-class CellLayout:
-    """Where things are on the table (world frame, metres; the table top is z = 0).
-
-    Attributes:
-        pick_center: centre of the area where loose blocks start.
-        pick_size: its size along x and y.
-        build_origin: origin of the structure's build frame.
-        clearance: free space kept around each loose block for the fingers.
-        camera_height: height of the wrist camera above the table when the arm looks at the
-            pick area (0.40 m shows about 0.50 x 0.37 m at the default intrinsics).
-    """
-
-    pick_center: tuple[float, float] = (-0.2, -0.2)
-    pick_size: tuple[float, float] = (0.36, 0.27)
-    build_origin: Vec3 = (-0.2, 0.15, 0.0)
-    clearance: float = 0.025
-    camera_height: float = 0.40
-
-    def slot_pose(self, slot: Slot) -> Pose:
-        """World pose of a slot's block centre."""
-        x, y, z = (a + b for a, b in zip(slot.position, self.build_origin, strict=True))
-        return Pose(x, y, z, slot.yaw)
 
 
 def _corners(x: float, y: float, yaw: float, half: tuple[float, float]) -> np.ndarray:
@@ -321,17 +296,11 @@ class Cell:
         return [BlockPose(b, self.block_state(b)[0], spec) for b, spec in self.blocks.items()]
 
     def observation_pose(self) -> Pose:
-        """The fixed tool pose from which the wrist camera looks straight down at the pick area.
-
-        The gripper points down, turned by the mount's `observe_yaw`, so the camera, `offset`
-        from the tool point in the tool frame, ends centred above the pick area at the
-        mount's observation height (or the layout's camera height).
-        """
-        yaw = self.mount.observe_yaw
-        rotation = np.asarray(p.getMatrixFromQuaternion(down_quaternion(yaw))).reshape(3, 3)
-        dx, dy, dz = rotation @ np.asarray(self.mount.offset)
-        (cx, cy), height = self.layout.pick_center, observation_height(self.mount, self.layout)
-        return Pose(cx - dx, cy - dy, height - dz, yaw)
+        """The fixed tool pose from which the wrist camera looks straight down at the pick area
+        (see `camera.observation_pose`), from the mount's observation height or the layout's
+        camera height."""
+        height = observation_height(self.mount, self.layout)
+        return observation_pose(self.layout.pick_center, height, self.mount)
 
     def wrist_view(self) -> list[float]:
         """The wrist camera's view matrix at the arm's current pose."""
@@ -339,8 +308,23 @@ class Cell:
         return wrist_view(position, quaternion, self.mount)
 
     def capture_frame(self, lighting: Lighting | None = None) -> Frame:
-        """RGB and depth from the wrist camera at the arm's current pose."""
-        return render(self.client, self.wrist_view(), self.camera, lighting=lighting)
+        """RGB and depth from the wrist camera at the arm's current pose.
+
+        The slots' ghosts are for people's pictures: TinyRenderer draws them opaque, and a
+        real camera would not see them, so they are out of the way while the frame renders
+        (collision-free bodies without mass: moving them changes nothing else).
+        """
+        ghosts = [
+            (name, body) for name, body in self.sim._bodies_idx.items() if name.startswith("ghost:")
+        ]
+        poses = [self.client.getBasePositionAndOrientation(body) for _, body in ghosts]
+        for _, body in ghosts:
+            self.client.resetBasePositionAndOrientation(body, (0.0, 0.0, -10.0), (0, 0, 0, 1))
+        try:
+            return render(self.client, self.wrist_view(), self.camera, lighting=lighting)
+        finally:
+            for (_, body), (position, orientation) in zip(ghosts, poses, strict=True):
+                self.client.resetBasePositionAndOrientation(body, position, orientation)
 
     def capture(self) -> np.ndarray:
         """RGB image from the wrist camera."""

@@ -185,3 +185,21 @@ def to_bgr(image: np.ndarray, channels: str = "bgr") -> np.ndarray:
         return cv2.cvtColor(image.reshape(image.shape[:2]), cv2.COLOR_GRAY2BGR)
     code = _TO_BGR[channels][n]
     return image.copy() if code == -1 else cv2.cvtColor(image, code)
+
+
+#: Immerkær's kernel: the difference of two Laplacians, blind to a frame's smooth shading
+_NOISE_KERNEL = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float64)
+
+
+def noise_level(gray: np.ndarray) -> float:
+    """A grayscale image's noise standard deviation (grey levels), Immerkær's estimator.
+
+    J. Immerkær, "Fast noise variance estimation", CVIU 64(2), 1996: the mean absolute
+    response to a kernel that cancels linear shading, scaled to a Gaussian's sigma. Edges add
+    a little, so a clean frame of a few blocks reads under one grey level.
+    """
+    height, width = gray.shape
+    if height < 3 or width < 3:
+        return 0.0
+    response = cv2.filter2D(gray.astype(np.float64), -1, _NOISE_KERNEL)[1:-1, 1:-1]
+    return float(np.sqrt(np.pi / 2) * np.abs(response).sum() / (6 * (width - 2) * (height - 2)))

@@ -1,0 +1,242 @@
+"""One simulated episode: a fresh cell, the closed loop on it, and the scorer's verdict.
+
+This is where the simulator meets the pipeline: the cell, its arm behind the `Manipulator`
+protocol (with faults injected if asked), the state source, the learned cost model measured
+in the cost lab, and, once the loop is done, the scorer's check of every block from the
+simulator's truth. The pipeline itself never sees the simulator.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from assemblyrl.backends.sim import SimManipulator
+from assemblyrl.errors import ConfigError
+from assemblyrl.executor import travel_heights
+from assemblyrl.metrics import EpisodeRecord, FaultRecord, InspectionRecord, Recovery
+from assemblyrl.outputs import cache_dir
+from assemblyrl.perception import Perception, StateSource, VisionSource
+from assemblyrl.pipeline import COST_AWARE, Assembly, Observers, RunConfig, assemble, check_failure
+from assemblyrl.planning.costs import MeasuredCost
+from assemblyrl.sim.faults import SYMPTOMS, FaultyManipulator, Injected
+from assemblyrl.sim.lab import MoveLab, scene_key
+from assemblyrl.sim.robots import ARMS
+from assemblyrl.sim.scorer import settle_blocks, slot_ok, verify
+from assemblyrl.sim.truth import TruthSource
+from assemblyrl.sim.world import Cell, sample_layout
+from assemblyrl.skills import grasp_variant
+from assemblyrl.structures.spec import Structure, validate
+from assemblyrl.tasks import success
+from assemblyrl.types import BlockPose, BlockSpec
+from assemblyrl.workcell import CellLayout
+
+#: state source name -> how an episode makes it from its cell and config
+STATE_SOURCES: dict[str, Callable[[Cell, RunConfig], StateSource]] = {
+    "truth": lambda cell, config: TruthSource(cell),
+    "vision": lambda cell, config: VisionSource(_vision(config)),
+}
+
+
+def _vision(config: RunConfig):
+    if config.vision is None:
+        raise ValueError("the vision state source needs a VisionConfig")
+    return config.vision
+
+
+@dataclass(frozen=True)
+class Hooks:
+    """Optional callbacks into an episode (video, pictures, overlays); none changes it."""
+
+    on_cell: Callable[[Cell], None] | None = None  # before the arm moves
+    on_perceived: Callable[[Perception], None] | None = None  # after each look
+    on_done: Callable[[Cell], None] | None = None  # after the check
+
+
+def block_ids(structure: Structure) -> list[tuple[str, BlockSpec]]:
+    """One loose block per slot, named B1..Bn in slot order, of that slot's size."""
+    return [(f"B{i + 1}", slot.block) for i, slot in enumerate(structure.slots)]
+
+
+def layout_blocks(
+    structure: Structure, layout: CellLayout, rng: np.random.Generator
+) -> list[BlockPose]:
+    """The loose blocks of an episode: one per slot, at random poses drawn from `rng`."""
+    specs = block_ids(structure)
+    poses = sample_layout([spec for _, spec in specs], layout, rng)
+    return [BlockPose(b, pose, spec) for (b, spec), pose in zip(specs, poses, strict=True)]
+
+
+def check_layouts(structure: Structure, layout: CellLayout, seeds: Sequence[int]) -> None:
+    """Refuse, before any episode, seeds whose loose blocks cannot be laid out.
+
+    Each episode draws its layout first from a generator seeded with its seed, so drawing it
+    here (microseconds to milliseconds) tells exactly whether that episode could start.
+
+    Raises:
+        ConfigError: naming the first seed whose blocks do not fit.
+    """
+    for seed in seeds:
+        try:
+            layout_blocks(structure, layout, np.random.default_rng(seed))
+        except ConfigError as exc:
+            raise ConfigError(f"seed {seed}: {exc}") from None
+
+
+def set_up_cell(cell: Cell, structure: Structure, blocks: Sequence[BlockPose]) -> None:
+    """Put the loose blocks and the slots' ghosts into a fresh cell."""
+    for block in blocks:
+        cell.add_block(block.id, block.spec, block.pose)
+    for slot in structure.slots:
+        cell.add_ghost(slot)
+
+
+def arm_base(robot: str) -> tuple[float, ...]:
+    """Where a registered arm's base stands (yaws are chosen relative to it)."""
+    return ARMS[robot].model().base_position
+
+
+def scene_costs(config: RunConfig, blocks: Sequence[BlockPose]) -> MeasuredCost:
+    """The learned manipulation cost of a scene: segments measured in simulation, cached.
+
+    The lab that measures them builds the scene as the robot believes it to be (the estimated
+    block poses), so the model is what the robot can learn, not what only the simulator knows.
+    """
+    slots = config.structure.slots
+    key = scene_key(config.robot, config.layout, slots, blocks, config.skills, config.motion)
+    travel_z = travel_heights(config.structure, config.layout, config.skills)
+
+    def lab() -> MoveLab:
+        return MoveLab(
+            config.robot, config.layout, slots, blocks, travel_z, config.skills, config.motion
+        )
+
+    by_id = {b.id: b for b in blocks}
+
+    def grasp(block: str, slot: str) -> int:
+        b, target = by_id[block], config.layout.slot_pose(config.structure.slot(slot))
+        symmetry, yaws = b.spec.yaw_symmetry, config.skills.yaw_range
+        return grasp_variant(b.pose, target, symmetry, yaws, arm_base(config.robot))
+
+    return MeasuredCost.cached(cache_dir() / f"costs-{config.robot}-{key}.json", lab, grasp)
+
+
+def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> EpisodeRecord:
+    """Build the structure once in a fresh simulated cell, from a layout drawn from `seed`.
+
+    Args:
+        config: what to build and how.
+        seed: seeds the block layout, the planners and the faults (each its own stream).
+        hooks: optional callbacks (video, pictures, overlays).
+    """
+    hooks = hooks or Hooks()
+    rng = np.random.default_rng(seed)
+    with Cell(config.robot, gui=config.gui, layout=config.layout, motion=config.motion) as cell:
+        model = cell.arm.model
+        validate(
+            config.structure, model.reach, config.layout.build_origin, model.hand(), config.skills
+        )
+        set_up_cell(cell, config.structure, layout_blocks(config.structure, config.layout, rng))
+        if hooks.on_cell is not None:
+            hooks.on_cell(cell)
+        backend = _backend(cell, config, seed)
+        truths: list[tuple[bool, int]] = []
+
+        def judged(verdict) -> None:  # the scorer's verdict at the same moment
+            truths.append((slot_ok(cell, config, verdict.slot), cell.clock.timesteps - start))
+
+        observers = Observers(
+            on_perceived=hooks.on_perceived, on_placed=cell.remove_ghost, on_inspected=judged
+        )
+        measured = config.planner in COST_AWARE or config.measure_all
+        costs = (lambda blocks: scene_costs(config, blocks)) if measured else None
+        start = cell.clock.timesteps
+        source = STATE_SOURCES[config.state](cell, config)
+        done = assemble(config, backend, source, rng, costs, observers)
+        timesteps = cell.clock.timesteps - start
+        settle = settle_blocks(cell, config.settle_s)
+        checks = verify(cell, config)
+        # when the robot believes it is done, the check of the blocks is the only judge left
+        failure = done.failure or check_failure(checks, config.structure, config.tolerances)
+        if hooks.on_done is not None:
+            hooks.on_done(cell)
+        built = failure is None and success(checks, len(config.structure.slots))
+        injected = getattr(backend, "injected", ())
+        inspections = _inspections(done, truths)
+        return EpisodeRecord(
+            seed=seed,
+            success=built,
+            timesteps=timesteps,
+            dt=cell.clock.dt,
+            order=done.order,
+            steps=done.steps,
+            blocks=checks,
+            failure=failure,
+            settle_timesteps=settle,
+            predicted_timesteps=done.predicted,
+            cost_failures=tuple(f"{f.segment} {f.key}: {f.reason}" for f in done.cost_failures),
+            inspections=inspections,
+            recoveries=done.recoveries,
+            faults=fault_records(injected, done.recoveries, inspections, start, built),
+            extra_timesteps=done.extra_timesteps,
+        )
+
+
+def _backend(cell: Cell, config: RunConfig, seed: int) -> SimManipulator:
+    if not config.faults or config.fault_rate <= 0:
+        return SimManipulator(cell)
+    # its own stream: the same seed lays out the same blocks with faults and without
+    rng = np.random.default_rng([seed, 0xFA17])
+    return FaultyManipulator(cell, config.faults, config.fault_rate, rng, config.max_faults)
+
+
+def _inspections(done: Assembly, truths) -> tuple[InspectionRecord, ...]:
+    return tuple(
+        InspectionRecord(v.slot, v.block, v.ok, truth, v.reason, at)
+        for v, (truth, at) in zip(done.verdicts, truths, strict=True)
+    )
+
+
+#: faults that can leave their block within tolerance, so that nothing is wrong to notice
+MAYBE_HARMLESS = frozenset({"slip", "nudge"})
+
+
+def fault_records(
+    injected: Sequence[Injected],
+    noticed: Sequence[Recovery],
+    inspections: Sequence[InspectionRecord],
+    start: int,
+    built: bool,
+) -> tuple[FaultRecord, ...]:
+    """Each injected fault with what the robot noticed of it: the first thing noticed after
+    it, of a kind that follows from it, that no earlier fault has taken. A slip or nudge is
+    effective if the scorer's check at the next inspection failed."""
+    taken: set[int] = set()
+    records = []
+    for fault in injected:
+        at = fault.at_timestep - start
+        effective = fault.effective
+        if fault.kind in MAYBE_HARMLESS:
+            after = next((i for i in inspections if i.at_timestep >= at), None)
+            effective = after is None or not after.truth_ok
+        match = next(
+            (
+                i
+                for i, r in enumerate(noticed)
+                if i not in taken and r.at_timestep >= at and r.trigger in SYMPTOMS[fault.kind]
+            ),
+            None,
+        )
+        if match is not None:
+            taken.add(match)
+        trigger = noticed[match].trigger if match is not None else None
+        detected = match is not None
+        # recovered: noticed, and the episode built all the same
+        records.append(
+            FaultRecord(
+                fault.kind, at, fault.detail, effective, detected, trigger, built and detected
+            )
+        )
+    return tuple(records)

@@ -1,0 +1,88 @@
+"""The sequencing problem of a scene and the configured planner's plan for it.
+
+What the pipeline plans with: the loose blocks as the robot sees them, the slots still empty,
+and a cost (the learned model measured in the cost lab, or a geometric prior).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from assemblyrl.planning.costs import GeometricCost
+from assemblyrl.planning.problem import CostFn, Plan, SequencingProblem
+from assemblyrl.planning.registry import make_planner
+from assemblyrl.structures.spec import Structure
+from assemblyrl.types import BlockPose, Vec3
+
+if TYPE_CHECKING:
+    from assemblyrl.pipeline import RunConfig
+
+#: planners whose plans depend on the cost get the measured model; the others a geometric prior
+COST_AWARE = frozenset({"optimal", "qlearning", "greedy"})
+
+#: the learned cost model of a scene's loose blocks (what `assemble` is given to plan with)
+CostSource = Callable[[Sequence[BlockPose]], CostFn]
+
+
+def build_problem(
+    structure: Structure,
+    blocks: Sequence[BlockPose],
+    cost,
+    remaining: Sequence[str] | None = None,
+) -> SequencingProblem:
+    """The sequencing problem of a scene: blocks fit the slots of their own size and mass.
+
+    Args:
+        remaining: the slots still to fill (None: all); slots already filled are no one's
+            predecessors any more.
+    """
+    left = set(structure.ids if remaining is None else remaining)
+    order = [s for s in structure.bottom_up_order() if s in left]
+    return SequencingProblem.build(
+        order,
+        {s: [p for p in structure.predecessors(s) if p in left] for s in order},
+        [b.id for b in blocks],
+        [
+            (b.id, s.id)
+            for b in blocks
+            for s in structure.slots
+            if s.id in left and b.spec == s.block
+        ],
+        cost,
+    )
+
+
+def plan_scene(
+    config: RunConfig,
+    blocks: Sequence[BlockPose],
+    rng: np.random.Generator,
+    home: Vec3 | None = None,
+    costs: CostSource | None = None,
+    remaining: Sequence[str] | None = None,
+) -> tuple[Plan, SequencingProblem]:
+    """The configured planner's plan for a scene, and the problem it was made on.
+
+    Cost-aware planners (and every planner with `measure_all`, and any plan made without
+    `home`) plan on `costs`, the learned model; the others, and any plan made without
+    `costs`, on the geometric prior from `home` (the tool position now).
+    """
+    wanted = config.planner in COST_AWARE or config.measure_all or home is None
+    measured = costs is not None and wanted
+    if measured:
+        cost = costs(blocks)
+    else:
+        if home is None:
+            raise ValueError("a plan without the learned cost model needs the tool position")
+        slots = {s.id: config.layout.slot_pose(s).position for s in config.structure.slots}
+        cost = GeometricCost(home, {b.id: b.pose.position for b in blocks}, slots)
+    problem = build_problem(config.structure, blocks, cost, remaining)
+    try:
+        # the problem lists slots bottom-up, which is the `fixed` planner's order
+        return make_planner(config.planner).plan(problem, rng), problem
+    finally:
+        close = getattr(cost, "close", None)
+        if close is not None:
+            close()

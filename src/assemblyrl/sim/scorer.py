@@ -1,0 +1,69 @@
+"""The scorer: judges an episode from the simulator's truth, for reports and tests only.
+
+The robot never sees this: its own verdicts come from its camera (`pipeline`). The scorer
+waits for the blocks to come to rest, then checks every slot against the block of its size
+nearest to it, each block counted once (`tasks.greedy_match`), with the same tolerances.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from assemblyrl.pipeline import RunConfig
+from assemblyrl.sim.world import Cell
+from assemblyrl.tasks import BlockCheck, check_block, greedy_match
+
+#: the blocks are at rest for the check when none moves faster than this (m/s, rad/s) ...
+REST_SPEED, REST_TURN = 0.002, 0.02
+REST_STEPS = 3  # ... for this many control steps in a row
+
+
+def settle_blocks(cell: Cell, most_seconds: float) -> int:
+    """Wait until the blocks are measured at rest (or `most_seconds` pass) before the check;
+    returns the control steps waited. The scorer's wait: the assembly is over by then."""
+    cell.controller.stop()
+    steps, still = 0, 0
+    limit = math.ceil(most_seconds / cell.clock.dt - 1e-9)
+    while steps < limit and still < REST_STEPS:
+        cell.clock.tick()
+        steps += 1
+        still = still + 1 if cell.blocks_at_rest(REST_SPEED, REST_TURN) else 0
+    return steps
+
+
+def verify(cell: Cell, config: RunConfig) -> tuple[BlockCheck, ...]:
+    """Check every slot against the block nearest to it, each block counted once.
+
+    Blocks of one size are interchangeable, so a slot is judged by whichever block of its size
+    ended up closest (pairs taken in order of distance), not by the id a plan gave it: the
+    vision source's ids name detections, not simulator bodies.
+    """
+    states = {b: cell.block_state(b) for b in cell.blocks}
+    slots, blocks = config.structure.slots, list(states)
+    targets = [config.layout.slot_pose(s) for s in slots]
+    distance = np.array(
+        [
+            [
+                math.dist(states[b][0].position, target.position)
+                if cell.blocks[b] == slot.block
+                else math.inf
+                for b in blocks
+            ]
+            for slot, target in zip(slots, targets, strict=True)
+        ]
+    )
+    checks = {}
+    for slot, target, index in zip(slots, targets, greedy_match(distance), strict=True):
+        if index >= 0:
+            actual, tilt = states[blocks[index]]
+            checks[slot.id] = check_block(
+                slot.id, blocks[index], actual, tilt, target, slot.block, config.tolerances
+            )
+    return tuple(checks[s] for s in config.structure.ids if s in checks)
+
+
+def slot_ok(cell: Cell, config: RunConfig, slot_id: str) -> bool:
+    """The truth's verdict on one slot now (as `verify` would judge it)."""
+    return any(c.slot == slot_id and c.ok for c in verify(cell, config))

@@ -1,0 +1,71 @@
+"""The `truth` state source: the simulator's own block poses, for runs that leave vision out.
+
+It answers the same questions as the wrist camera (`perception.StateSource`): a look reports
+every block where the simulator has it, without moving the arm; an inspection moves the arm
+to the camera's view of the slot, as vision's does (so the arm's path, and what it clears,
+is the same), and reports the block of the slot's size nearest the slot, its tilt, and its
+whole top face.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from assemblyrl.backends.base import Manipulator
+from assemblyrl.perception import LOOK_AT_BUILD, Inspection, Perception, view_move
+from assemblyrl.sim.world import Cell
+from assemblyrl.types import BlockPose, BlockSpec, Pose
+from assemblyrl.vision.depth import TopEstimate
+
+#: a block tilted more than this (rad) lies on a side
+FALLEN = math.radians(45)
+#: a block this close (m) to where a neighbour is believed to stand is that neighbour
+SAME_BLOCK = 0.005
+
+
+class TruthSource:
+    """Block poses read from a simulated cell."""
+
+    #: the simulator's bodies keep their ids
+    stable_ids = True
+
+    def __init__(self, cell: Cell) -> None:
+        self.cell = cell
+
+    def look(
+        self,
+        backend: Manipulator,
+        view: Pose,
+        specs: Sequence[BlockSpec],
+        known: Sequence[tuple[Pose, BlockSpec]] = (),
+    ) -> Perception:
+        blocks, fallen = [], []
+        for block, spec in self.cell.blocks.items():
+            pose, tilt = self.cell.block_state(block)
+            (fallen if tilt > FALLEN else blocks).append(BlockPose(block, pose, spec))
+        return Perception(tuple(blocks), fallen=tuple(fallen))
+
+    def inspect(
+        self,
+        backend: Manipulator,
+        view: Pose,
+        target: Pose,
+        spec: BlockSpec,
+        beside: Sequence[tuple[Pose, BlockSpec]],
+    ) -> Inspection:
+        moved = backend.move(view_move(view, LOOK_AT_BUILD))
+        if not moved.ok:
+            return Inspection(None, moved.timesteps, moved.failure)
+        states = [
+            state
+            for state in (
+                self.cell.block_state(b) for b, s in self.cell.blocks.items() if s == spec
+            )
+            if all(math.dist(state[0].position, p.position) > SAME_BLOCK for p, _ in beside)
+        ]
+        if not states:
+            return Inspection(None, moved.timesteps)
+        pose, tilt = min(states, key=lambda state: math.dist(state[0].position, target.position))
+        footprint = tuple(sorted(spec.size[:2], reverse=True))
+        return Inspection(TopEstimate(pose, tilt, footprint, 0), moved.timesteps)

@@ -1,0 +1,229 @@
+"""What a depth image adds to detection: each block's top face, its size, and its tilt.
+
+A camera looking down sees a tall block's side faces as well as its top, so the outline the
+colour image gives is larger than the block and its centre leans away from the image centre.
+The top face is the nearest surface inside the outline: `top_face` keeps the pixels within a
+few millimetres of the nearest depth there, and measures the rectangle they make.
+
+`find_top` is the check of a placed block: among the world points of a depth image (see
+`assemblyrl.camera.back_project`), those at the height where the block's top face should be,
+near its slot and outside the faces of blocks known to stand beside it, make the face; a
+rectangle fitted to it gives the block's centre and yaw, and a plane fitted to it its tilt.
+Pure numpy and OpenCV; this package never imports the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from assemblyrl.types import BlockSpec, Detection, Pose
+from assemblyrl.vision.corners import CORNER_RULES
+
+#: pixels within this depth (m) of the nearest one inside an outline belong to the top face
+FACE_DEPTH = 0.004
+#: the outline is grown by this many pixels before looking for the face (its edge pixels mix
+#: the block and the table)
+OUTLINE_GROWTH_PX = 2
+
+
+def top_face(detection: Detection, depth: np.ndarray) -> tuple[Detection, float] | None:
+    """The top face of a detected block, and its depth (m); None if too few pixels show it.
+
+    Args:
+        detection: a block the colour image showed.
+        depth: the frame's depth image (m along the optical axis).
+    """
+    mask = np.zeros(depth.shape, np.uint8)
+    cv2.fillConvexPoly(mask, np.round(np.asarray(detection.corners_px)).astype(np.int32), 1)
+    kernel = np.ones((2 * OUTLINE_GROWTH_PX + 1,) * 2, np.uint8)
+    inside = cv2.dilate(mask, kernel).astype(bool)
+    if inside.sum() < 10:
+        return None
+    top = float(np.percentile(depth[inside], 2))
+    face = (inside & (depth <= top + FACE_DEPTH)).astype(np.uint8)
+    contours, _ = cv2.findContours(face, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return None
+    contour = max(contours, key=cv2.contourArea)
+    area = float(cv2.contourArea(contour))
+    if area < 10:
+        return None
+    polygon = cv2.approxPolyDP(contour, 0.04 * cv2.arcLength(contour, True), True)
+    moments = cv2.moments(face, binaryImage=True)
+    centroid = (moments["m10"] / moments["m00"] + 0.5, moments["m01"] / moments["m00"] + 0.5)
+    geom = CORNER_RULES["min_area_rect"](contour, polygon, centroid)
+    face_detection = Detection(geom.center, geom.corners, geom.yaw, area, geom.size)
+    return face_detection, float(np.median(depth[face.astype(bool)]))
+
+
+def nearest_spec(
+    measured: tuple[float, float, float], specs: Sequence[BlockSpec], tolerance: float
+) -> BlockSpec | None:
+    """The block size a measured top face belongs to, or None if it fits none.
+
+    Args:
+        measured: the face's (long side, short side) and its height above the table (m).
+        specs: the block sizes that may be seen.
+        tolerance: how far (m) each side may be off.
+
+    A size fits if both sides are within `tolerance` and the face is at least the block's
+    height up (it may rest on something). Of the sizes that fit, one whose height is the
+    face's (a block on the table) wins, then the closest footprint.
+    """
+    long_side, short_side, top = measured
+    best, rank = None, (math.inf, math.inf)
+    for spec in dict.fromkeys(specs):
+        length, width = sorted(spec.size[:2], reverse=True)
+        gap = max(abs(long_side - length), abs(short_side - width))
+        if gap > tolerance or top < spec.size[2] - tolerance:
+            continue
+        candidate = (0.0 if abs(top - spec.size[2]) <= tolerance else 1.0, gap)
+        if candidate < rank:
+            best, rank = spec, candidate
+    return best
+
+
+def lying_spec(
+    measured: tuple[float, float, float], specs: Sequence[BlockSpec], tolerance: float
+) -> BlockSpec | None:
+    """The block size a face belongs to if the block lies on its side (its long side and its
+    height seen from above, its width standing up), or None."""
+    long_side, short_side, top = measured
+    for spec in dict.fromkeys(specs):
+        length, width, height = spec.size
+        if length == width or width <= height:
+            continue  # a cube, or a block whose side is no narrower than its face
+        fits = abs(long_side - length) <= tolerance and abs(short_side - height) <= tolerance
+        if fits and abs(top - width) <= tolerance:
+            return spec
+    return None
+
+
+@dataclass(frozen=True)
+class TopEstimate:
+    """A block's top face as the depth image shows it.
+
+    Attributes:
+        pose: the block's centre (the face's centre, half the block's height down) and yaw.
+        tilt: the face's angle from the horizontal (rad), from a plane fitted to it.
+        footprint: the face's (long, short) sides (m); shorter than the block's where part
+            of the face is tilted out of the height band or hidden.
+        points: how many pixels made the face.
+    """
+
+    pose: Pose
+    tilt: float
+    footprint: tuple[float, float]
+    points: int
+
+
+def find_top(
+    points: np.ndarray,
+    target: Pose,
+    spec: BlockSpec,
+    search_margin: float,
+    beside: Sequence[tuple[Pose, BlockSpec]] = (),
+    min_points: int = 30,
+) -> TopEstimate | None:
+    """The top face of the block that should stand at `target`, in a depth image's points.
+
+    Args:
+        points: (H, W, 3) world points of the image's pixels.
+        target: where the block's centre should be.
+        spec: its size.
+        search_margin: how far beyond the target's footprint (m) its face may reach (a
+            block pushed by that much, or turned, is still found).
+        beside: blocks believed to stand near it (pose, size), whose faces are left out.
+        min_points: fewer face pixels than this are no face.
+    """
+    half_height = spec.size[2] / 2
+    top = target.z + half_height
+    c, s = math.cos(target.yaw), math.sin(target.yaw)
+    dx, dy = points[..., 0] - target.x, points[..., 1] - target.y
+    near = (np.abs(c * dx + s * dy) <= spec.size[0] / 2 + search_margin) & (
+        np.abs(-s * dx + c * dy) <= spec.size[1] / 2 + search_margin
+    )
+    # the band takes a face tilted by the tolerance and more, and no layer above or below
+    band = np.abs(points[..., 2] - top) < 0.45 * spec.size[2]
+    mask = near & band
+    mask &= ~covered(points, beside, margin=0.0015)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), 8)
+    if count < 2:
+        return None
+    label = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    face = points[labels == label]
+    if len(face) < min_points:
+        return None
+    (cx, cy), (a, b), angle = cv2.minAreaRect((face[:, :2] * 1000).astype(np.float32))
+    yaw = math.radians(angle) if a >= b else math.radians(angle + 90.0)
+    design = np.c_[face[:, 0] - cx / 1000, face[:, 1] - cy / 1000, np.ones(len(face))]
+    (slope_x, slope_y, z), *_ = np.linalg.lstsq(design, face[:, 2], rcond=None)
+    tilt = math.atan(math.hypot(slope_x, slope_y))
+    centre = Pose(cx / 1000, cy / 1000, float(z) - half_height * math.cos(tilt), yaw)
+    return TopEstimate(centre, tilt, (max(a, b) / 1000, min(a, b) / 1000), len(face))
+
+
+def covered(
+    points: np.ndarray, blocks: Sequence[tuple[Pose, BlockSpec]], margin: float
+) -> np.ndarray:
+    """Which points lie on or in any of `blocks` (pose, size), each grown by `margin`."""
+    mask = np.zeros(points.shape[:-1], bool)
+    for pose, spec in blocks:
+        mask |= _inside(points, pose, spec, margin)
+    return mask
+
+
+def _inside(points: np.ndarray, pose: Pose, spec: BlockSpec, margin: float) -> np.ndarray:
+    """Which points lie over a block's footprint (grown by `margin`) within its height."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    dx, dy = points[..., 0] - pose.x, points[..., 1] - pose.y
+    along, across = c * dx + s * dy, -s * dx + c * dy
+    length, width, height = spec.size
+    return (
+        (np.abs(along) <= length / 2 + margin)
+        & (np.abs(across) <= width / 2 + margin)
+        & (np.abs(points[..., 2] - pose.z) <= height / 2 + margin)
+    )
+
+
+def split_by_height(
+    outline: Sequence[tuple[float, float]],
+    depth: np.ndarray,
+    camera_z: float,
+    heights: Sequence[float],
+    min_area_px: float,
+) -> list[Detection]:
+    """Blocks of different heights that the colour image merged into one blob, told apart
+    by the depth image: within the blob, the pixels whose height above the table is one
+    block height's (within `FACE_DEPTH`) make that block's top face.
+
+    Args:
+        outline: the merged blob's outline (pixels).
+        depth: the frame's depth (m).
+        camera_z: the camera's height above the table (m), looking straight down.
+        heights: the block heights that may be there (m).
+        min_area_px: smaller faces are left out.
+    """
+    mask = np.zeros(depth.shape, np.uint8)
+    cv2.fillPoly(mask, [np.round(np.asarray(outline)).astype(np.int32)], 1)
+    height = camera_z - depth
+    found = []
+    for h in sorted(set(heights)):
+        face = (mask.astype(bool) & (np.abs(height - h) < FACE_DEPTH)).astype(np.uint8)
+        contours, _ = cv2.findContours(face, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        for contour in contours:
+            area = float(cv2.contourArea(contour))
+            if area < min_area_px:
+                continue
+            polygon = cv2.approxPolyDP(contour, 0.04 * cv2.arcLength(contour, True), True)
+            geom = CORNER_RULES["min_area_rect"](contour, polygon, None)
+            _, (side_a, side_b), _ = cv2.minAreaRect(contour)
+            if area < 0.85 * side_a * side_b:  # not a rectangle: still two blocks of one height
+                continue
+            found.append(Detection(geom.center, geom.corners, geom.yaw, area, geom.size))
+    return found

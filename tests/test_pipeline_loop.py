@@ -1,0 +1,248 @@
+"""The closed loop against a fake arm and fake eyes, no simulator: what it does when all goes
+well, and how it recovers when a grasp is empty, a block is dropped or misplaced, a look
+misses a block or is noisy; and that `pipeline` never imports the simulator."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import assemblyrl.pipeline as pipeline
+from assemblyrl.camera import Intrinsics, WristMount
+from assemblyrl.perception import Inspection, Perception
+from assemblyrl.pipeline import MAX_ATTEMPTS, Observers, RunConfig, assemble
+from assemblyrl.structures import resolve_structure
+from assemblyrl.types import ActionResult, BlockPose, BlockSpec, Pose
+from assemblyrl.vision.depth import TopEstimate
+
+SRC = Path(pipeline.__file__).parent
+
+
+def test_pipeline_imports_nothing_from_the_simulator():
+    tree = ast.parse((SRC / "pipeline.py").read_text())
+    imported = [n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+    imported += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+    assert imported and not [m for m in imported if m.startswith(("assemblyrl.sim", "pybullet"))]
+    # nor through what it imports
+    code = (
+        "import sys, assemblyrl.pipeline; "
+        "print(sorted(m for m in sys.modules if m.startswith(('assemblyrl.sim', 'pybullet'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+@dataclass
+class FakeArm:
+    """A `Manipulator` that moves instantly (one timestep a move) and can miss grasps."""
+
+    empty_grasps: int = 0  # the first N grasps close on nothing
+    drops: tuple = ()  # the carries (counted from 0) that lose their block
+    carries: int = 0
+    dt: float = 0.04
+    base_position: tuple = (-0.6, 0.0, 0.0)
+    intrinsics: Intrinsics = field(default_factory=Intrinsics)
+    mount: WristMount = field(default_factory=WristMount)
+    fingertip_depth: float = 0.0083
+    pose: Pose = field(default_factory=lambda: Pose(-0.3, 0.0, 0.3, 0.0))
+    width: float = 0.035
+    log: list = field(default_factory=list)
+
+    def connect(self): ...
+
+    def close(self): ...
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc): ...
+
+    def move(self, waypoint, following=None) -> ActionResult:
+        self.pose = waypoint.pose
+        self.log.append(waypoint.label)
+        if waypoint.min_hold is not None and waypoint.label.startswith("carry"):
+            if self.carries in self.drops:
+                self.width = 0.0
+            self.carries += 1
+        return ActionResult(waypoint.label, 1)
+
+    def grip(self, width, label, min_hold=None, wait=True) -> ActionResult:
+        self.log.append(label)
+        if min_hold is not None:
+            self.width = 0.0 if self.empty_grasps else 0.025
+            if self.empty_grasps:
+                self.empty_grasps -= 1
+                return ActionResult(label, 1, f"{label}: nothing was held", width=0.0)
+            return ActionResult(label, 1, width=self.width)
+        self.width = width
+        return ActionResult(label, 1, width=width)
+
+    def gripper_width(self) -> float:
+        return self.width
+
+    def wait(self, seconds, label) -> ActionResult:
+        return ActionResult(label, 1)
+
+    def capture(self):
+        raise AssertionError("the fake eyes never ask the camera")
+
+    def tool_pose(self) -> Pose:
+        return self.pose
+
+    def joint_state(self) -> np.ndarray:
+        return np.zeros(7)
+
+
+@dataclass
+class FakeEyes:
+    """A `StateSource` that sees what it is told: each look the next list of blocks (the last
+    one again when they run out), each inspection the block where its slot is, or displaced."""
+
+    looks: list
+    misplaced: int = 0  # the first N inspections see the block 20 mm off
+    noisy_looks: int = 0
+    stable_ids = False
+    seen: list = field(default_factory=list)
+
+    def look(self, backend, view, specs, known=()) -> Perception:
+        blocks = self.looks.pop(0) if len(self.looks) > 1 else self.looks[0]
+        noisy = self.noisy_looks > 0
+        self.noisy_looks -= noisy
+        return Perception(tuple(blocks), noisy=noisy, timesteps=2)
+
+    def inspect(self, backend, view, target, spec, beside) -> Inspection:
+        backend.move_count = getattr(backend, "move_count", 0) + 1
+        offset = 0.02 if self.misplaced else 0.0
+        self.misplaced -= self.misplaced > 0
+        pose = Pose(target.x + offset, target.y, target.z, target.yaw)
+        self.seen.append(pose)
+        return Inspection(TopEstimate(pose, 0.0, (0.075, 0.025), 500), timesteps=3)
+
+
+STRUCTURE = resolve_structure("tower:1")  # two slots, L1-a then L1-b
+
+
+def blocks(*ids) -> list[BlockPose]:
+    return [BlockPose(b, Pose(-0.2 + 0.05 * i, -0.2, 0.0075, 0.3)) for i, b in enumerate(ids)]
+
+
+def run(arm=None, eyes=None, **config):
+    arm = arm or FakeArm()
+    eyes = eyes or FakeEyes([blocks("D1", "D2")])
+    verdicts = []
+    done = assemble(
+        RunConfig(STRUCTURE, state="vision", **config),
+        arm,
+        eyes,
+        np.random.default_rng(0),
+        observers=Observers(on_inspected=verdicts.append),
+    )
+    return done, arm, eyes, verdicts
+
+
+def test_all_goes_well_each_block_is_carried_once_and_judged_in_place():
+    done, _, _, verdicts = run()
+    assert done.failure is None and done.recoveries == () and done.extra_timesteps == 0
+    assert done.order == (("D1", "L1-a"), ("D2", "L1-b"))
+    assert [(v.slot, v.ok) for v in verdicts] == [("L1-a", True), ("L1-b", True)]
+    kinds = [s.kind for s in done.steps]
+    assert kinds == ["look", "carry", "inspect", "carry", "inspect"]
+    assert done.timesteps == sum(s.timesteps for s in done.steps)
+
+
+def test_without_inspection_the_loop_is_the_papers_open_loop():
+    done, _, _, verdicts = run(inspect=False)
+    assert done.failure is None and verdicts == []
+    assert [s.kind for s in done.steps] == ["look", "carry", "carry"]
+
+
+def test_an_empty_grasp_looks_again_and_plans_again():
+    eyes = FakeEyes([blocks("D1", "D2"), blocks("D1", "D2")])
+    done, arm, _, _ = run(arm=FakeArm(empty_grasps=1), eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["empty grasp"]
+    looks = [s for s in done.steps if s.kind == "look"]
+    assert [s.slot for s in looks] == ["", "L1-a", ""]  # look, rise from the block, look
+    # the block is carried again, into the same slot, with ids from the second look
+    assert done.order == (("D1/2", "L1-a"), ("D2/2", "L1-b"))
+    assert done.extra_timesteps > 0
+    assert "rise to look again" in arm.log  # up from the block before travelling to look
+
+
+def test_a_dropped_block_is_looked_for_and_carried_again():
+    eyes = FakeEyes([blocks("D1", "D2"), blocks("D1", "D2")])
+    done, *_ = run(arm=FakeArm(drops=(0,)), eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["dropped"]
+    assert "slipped out" in done.recoveries[0].detail
+
+
+def test_a_misplaced_block_is_picked_from_where_it_is_seen_and_placed_again():
+    eyes = FakeEyes([blocks("D1", "D2")], misplaced=1)
+    done, arm, _, verdicts = run(eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["misplaced"]
+    assert "ended 20.0 mm from its slot" in done.recoveries[0].detail
+    assert [(v.slot, v.ok) for v in verdicts] == [("L1-a", False), ("L1-a", True), ("L1-b", True)]
+    # the second carry of D1 starts where the inspection saw it, 20 mm off the slot
+    descents = [label for label in arm.log if label.startswith("descend to block D1")]
+    assert len(descents) == 2
+    assert done.order == (("D1", "L1-a"), ("D1", "L1-a"), ("D2", "L1-b"))
+
+
+def test_a_block_misplaced_every_time_gives_up_after_the_attempts_with_the_reason():
+    eyes = FakeEyes([blocks("D1", "D2")], misplaced=100)
+    done, *_ = run(eyes=eyes)
+    assert done.failure.startswith(f"slot L1-a: {MAX_ATTEMPTS} carries failed")
+    assert "from its slot" in done.failure
+    assert len(done.order) == MAX_ATTEMPTS
+
+
+def test_a_look_that_misses_a_block_looks_again():
+    eyes = FakeEyes([blocks("D1"), blocks("D1"), blocks("D1"), blocks("D1", "D2")])
+    done, *_ = run(eyes=eyes)
+    assert done.failure is None
+    # the pick area's view is short: the search goes on to the other two views, in vain,
+    # then a second search sees both
+    assert [r.trigger for r in done.recoveries] == ["too few blocks"] * 3
+    assert "need 1 of size 75 x 25 x 15 mm more" in done.recoveries[0].detail
+    assert [s.kind for s in done.steps].count("look") == 4
+
+
+def test_blocks_never_all_seen_fail_with_what_is_missing():
+    done, *_ = run(eyes=FakeEyes([blocks("D1")]))
+    assert done.failure.startswith("after 3 looks the empty slots need 1 of size 75 x 25 x 15 mm")
+    assert done.order == ()
+
+
+def test_a_noisy_frame_is_taken_again():
+    done, *_ = run(eyes=FakeEyes([blocks("D1", "D2")], noisy_looks=1))
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["noisy image"]
+
+
+def test_blocks_seen_where_placed_ones_are_believed_are_not_loose():
+    # the second carry drops its block; the look that follows sees the placed one as well
+    placed = BlockPose("D9", Pose(-0.2, 0.125, 0.0075, 0.0))  # where slot L1-a's block is
+    eyes = FakeEyes([blocks("D1", "D2"), [placed, *blocks("D2")]])
+    done, *_ = run(arm=FakeArm(drops=(1,)), eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["dropped"]
+    assert done.order == (("D1", "L1-a"), ("D2/2", "L1-b"))  # D9 is not taken for loose
+
+
+def test_a_spare_block_of_the_wrong_size_is_not_used():
+    cube = BlockPose("D3", Pose(0.0, -0.2, 0.025, 0.0), BlockSpec((0.05, 0.05, 0.05)))
+    done, *_ = run(eyes=FakeEyes([[*blocks("D1", "D2"), cube]]))
+    assert done.failure is None and all(b != "D3" for b, _ in done.order)
+
+
+def test_the_fake_arm_is_a_manipulator():
+    from assemblyrl.backends.base import Manipulator
+
+    assert isinstance(FakeArm(), Manipulator)

@@ -1,0 +1,126 @@
+"""Depth in vision: a block's top face, its size, a placed block's face among 3-D points,
+blocks of two heights told apart, the camera's geometry, and the frame noise estimate."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from assemblyrl.camera import Intrinsics, WristMount, back_project, camera_pose, view_pose
+from assemblyrl.types import BlockSpec, Detection, Pose
+from assemblyrl.vision.depth import find_top, nearest_spec, split_by_height, top_face
+from assemblyrl.vision.image import noise_level
+
+JENGA, CUBE = BlockSpec(), BlockSpec((0.05, 0.05, 0.05))
+K = Intrinsics()
+
+
+def flat(depth: float = 0.4) -> np.ndarray:
+    return np.full((K.height, K.width), depth, np.float32)
+
+
+def test_a_camera_above_a_point_sees_it_at_the_image_centre():
+    mount = WristMount()
+    for yaw in (0.0, 0.7, -2.0):
+        tool = view_pose((-0.2, 0.1), 0.4, yaw, mount)
+        eye, rotation = camera_pose(tool, mount)
+        assert eye == pytest.approx([-0.2, 0.1, 0.4])
+        assert rotation[:, 2] == pytest.approx([0, 0, -1])  # looking straight down
+        points = back_project(flat(0.4), K, eye, rotation)
+        centre = points[K.height // 2 - 1 : K.height // 2 + 1, K.width // 2 - 1 : K.width // 2 + 1]
+        assert centre.reshape(-1, 3).mean(axis=0) == pytest.approx([-0.2, 0.1, 0.0], abs=1e-6)
+
+
+def test_back_projection_keeps_metric_distances_on_the_table():
+    eye, rotation = camera_pose(view_pose((0.0, 0.0), 0.4, 0.0, WristMount()), WristMount())
+    points = back_project(flat(0.4), K, eye, rotation)
+    # one pixel on the table from 0.4 m is 0.4 / focal metres
+    assert points[100, 201, 0] - points[100, 200, 0] == pytest.approx(0.4 / K.focal_px)
+    # image +x is world +x and image +y world -y at yaw 0 (as the calibration plots read)
+    assert points[100, 300, 0] > points[100, 200, 0] and points[300, 100, 1] < points[200, 100, 1]
+
+
+def test_the_top_face_of_a_tall_block_leaves_its_sides_out():
+    depth = flat(0.4)
+    depth[200:260, 300:360] = 0.35  # a cube's top, 5 cm up
+    depth[200:260, 360:372] = 0.37  # a side face seen in perspective, lower
+    outline = ((300.0, 200.0), (372.0, 200.0), (372.0, 260.0), (300.0, 260.0))
+    detection = Detection((336.0, 230.0), outline, 0.0, 72 * 60, (72.0, 60.0))
+    face, top = top_face(detection, depth)
+    assert top == pytest.approx(0.35)
+    assert face.center_px == pytest.approx((330.0, 230.0), abs=0.6)
+    assert face.size_px == pytest.approx((60.0, 60.0), abs=1.5)
+
+
+def test_sizes_are_matched_by_footprint_and_height():
+    assert nearest_spec((0.075, 0.025, 0.015), [JENGA, CUBE], 0.008) == JENGA
+    assert nearest_spec((0.051, 0.049, 0.05), [JENGA, CUBE], 0.008) == CUBE
+    # a Jenga block lying on another is still one (its face is higher than its height)
+    assert nearest_spec((0.075, 0.025, 0.03), [JENGA, CUBE], 0.008) == JENGA
+    # a block on its side (75 x 15 face) matches nothing; nor does a face below a block's height
+    assert nearest_spec((0.075, 0.015, 0.025), [JENGA, CUBE], 0.008) is None
+    assert nearest_spec((0.05, 0.05, 0.02), [CUBE], 0.008) is None
+
+
+def box_points(poses_and_specs, size=0.3, step=0.001) -> np.ndarray:
+    """A height map seen from above: the table, and boxes on it (tilted ones included)."""
+    xs = np.arange(-size / 2, size / 2, step)
+    x, y = np.meshgrid(xs, xs)
+    z = np.zeros_like(x)
+    for pose, spec, tilt in poses_and_specs:
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        along, across = c * (x - pose.x) + s * (y - pose.y), -s * (x - pose.x) + c * (y - pose.y)
+        inside = (np.abs(along) <= spec.size[0] / 2) & (np.abs(across) <= spec.size[1] / 2)
+        top = pose.z + spec.size[2] / 2 + math.tan(tilt) * along
+        z = np.where(inside, np.maximum(z, top), z)
+    return np.stack([x, y, z], axis=-1)
+
+
+def test_find_top_measures_a_placed_block():
+    target = Pose(0.0, 0.0, 0.0075, 0.0)
+    placed = Pose(0.012, -0.004, 0.0075, math.radians(15))
+    seen = find_top(box_points([(placed, JENGA, 0.0)]), target, JENGA, 0.035)
+    assert seen.pose.x == pytest.approx(0.012, abs=1e-3)
+    assert seen.pose.y == pytest.approx(-0.004, abs=1e-3)
+    assert seen.pose.z == pytest.approx(0.0075, abs=1e-3)
+    assert math.degrees(seen.pose.yaw) % 180 == pytest.approx(15, abs=1.5)
+    assert seen.footprint == pytest.approx((0.075, 0.025), abs=0.002)
+    assert seen.tilt == pytest.approx(0.0, abs=0.01)
+
+
+def test_find_top_sees_a_tilt_and_leaves_known_neighbours_out():
+    target = Pose(0.0, 0.0, 0.0075, 0.0)
+    tilted = find_top(box_points([(target, JENGA, math.radians(8))]), target, JENGA, 0.035)
+    assert math.degrees(tilted.tilt) == pytest.approx(8, abs=1)
+    # a neighbour touching the slot's block, end to end, is not taken for part of it
+    neighbour = Pose(0.076, 0.0, 0.0075, 0.0)
+    points = box_points([(target, JENGA, 0.0), (neighbour, JENGA, 0.0)])
+    alone = find_top(points, target, JENGA, 0.035, beside=[(neighbour, JENGA)])
+    # (the neighbour's face is left out with a 1.5 mm margin, which trims this one's end)
+    assert alone.footprint == pytest.approx((0.075, 0.025), abs=0.003)
+    assert alone.pose.x == pytest.approx(0.0, abs=0.002)
+    # nothing at the slot's height: no face
+    assert find_top(box_points([]), target, JENGA, 0.035) is None
+
+
+def test_blocks_of_two_heights_touching_are_told_apart_by_depth():
+    depth = flat(0.4)
+    depth[200:230, 200:350] = 0.4 - 0.015  # a plank, 15 mm high
+    depth[160:200, 260:300] = 0.4 - 0.04  # a cube 40 mm high, touching it
+    outline = ((200, 160), (350, 160), (350, 230), (200, 230))
+    found = split_by_height(outline, depth, 0.4, [0.015, 0.04], 100)
+    sizes = sorted(d.size_px for d in found)
+    assert len(sizes) == 2
+    assert sizes[0] == pytest.approx((40, 40), abs=1.5)
+    assert sizes[1] == pytest.approx((150, 30), abs=1.5)
+
+
+def test_noise_level_tells_a_clean_frame_from_a_noisy_one():
+    rng = np.random.default_rng(0)
+    clean = np.full((120, 160), 180, np.uint8)
+    clean[40:80, 50:110] = 120
+    noisy = np.clip(clean + rng.normal(0, 12, clean.shape), 0, 255).astype(np.uint8)
+    assert noise_level(clean) < 1.0
+    assert noise_level(noisy) == pytest.approx(12, rel=0.2)

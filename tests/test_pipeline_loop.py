@@ -106,6 +106,7 @@ class FakeEyes:
     looks: list
     misplaced: int = 0  # the first N inspections see the block 20 mm off
     noisy_looks: int = 0
+    offsets: list = field(default_factory=list)  # then each inspection sees the block this far off
     stable_ids = False
     seen: list = field(default_factory=list)
 
@@ -117,7 +118,7 @@ class FakeEyes:
 
     def inspect(self, backend, view, target, spec, beside) -> Inspection:
         backend.move_count = getattr(backend, "move_count", 0) + 1
-        offset = 0.02 if self.misplaced else 0.0
+        offset = 0.02 if self.misplaced else (self.offsets.pop(0) if self.offsets else 0.0)
         self.misplaced -= self.misplaced > 0
         pose = Pose(target.x + offset, target.y, target.z, target.yaw)
         self.seen.append(pose)
@@ -180,6 +181,23 @@ def test_a_dropped_block_is_looked_for_and_carried_again():
     assert done.failure is None
     assert [r.trigger for r in done.recoveries] == ["dropped"]
     assert "slipped out" in done.recoveries[0].detail
+
+
+def test_a_drop_that_knocks_a_placed_block_empties_its_slot_and_plans_it_again():
+    # the second carry drops its block; the look at the build that follows finds L1-a's block
+    # 30 mm off: that slot is filled again, from the next look's blocks
+    eyes = FakeEyes([blocks("D1", "D2"), blocks("D1", "D2")], offsets=[0.0, 0.03])
+    done, _, _, verdicts = run(arm=FakeArm(drops=(1,)), eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["dropped", "knocked"]
+    assert "ended 30.0 mm from its slot" in done.recoveries[1].detail
+    assert [(v.slot, v.ok) for v in verdicts] == [
+        ("L1-a", True),
+        ("L1-a", False),
+        ("L1-a", True),
+        ("L1-b", True),
+    ]
+    assert {s for _, s in done.order[-2:]} == {"L1-a", "L1-b"}
 
 
 def test_a_misplaced_block_is_picked_from_where_it_is_seen_and_placed_again():

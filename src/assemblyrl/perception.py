@@ -151,11 +151,6 @@ def view_move(view: Pose, label: str = "move to the observation pose") -> Waypoi
     return Waypoint(Action.MOVE, label, view, OBSERVE_SPEED, motion=Motion.TRAVEL)
 
 
-#: the observation move by its old name (calibration uses it)
-def observation_move(observe: Pose) -> Waypoint:
-    return view_move(observe)
-
-
 def take_frame(
     backend: Manipulator, view: Pose, label: str
 ) -> tuple[Frame | None, int, str | None]:

@@ -60,8 +60,10 @@ RELEASE_LIFT = 0.003
 MAX_LOOKS = 3  # searches in a row for a full set of blocks (each of up to MAX_VIEWS views)
 #: two sightings this close (m) are one block
 SAME_BLOCK = 0.015
-#: views added to a look to see blocks its frame cut in two (per frame), and views in all
-MAX_CUT_VIEWS, MAX_VIEWS = 2, 7
+#: views in one search (the look views first, then views of blocks a frame cut in two)
+MAX_VIEWS = 7
+#: a block cut by a frame's border this close (m) to a block seen whole is that block
+CUT_SEEN = 0.05
 
 
 @dataclass(frozen=True)
@@ -277,20 +279,27 @@ class _Assembler:
         raise _GiveUp(f"after {looks} looks {problem}" if looks > 1 else problem)
 
     def _search(self, recovery: bool) -> tuple[list[BlockPose], bool, str, list[BlockPose]]:
-        """One search: the look views in turn (and views centred on blocks a frame cut in
-        two) until the empty slots' blocks are all seen. Returns what was seen, whether a
-        frame was noisy, what is still missing, in words ("" if nothing), and the blocks seen
-        lying on a side."""
+        """One search: the look views in turn until the empty slots' blocks are all seen, then
+        views centred on blocks a frame cut in two (not on blocks seen whole). Returns what was
+        seen, whether a frame was noisy, what is still missing, in words ("" if nothing), and
+        the blocks seen lying on a side."""
         seen: list[BlockPose] = []
         fallen: list[BlockPose] = []
         noisy, problem, unreachable = False, "", []
         views = list(look_views(self.config.layout, self.backend))
         if not self.config.inspect:
             views = views[:1]  # the paper's one look
+        cuts: list[tuple[float, float]] = []  # where blocks were cut, in the order seen
+        visited: list[tuple[float, float]] = []
         for _ in range(MAX_VIEWS):
-            if not views:
+            cuts = [xy for xy in cuts if not _near(xy, [b.pose.position[:2] for b in seen])]
+            if views:
+                view = views.pop(0)
+            elif cuts:
+                view = recentred(view, cuts.pop(0), self.backend.mount)
+            else:
                 break
-            view = views.pop(0)
+            visited.append(view.position[:2])
             perception = self._look_once(view, recovery)
             if perception.failure is not None:  # that view cannot be had: the others may do
                 unreachable.append(
@@ -303,12 +312,10 @@ class _Assembler:
             problem = self._shortfall(seen, perception)
             if not problem:
                 break
-            if views or perception.cut:  # the search goes on: the robot has noticed
-                self._noticed("too few blocks", None, None, problem)
             if self.config.inspect:
-                mount = self.backend.mount
-                cut = perception.cut[:MAX_CUT_VIEWS]
-                views[:0] = [recentred(view, xy, mount) for xy in cut]
+                cuts += [xy for xy in perception.cut if not _near(xy, cuts)]
+            if views or cuts:  # the search goes on: the robot has noticed
+                self._noticed("too few blocks", None, None, problem)
         if problem and unreachable:
             problem += "; " + "; ".join(unreachable)
         if not seen and unreachable:
@@ -454,6 +461,8 @@ class _Assembler:
             trigger = "empty grasp" if done.failed_at.action is Action.GRIP else "dropped"
             self._noticed(trigger, slot_id, block.id, done.failure)
             self._rise(slot_id, block.id)
+            if trigger == "dropped":  # it may have fallen on the build
+                self._recheck()
             self._look(recovery=True)
             raise _Replan
         self.order.append((block.id, slot_id))
@@ -484,8 +493,41 @@ class _Assembler:
             self._noticed("misplaced", slot_id, block.id, verdict.reason)
             return BlockPose(block.id, verdict.pose, block.spec)
         self._noticed("missing", slot_id, block.id, verdict.reason)
+        self._recheck()  # where it went, it may have knocked others
         self._look(recovery=True)
         raise _Replan
+
+    def _recheck(self) -> None:
+        """Look again at every filled slot nothing rests on (a block that fell may have
+        knocked the build; a covered block's top cannot be seen, and it could not move without
+        moving the blocks on it). A slot whose block is out of tolerance is emptied: its block
+        is loose again, for the next look to find."""
+        structure = self.config.structure
+        yaw = self.backend.tool_pose().yaw
+        covered = {s for t in self.filled for s in structure.supports[t]}
+        for filled_id in [s for s in self.filled if s not in covered]:
+            placed, slot = self.filled[filled_id], structure.slot(filled_id)
+            target = self.config.layout.slot_pose(slot)
+            others = [s for s in self.filled if s != filled_id]
+            view = inspection_view(
+                structure, self.config.layout, self.backend, filled_id, others, yaw
+            )
+            beside = [(self.filled[s].pose, self.filled[s].spec) for s in others]
+            seen = self.source.inspect(self.backend, view, target, slot.block, beside)
+            self._record(
+                StepRecord(placed.id, filled_id, seen.timesteps, seen.failure, "inspect", True)
+            )
+            if seen.failure is not None:
+                raise _GiveUp(seen.failure)
+            verdict = judge(filled_id, placed.id, seen, target, slot.block, self.config.tolerances)
+            self.verdicts.append(verdict)
+            if self.observers.on_inspected is not None:
+                self.observers.on_inspected(verdict)
+            if verdict.ok:
+                self.filled[filled_id] = BlockPose(placed.id, verdict.pose, placed.spec)
+            else:
+                self._noticed("knocked", filled_id, placed.id, verdict.reason)
+                del self.filled[filled_id]
 
 
 def _blocked_release(waypoint: Waypoint | None) -> bool:
@@ -522,6 +564,10 @@ def _room(point: tuple[float, float], known: Sequence[tuple[Pose, BlockSpec]]) -
         if math.hypot(along, across) < PUSH_ROOM:
             return False
     return True
+
+
+def _near(xy: tuple[float, float], others) -> bool:
+    return any(math.dist(xy, other) < CUT_SEEN for other in others)
 
 
 def _seen(block: BlockPose, seen: Sequence[BlockPose]) -> bool:

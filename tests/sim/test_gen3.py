@@ -8,7 +8,7 @@ import pytest
 
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.episode import run_episode
-from assemblyrl.perception import observation_move
+from assemblyrl.perception import view_move
 from assemblyrl.pipeline import RunConfig
 from assemblyrl.sim.kinematics import IKSolver
 from assemblyrl.sim.robots import ARMS
@@ -140,7 +140,7 @@ def test_ik_reaches_random_reachable_poses():
 
 def test_the_wrist_camera_sees_the_whole_pick_area_past_the_fingers():
     with Cell("kinova") as cell:
-        assert SimManipulator(cell).move(observation_move(cell.observation_pose())).ok
+        assert SimManipulator(cell).move(view_move(cell.observation_pose())).ok
         (cx, cy), (sx, sy) = cell.layout.pick_center, cell.layout.pick_size
         corners = [
             (cx + a * (sx / 2 - 0.04), cy + b * (sy / 2 - 0.02)) for a in (-1, 1) for b in (-1, 1)

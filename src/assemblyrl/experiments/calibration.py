@@ -20,7 +20,7 @@ from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.errors import CalibrationError, warn
 from assemblyrl.inputs import show_path
 from assemblyrl.outputs import cache_dir
-from assemblyrl.perception import observation_move
+from assemblyrl.perception import view_move
 from assemblyrl.sim.camera import Intrinsics
 from assemblyrl.sim.world import (
     Cell,
@@ -79,7 +79,7 @@ def collect_demonstrations(
     with Cell(setup.robot, layout=setup.layout) as cell:
         observe = cell.observation_pose()
         # the same move as an episode's, so the camera ends where it will look from
-        moved = SimManipulator(cell).move(observation_move(observe))
+        moved = SimManipulator(cell).move(view_move(observe))
         if not moved.ok:
             raise CalibrationError(f"calibration: {moved.failure}")
         cell.add_block("demo", spec, Pose(*observe.position))

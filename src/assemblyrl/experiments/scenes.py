@@ -16,7 +16,7 @@ import numpy as np
 
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.outputs import atomic_write_bytes, atomic_write_json
-from assemblyrl.perception import observation_move
+from assemblyrl.perception import view_move
 from assemblyrl.sim.camera import Lighting, project
 from assemblyrl.sim.world import Cell, sample_layout
 from assemblyrl.types import BlockSpec, Pose
@@ -63,7 +63,7 @@ def render_scenes(count: int, seed: int, max_noise: float = 8.0) -> Iterator[Sce
     rng = np.random.default_rng(seed)
     spec = BlockSpec()
     with Cell() as cell:
-        moved = SimManipulator(cell).move(observation_move(cell.observation_pose()))
+        moved = SimManipulator(cell).move(view_move(cell.observation_pose()))
         assert moved.ok, moved.failure
         names = [f"S{i}" for i in range(8)]
         for name in names:

@@ -9,7 +9,7 @@ default settings (vision, the paper's detector, the fixed planner, the Panda); t
   `view_cost` = closed / open - 1, the extra time the looks at the build cost;
 - `faults`: tower and wall with `--inject drop,nudge --fault-rate 0.2`: success, faults
   injected / effective / detected / recovered, extra timesteps;
-- `kinds`: each fault kind alone on the tower at rate 0.2;
+- `kinds`: each fault kind alone on the tower at rate 0.2 (as many episodes);
 - `sizes`: the cube staircase and the mixed-size structure from truth and from vision;
 - `verdicts`: the robot's verdict against the scorer's over every placement of every run.
 
@@ -21,8 +21,10 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, replace
+from pathlib import Path
 
 from assemblyrl.episode import run_episode
 from assemblyrl.experiments.runs import RunRequest, build_config
@@ -53,7 +55,7 @@ def _jobs(episodes: int) -> list[tuple]:
             faults = {"inject": ("drop", "nudge"), "fault_rate": RATE}
             jobs.append((f"faults/{structure}", structure, faults, False, seed))
     for kind in ("drop", "slip", "nudge", "miss", "noise"):
-        for seed in range(episodes // 2):
+        for seed in range(episodes):
             options = {"inject": (kind,), "fault_rate": RATE}
             jobs.append((f"kinds/{kind}", "tower", options, False, seed))
     for structure in ("examples/cube_stairs.yaml", "examples/mixed.yaml"):
@@ -90,8 +92,16 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument("--out", help="write the JSON here too")
     args = parser.parse_args()
+    if args.out:  # before hours of work, not after
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.touch()
+    jobs = _jobs(args.episodes)
+    done = []
     with ProcessPoolExecutor(args.jobs) as pool:
-        done = list(pool.map(_episode, _jobs(args.episodes)))
+        for item in pool.map(_episode, jobs):
+            done.append(item)
+            print(f"{len(done)}/{len(jobs)} {item['name']}", file=sys.stderr, flush=True)
     groups: dict[str, list] = {}
     for item in done:
         groups.setdefault(item["name"], []).append(item["record"])

@@ -35,6 +35,7 @@ from assemblyrl.vision.depth import (
     lying_spec,
     nearest_spec,
     split_by_height,
+    split_by_shape,
     top_face,
 )
 from assemblyrl.vision.detect import detection_id
@@ -190,10 +191,15 @@ class VisionSource:
         detections = list(result.detections)
         if frame.depth is not None:  # depth tells apart blocks of two heights touching
             heights = [spec.size[2] for spec in specs]
+            faces = [(max(s.size[:2]), min(s.size[:2]), s.size[2]) for s in specs]
             for outline, rejection in zip(result.rejected_outlines, result.rejected, strict=True):
                 if rejection.reason.startswith(MERGED):
-                    detections += split_by_height(
+                    split = split_by_height(
                         outline, frame.depth, float(eye[2]), heights, self.config.params.min_area_px
+                    )
+                    # blocks of one height that touch: told apart by their shape
+                    detections += split or split_by_shape(
+                        outline, frame.depth, float(eye[2]), faces, backend.intrinsics.focal_px
                     )
         blocks, unmatched, fallen = [], [], []
         for i, detection in enumerate(detections):

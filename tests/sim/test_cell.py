@@ -102,3 +102,20 @@ def test_grasp_holds_a_block_by_friction_and_empty_grasp_fails(cell):
     assert cell.block_state("B1")[0].z == pytest.approx(0.0075, abs=1e-3)  # it fell back
     empty = g.move(0.0, "grasp nothing", min_hold=0.0125)
     assert not empty.ok and "nothing was held" in empty.failure
+
+
+def test_a_cube_on_any_face_stands_and_a_jenga_block_on_its_side_does_not():
+    import pybullet as p
+
+    from assemblyrl.sim.world import pose_and_tilt
+
+    on_side = p.getQuaternionFromEuler((math.pi / 2, 0.0, 0.3))
+    _, cube_tilt = pose_and_tilt((0, 0, 0.02), on_side, (0.04, 0.04, 0.04))
+    _, jenga_tilt = pose_and_tilt((0, 0, 0.0125), on_side, (0.075, 0.025, 0.015))
+    pose, bare_tilt = pose_and_tilt((0, 0, 0.0125), on_side)
+    assert cube_tilt == pytest.approx(0.0, abs=1e-6)
+    assert jenga_tilt == pytest.approx(math.pi / 2, abs=1e-6) == bare_tilt
+    assert pose.yaw == pytest.approx(0.3)
+    # a cube turned a little about a horizontal axis tilts by that much, whichever face is up
+    tipped = p.getQuaternionFromEuler((math.pi / 2 + 0.1, 0.0, 0.0))
+    assert pose_and_tilt((0, 0, 0.02), tipped, (0.04, 0.04, 0.04))[1] == pytest.approx(0.1)

@@ -5,12 +5,19 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
 from assemblyrl.camera import Intrinsics, WristMount, back_project, camera_pose, view_pose
 from assemblyrl.types import BlockSpec, Detection, Pose
-from assemblyrl.vision.depth import find_top, nearest_spec, split_by_height, top_face
+from assemblyrl.vision.depth import (
+    find_top,
+    nearest_spec,
+    split_by_height,
+    split_by_shape,
+    top_face,
+)
 from assemblyrl.vision.image import noise_level
 
 JENGA, CUBE = BlockSpec(), BlockSpec((0.05, 0.05, 0.05))
@@ -115,6 +122,55 @@ def test_blocks_of_two_heights_touching_are_told_apart_by_depth():
     assert len(sizes) == 2
     assert sizes[0] == pytest.approx((40, 40), abs=1.5)
     assert sizes[1] == pytest.approx((150, 30), abs=1.5)
+
+
+def _along(x, y, angle_deg, ahead, aside):
+    a = math.radians(angle_deg)
+    return (
+        x + ahead * math.cos(a) - aside * math.sin(a),
+        y + ahead * math.sin(a) + aside * math.cos(a),
+    )
+
+
+def _face(depth, centre, angle_deg, length_px, width_px, top=0.4 - 0.015):
+    corners = cv2.boxPoints((centre, (length_px, width_px), angle_deg))
+    mask = np.zeros(depth.shape, np.uint8)
+    cv2.fillConvexPoly(mask, np.round(corners).astype(np.int32), 1)
+    depth[mask.astype(bool)] = top
+    return corners
+
+
+def test_blocks_of_one_height_that_touch_are_told_apart_by_their_shape():
+    # from 0.4 m a Jenga face (75 x 25 mm) 15 mm up is 75 / 385 * focal pixels long
+    scale = K.focal_px / (0.4 - 0.015)
+    length, width = 0.075 * scale, 0.025 * scale
+    faces = [(0.075, 0.025, 0.015)]
+    for placement in (
+        [((300, 200), 0), ((300, 200 + width), 0)],  # side by side
+        [((300, 200), 0), ((300 + length / 2 + width / 2, 200 + length / 2 - width / 2), 90)],
+        # end to end, turned 20 degrees, half a width aside
+        [((250, 220), 20), (_along(250, 220, 20, length, width / 2), 20)],
+    ):
+        depth = flat()
+        corners = [_face(depth, c, a, length, width) for c, a in placement]
+        blob = (depth < 0.39).astype(np.uint8)
+        contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        assert len(contours) == 1  # one blob
+        found = split_by_shape(contours[0].reshape(-1, 2), depth, 0.4, faces, K.focal_px)
+        assert len(found) == 2
+        centres = sorted(tuple(d.center_px) for d in found)
+        truth = sorted(tuple(c.mean(axis=0)) for c in corners)
+        assert np.asarray(centres) == pytest.approx(np.asarray(truth), abs=2.0)
+
+
+def test_a_blob_no_set_of_block_faces_explains_is_not_split():
+    scale = K.focal_px / (0.4 - 0.015)
+    depth = flat()
+    cv2.circle(depth, (300, 240), int(0.05 * scale), 0.4 - 0.015, -1)  # a disc
+    blob = (depth < 0.39).astype(np.uint8)
+    contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    outline = contours[0].reshape(-1, 2)
+    assert split_by_shape(outline, depth, 0.4, [(0.075, 0.025, 0.015)], K.focal_px) == []
 
 
 def test_noise_level_tells_a_clean_frame_from_a_noisy_one():

@@ -44,6 +44,10 @@ TRACKING_GAIN = 0.1
 # far below the lower of its two ends: where it would, the joint-space path sags toward what
 # stands below, and the move fails before it starts.
 MAX_SAG = 0.003  # m
+# A waypoint the arm passes moving (no contact there: above a block or a slot) may be passed
+# this far off, the tracking lag of a heavy load at speed; the same bound as a travel's sag.
+# Waypoints it stops at are reached within POSITION_TOLERANCE.
+PASS_TOLERANCE = MAX_SAG
 # Plan this far inside the joint speed and acceleration limits: the joints track a trajectory
 # with a small lag, and its catching up would otherwise pass the speed limits by about 0.6 % and
 # (joint 2, which carries the arm's weight) the acceleration limit by up to 8 %.
@@ -402,7 +406,7 @@ class ArmController:
         """A move that blends into the next: it must have passed within tolerance of its end."""
         pos_err, ang_err = self._error(goal, quat)
         failure = None
-        if pos_err > POSITION_TOLERANCE or ang_err > ANGLE_TOLERANCE:
+        if pos_err > PASS_TOLERANCE or ang_err > ANGLE_TOLERANCE:
             failure = (
                 f"{label}: the arm passed {pos_err * 1000:.1f} mm and "
                 f"{math.degrees(ang_err):.1f} deg from its waypoint"

@@ -142,18 +142,28 @@ def require_display() -> None:
         raise ConfigError("--gui needs a display (DISPLAY is not set); run without --gui")
 
 
-def pose_and_tilt(position, quaternion) -> tuple[Pose, float]:
+def pose_and_tilt(position, quaternion, size=None) -> tuple[Pose, float]:
     """A block's pose (centre and yaw) and its tilt (rad, 0 to pi/2) from PyBullet's pose.
 
     The tilt is the angle between the block's z axis and the vertical, either way up: a box
     turned upside down lies on a face as broad and stands as well (a finger landing on its
     edge can flip it). The yaw is its x axis's heading, the same either way up modulo the
-    box's half-turn symmetry.
+    box's half-turn symmetry. Given the block's `size`, any axis as long as its z axis counts
+    as its z axis (a cube stands on any face), with an axis as long as its x axis for x.
     """
     rotation = np.asarray(p.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
-    yaw = math.atan2(rotation[1, 0], rotation[0, 0])
-    tilt = math.acos(min(1.0, abs(rotation[2, 2])))
+    up, along = 2, 0
+    if size is not None:
+        same = [k for k in range(3) if abs(size[k] - size[2]) < SAME_SIDE]
+        up = max(same, key=lambda k: abs(rotation[2, k]))
+        along = next(k for k in range(3) if k != up and abs(size[k] - size[0]) < SAME_SIDE)
+    yaw = math.atan2(rotation[1, along], rotation[0, along])
+    tilt = math.acos(min(1.0, abs(rotation[2, up])))
     return Pose(*position, yaw), tilt
+
+
+#: two sides of a block this close (m) in length are the same side for `pose_and_tilt`
+SAME_SIDE = 0.001
 
 
 class Cell:
@@ -280,7 +290,8 @@ class Cell:
     def block_state(self, block_id: str) -> tuple[Pose, float]:
         """A block's true pose and its tilt (see `pose_and_tilt`)."""
         body = self.sim._bodies_idx[f"block:{block_id}"]
-        return pose_and_tilt(*self.client.getBasePositionAndOrientation(body))
+        position, orientation = self.client.getBasePositionAndOrientation(body)
+        return pose_and_tilt(position, orientation, self.blocks[block_id].size)
 
     def blocks_at_rest(self, speed: float, turn: float) -> bool:
         """True if no block moves faster than `speed` (m/s) nor turns faster than `turn` (rad/s)."""

@@ -227,3 +227,110 @@ def split_by_height(
                 continue
             found.append(Detection(geom.center, geom.corners, geom.yaw, area, geom.size))
     return found
+
+
+#: `split_by_shape` accepts a block's rectangle where the blob covers this much of it ...
+SPLIT_COVERAGE = 0.9
+#: ... and gives up where more than this fraction of a block's face is left unexplained
+SPLIT_LEFTOVER = 0.25
+SPLIT_ANGLE_STEP = 4  # degrees between the angles tried first
+SPLIT_ANGLES = np.radians(np.arange(0.0, 180.0, SPLIT_ANGLE_STEP))
+SPLIT_GRID_PX = 4  # candidate centres on this grid first
+SPLIT_RING_PX = 3  # the band around a rectangle that should hold none of the blob
+
+
+def split_by_shape(
+    outline: Sequence[tuple[float, float]],
+    depth: np.ndarray,
+    camera_z: float,
+    faces: Sequence[tuple[float, float, float]],
+    focal_px: float,
+    most: int = 4,
+) -> list[Detection]:
+    """Blocks of one height that touch, merged into one blob in colour and in depth, told
+    apart by their known shape: the rectangle of a block's face that the blob's top pixels
+    cover best is one block; its pixels are taken away and the rest is split again. Nothing
+    is returned unless the rectangles explain the whole blob (what is left is under
+    `SPLIT_LEFTOVER` of a face).
+
+    Args:
+        outline: the merged blob's outline (pixels).
+        depth: the frame's depth (m along the optical axis, the camera looking straight down).
+        camera_z: the camera's height above the table (m).
+        faces: the block faces that may be there: (length, width, height) in metres.
+        focal_px: the camera's focal length in pixels.
+        most: at most this many blocks in one blob.
+    """
+    mask = np.zeros(depth.shape, np.uint8)
+    cv2.fillPoly(mask, [np.round(np.asarray(outline)).astype(np.int32)], 1)
+    height = camera_z - depth
+    for length, width, h in dict.fromkeys(faces):
+        face = mask.astype(bool) & (np.abs(height - h) < FACE_DEPTH)
+        scale = focal_px / (camera_z - h)  # pixels per metre at the face's depth
+        half = np.array([length, width]) * scale / 2
+        found = _fit_rectangles(face, half, most)
+        if found:
+            return found
+    return []
+
+
+def _fit_rectangles(face: np.ndarray, half: np.ndarray, most: int) -> list[Detection]:
+    rect_area = 4 * half[0] * half[1]
+    left = face.copy()
+    found = []
+    while left.sum() > SPLIT_LEFTOVER * rect_area and len(found) < most:
+        ys, xs = np.nonzero(left)
+        points = np.stack([xs, ys], axis=1).astype(float)
+        inside = cv2.distanceTransform(left.astype(np.uint8), cv2.DIST_L2, 3)
+        cy, cx = np.nonzero(inside >= 0.8 * half[1])
+        keep = (cx % SPLIT_GRID_PX == 0) & (cy % SPLIT_GRID_PX == 0)
+        centres = np.stack([cx[keep], cy[keep]], axis=1).astype(float)
+        if len(centres) == 0:
+            return []
+        # coarse (every other pixel, a grid of centres, every few degrees), then fine around
+        # the best
+        sparse = (xs % 2 == 0) & (ys % 2 == 0)
+        _, centre, angle, _ = _best(points[sparse], 4.0, centres, SPLIT_ANGLES, half)
+        steps = np.arange(-SPLIT_GRID_PX, SPLIT_GRID_PX + 1, dtype=float)
+        near = np.array([(centre[0] + dx, centre[1] + dy) for dx in steps for dy in steps])
+        turns = angle + np.radians(np.arange(-SPLIT_ANGLE_STEP, SPLIT_ANGLE_STEP + 1))
+        _, centre, angle, count = _best(points, 1.0, near, turns, half)
+        if count < SPLIT_COVERAGE * rect_area:
+            return []
+        box = (
+            (float(centre[0]), float(centre[1])),
+            (2 * half[0], 2 * half[1]),
+            math.degrees(angle),
+        )
+        corners = cv2.boxPoints(box).astype(np.float32)
+        contour = corners.reshape(-1, 1, 2)
+        geom = CORNER_RULES["min_area_rect"](contour, contour.astype(np.int32), None)
+        found.append(Detection(geom.center, geom.corners, geom.yaw, rect_area, geom.size))
+        taken = np.zeros(left.shape, np.uint8)
+        cv2.fillConvexPoly(taken, np.round(corners).astype(np.int32), 1)
+        left &= ~cv2.dilate(taken, np.ones((3, 3), np.uint8)).astype(bool)
+    explained = left.sum() <= SPLIT_LEFTOVER * rect_area
+    return found if explained and len(found) >= 2 else []
+
+
+def _best(points, weight: float, centres, angles, half) -> tuple[float, np.ndarray, float, float]:
+    """The rectangle (of half sides `half`) among `centres` x `angles` that best fits
+    `points` (each standing for `weight` pixels): (score, centre, angle, pixels inside)."""
+    best = (-math.inf, centres[0], 0.0, 0.0)
+    for angle in angles:
+        axis = np.array([math.cos(angle), math.sin(angle)])
+        normal = np.array([-axis[1], axis[0]])
+        u = np.abs((points @ axis)[None, :] - (centres @ axis)[:, None])
+        v = np.abs((points @ normal)[None, :] - (centres @ normal)[:, None])
+        counts = weight * ((u <= half[0]) & (v <= half[1])).sum(axis=1)
+        # a block's rectangle ends where the blob does or where another block begins: the
+        # blob's pixels just outside it count against it (one straddling two blocks has the
+        # blob all around it)
+        ring = weight * ((u <= half[0] + SPLIT_RING_PX) & (v <= half[1] + SPLIT_RING_PX)).sum(
+            axis=1
+        )
+        scores = 2 * counts - ring
+        i = int(np.argmax(scores))
+        if scores[i] > best[0]:
+            best = (float(scores[i]), centres[i], float(angle), float(counts[i]))
+    return best

@@ -107,6 +107,7 @@ class FakeEyes:
     misplaced: int = 0  # the first N inspections see the block 20 mm off
     noisy_looks: int = 0
     offsets: list = field(default_factory=list)  # then each inspection sees the block this far off
+    fallen: list = field(default_factory=list)  # each look the next list of blocks on a side
     stable_ids = False
     seen: list = field(default_factory=list)
 
@@ -114,7 +115,8 @@ class FakeEyes:
         blocks = self.looks.pop(0) if len(self.looks) > 1 else self.looks[0]
         noisy = self.noisy_looks > 0
         self.noisy_looks -= noisy
-        return Perception(tuple(blocks), noisy=noisy, timesteps=2)
+        fallen = tuple(self.fallen.pop(0)) if self.fallen else ()
+        return Perception(tuple(blocks), noisy=noisy, timesteps=2, fallen=fallen)
 
     def inspect(self, backend, view, target, spec, beside) -> Inspection:
         backend.move_count = getattr(backend, "move_count", 0) + 1
@@ -252,6 +254,34 @@ def test_blocks_seen_where_placed_ones_are_believed_are_not_loose():
     assert done.failure is None
     assert [r.trigger for r in done.recoveries] == ["dropped"]
     assert done.order == (("D1", "L1-a"), ("D2/2", "L1-b"))  # D9 is not taken for loose
+
+
+def test_a_block_seen_on_its_side_is_pushed_over_and_looked_for_again():
+    lying = BlockPose("D2", Pose(-0.1, -0.2, 0.0125, 0.0))
+    looks = [blocks("D1")] * 3 + [blocks("D1", "D2")]  # a whole search without D2, then D2
+    done, arm, *_ = run(eyes=FakeEyes(looks, fallen=[[lying]] * 3))
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries].count("fallen") == 1
+    pushes = [i for i, label in enumerate(arm.log) if label == "push block D2 over"]
+    assert len(pushes) == 1
+    # closed fingers come down beside the block, then push it across its narrow side
+    assert arm.log[pushes[0] - 1] == "come down beside block D2"
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}
+
+
+def test_a_block_on_its_side_beside_a_placed_one_is_pushed_from_the_side_away_from_it():
+    # D2 is dropped and lands on a side against L1-a's block (y = 0.125, along x)
+    lying = BlockPose("D2", Pose(-0.2, 0.095, 0.0125, 0.0))
+    looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
+    eyes = FakeEyes(looks, fallen=[[], [lying], [lying], [lying]])
+    arm = FakeArm(drops=(1,))
+    poses = []
+    move = arm.move
+    arm.move = lambda waypoint, following=None: (poses.append(waypoint), move(waypoint))[1]
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    down = [w.pose for w in poses if w.label == "come down beside block D2"]
+    assert len(down) == 1 and down[0].y < lying.pose.y  # the side away from the placed block
 
 
 def test_a_spare_block_of_the_wrong_size_is_not_used():

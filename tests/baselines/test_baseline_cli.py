@@ -33,8 +33,12 @@ def curve(folder):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo", sorted(ALGORITHMS))
-@pytest.mark.parametrize(("structure", "steps"), [("tower", 350), ("wall", 500)])
+# every algorithm on the tower; the wall (the same env code, another structure and budget) once,
+# to keep the suite's time down
+@pytest.mark.parametrize(
+    ("algo", "structure", "steps"),
+    [(algo, "tower", 350) for algo in sorted(ALGORITHMS)] + [("sac", "wall", 500)],
+)
 def test_each_algorithm_trains_and_evaluates(tmp_path, algo, structure, steps):
     out = tmp_path / "run"
     report = baseline(

@@ -56,8 +56,8 @@ class Recovery:
     """Something the robot noticed going wrong, and when (its own timestep count).
 
     Attributes:
-        trigger: "empty grasp", "dropped", "misplaced", "missing", "too few blocks" or
-            "noisy image" or "release blocked".
+        trigger: "empty grasp", "dropped", "misplaced", "missing", "knocked", "fallen",
+            "too few blocks", "noisy image" or "release blocked".
         slot, block: what it concerned, where known.
         detail: what was seen, in words.
         at_timestep: the loop's timesteps when it was noticed.

@@ -75,28 +75,39 @@ class RunResult:
         return summary
 
 
-COLUMNS = ("seed", "success", "timesteps", "time (s)", "worst block", "faults", "recoveries")
+COLUMNS = ("seed", "success", "timesteps", "time (s)", "worst block")
 
 
 def print_summary(console: Console, result: RunResult, out: Path) -> None:
-    """A table of the episodes and the totals: success, times, faults, verdicts."""
+    """A table of the episodes and the totals: success, times, faults, verdicts. The columns of
+    faults, recoveries and failures show only where a run has one, so the usual table fits a
+    terminal."""
     title = f"{result.structure} with {result.robot}"
     table = Table(title=f"{title} (state {result.state}, planner {result.planner})")
-    for column in (*COLUMNS, "extra timesteps", "failure"):
+    records = result.records
+    optional = {
+        "faults": any(r.faults for r in records),
+        "recoveries": any(r.recoveries for r in records),
+        "extra timesteps": any(r.extra_timesteps for r in records),
+        "failure": any(r.failure for r in records),
+    }
+    shown = [*COLUMNS, *(name for name, used in optional.items() if used)]
+    for column in shown:
         table.add_column(column)
-    for run in result.records:
+    for run in records:
         worst = max(run.blocks, key=lambda b: b.position_error_m, default=None)
-        table.add_row(
-            str(run.seed),
-            "yes" if run.success else "[red]no",
-            str(run.timesteps),
-            f"{run.assembly_time_s:.2f}",
-            f"{worst.slot} {worst.position_error_m * 1000:.1f} mm" if worst else "",
-            _faults(run),
-            _recoveries(run),
-            str(run.extra_timesteps),
-            run.failure or "",
-        )
+        cells = {
+            "seed": str(run.seed),
+            "success": "yes" if run.success else "[red]no",
+            "timesteps": str(run.timesteps),
+            "time (s)": f"{run.assembly_time_s:.2f}",
+            "worst block": f"{worst.slot} {worst.position_error_m * 1000:.1f} mm" if worst else "",
+            "faults": _faults(run),
+            "recoveries": _recoveries(run),
+            "extra timesteps": str(run.extra_timesteps),
+            "failure": run.failure or "",
+        }
+        table.add_row(*(cells[column] for column in shown))
     console.print(table)
     summary = result.summary
     confusion = summary.verdicts

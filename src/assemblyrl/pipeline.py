@@ -474,15 +474,9 @@ class _Assembler:
         return self._inspect(block, slot_id, view, again)
 
     def _inspect(self, block: BlockPose, slot_id: str, view: Pose | None, again: bool):
-        slot = self.config.structure.slot(slot_id)
-        target = self.config.layout.slot_pose(slot)
         beside = [(b.pose, b.spec) for b in self.filled.values()]
-        seen = self.source.inspect(self.backend, view, target, slot.block, beside)
-        self._record(StepRecord(block.id, slot_id, seen.timesteps, seen.failure, "inspect", again))
-        verdict = judge(slot_id, block.id, seen, target, slot.block, self.config.tolerances)
-        self.verdicts.append(verdict)
-        if self.observers.on_inspected is not None:
-            self.observers.on_inspected(verdict)
+        seen, verdict = self._look_at(block, slot_id, view, beside, again)
+        self._verdict(verdict)
         if seen.failure is not None:
             raise _GiveUp(seen.failure)
         if verdict.ok:
@@ -497,6 +491,22 @@ class _Assembler:
         self._look(recovery=True)
         raise _Replan
 
+    def _look_at(self, block: BlockPose, slot_id: str, view, beside, recovery: bool):
+        """Look at `slot_id` from `view` for `block` and judge what is seen: (the inspection,
+        the robot's verdict)."""
+        slot = self.config.structure.slot(slot_id)
+        target = self.config.layout.slot_pose(slot)
+        seen = self.source.inspect(self.backend, view, target, slot.block, beside)
+        self._record(
+            StepRecord(block.id, slot_id, seen.timesteps, seen.failure, "inspect", recovery)
+        )
+        return seen, judge(slot_id, block.id, seen, target, slot.block, self.config.tolerances)
+
+    def _verdict(self, verdict: Verdict) -> None:
+        self.verdicts.append(verdict)
+        if self.observers.on_inspected is not None:
+            self.observers.on_inspected(verdict)
+
     def _recheck(self) -> None:
         """Look again at every filled slot nothing rests on (a block that fell may have
         knocked the build; a covered block's top cannot be seen, and it could not move without
@@ -506,23 +516,16 @@ class _Assembler:
         yaw = self.backend.tool_pose().yaw
         covered = {s for t in self.filled for s in structure.supports[t]}
         for filled_id in [s for s in self.filled if s not in covered]:
-            placed, slot = self.filled[filled_id], structure.slot(filled_id)
-            target = self.config.layout.slot_pose(slot)
+            placed = self.filled[filled_id]
             others = [s for s in self.filled if s != filled_id]
             view = inspection_view(
                 structure, self.config.layout, self.backend, filled_id, others, yaw
             )
             beside = [(self.filled[s].pose, self.filled[s].spec) for s in others]
-            seen = self.source.inspect(self.backend, view, target, slot.block, beside)
-            self._record(
-                StepRecord(placed.id, filled_id, seen.timesteps, seen.failure, "inspect", True)
-            )
+            seen, verdict = self._look_at(placed, filled_id, view, beside, True)
             if seen.failure is not None:
                 raise _GiveUp(seen.failure)
-            verdict = judge(filled_id, placed.id, seen, target, slot.block, self.config.tolerances)
-            self.verdicts.append(verdict)
-            if self.observers.on_inspected is not None:
-                self.observers.on_inspected(verdict)
+            self._verdict(verdict)
             if verdict.ok:
                 self.filled[filled_id] = BlockPose(placed.id, verdict.pose, placed.spec)
             else:

@@ -110,6 +110,7 @@ class FakeEyes:
     fallen: list = field(default_factory=list)  # each look the next list of blocks on a side
     stable_ids = False
     seen: list = field(default_factory=list)
+    then: list = field(default_factory=list)  # the move each inspection was told comes next
 
     def look(self, backend, view, specs, known=()) -> Perception:
         blocks = self.looks.pop(0) if len(self.looks) > 1 else self.looks[0]
@@ -118,8 +119,9 @@ class FakeEyes:
         fallen = tuple(self.fallen.pop(0)) if self.fallen else ()
         return Perception(tuple(blocks), noisy=noisy, timesteps=2, fallen=fallen)
 
-    def inspect(self, backend, view, target, spec, beside) -> Inspection:
+    def inspect(self, backend, view, target, spec, beside, then=None) -> Inspection:
         backend.move_count = getattr(backend, "move_count", 0) + 1
+        self.then.append(then)
         offset = 0.02 if self.misplaced else (self.offsets.pop(0) if self.offsets else 0.0)
         self.misplaced -= self.misplaced > 0
         pose = Pose(target.x + offset, target.y, target.z, target.yaw)
@@ -156,6 +158,15 @@ def test_all_goes_well_each_block_is_carried_once_and_judged_in_place():
     kinds = [s.kind for s in done.steps]
     assert kinds == ["look", "carry", "inspect", "carry", "inspect"]
     assert done.timesteps == sum(s.timesteps for s in done.steps)
+
+
+def test_an_inspection_is_told_the_next_carrys_first_move_so_it_can_look_on_the_way():
+    eyes = FakeEyes([blocks("D1", "D2")])
+    done, _, _, _ = run(eyes=eyes)
+    assert done.failure is None
+    first, last = eyes.then
+    # after L1-a comes the travel above D2; after the last slot nothing (the arm stops)
+    assert first is not None and first.label == "move above block D2" and last is None
 
 
 def test_without_inspection_the_loop_is_the_papers_open_loop():

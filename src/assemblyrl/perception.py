@@ -25,7 +25,7 @@ import numpy as np
 from assemblyrl.backends.base import Manipulator
 from assemblyrl.camera import Frame, back_project, camera_pose
 from assemblyrl.skills import Action, Motion, Waypoint
-from assemblyrl.types import BlockPose, BlockSpec, Detection, Pose
+from assemblyrl.types import ActionResult, BlockPose, BlockSpec, Detection, Pose
 from assemblyrl.vision import DetectionResult, DetectParams, detect, world_yaw
 from assemblyrl.vision.calibrate import PixelModel
 from assemblyrl.vision.depth import (
@@ -47,6 +47,8 @@ OBSERVE_SPEED = 0.5
 #: the label of the move to a slot's view
 LOOK_AT_BUILD = "move to look at the build"
 CAPTURE_SECONDS = 1 / 25  # one camera frame at the control rate
+#: a frame taken on the move is taken with the tool this fast (m/s)
+CAPTURE_SPEED = 0.05
 #: grey levels: a rendered frame's noise is ~0; a camera's a few levels; more is a bad frame
 NOISY_FRAME = 4.0
 
@@ -142,23 +144,46 @@ class StateSource(Protocol):
         target: Pose,
         spec: BlockSpec,
         beside: Sequence[tuple[Pose, BlockSpec]],
+        then: Waypoint | None = None,
     ) -> Inspection:
-        """The top face of the block that should stand at `target`, seen from `view`."""
+        """The top face of the block that should stand at `target`, seen from `view` (passed
+        on the way to `then`, the move that comes next, if given)."""
         ...
 
 
-def view_move(view: Pose, label: str = "move to the observation pose") -> Waypoint:
-    """The move to a view pose: a free travel that ends at rest for the picture."""
-    return Waypoint(Action.MOVE, label, view, OBSERVE_SPEED, motion=Motion.TRAVEL)
+def view_move(
+    view: Pose, label: str = "move to the observation pose", passing: bool = False
+) -> Waypoint:
+    """The move to a view pose: a free travel that ends at rest for the picture, or, with
+    `passing`, one that passes it at `CAPTURE_SPEED` (the frame is taken on the move)."""
+    speed = CAPTURE_SPEED if passing else 0.0
+    return Waypoint(Action.MOVE, label, view, OBSERVE_SPEED, motion=Motion.TRAVEL, pass_speed=speed)
+
+
+def move_to_view(
+    backend: Manipulator, view: Pose, label: str, then: Waypoint | None = None
+) -> tuple[ActionResult, bool]:
+    """Move to `view` for a frame: (the move, whether the arm is still moving).
+
+    With `then`, a travel that comes next, the arm passes `view` at `CAPTURE_SPEED` heading
+    for it (a frame on the move: at 0.05 m/s a 10 ms exposure smears 0.5 mm); otherwise it
+    stops there.
+    """
+    passing = then is not None and then.motion is Motion.TRAVEL
+    moved = backend.move(view_move(view, label, passing), then if passing else None)
+    return moved, passing
 
 
 def take_frame(
-    backend: Manipulator, view: Pose, label: str
+    backend: Manipulator, view: Pose, label: str, then: Waypoint | None = None
 ) -> tuple[Frame | None, int, str | None]:
-    """Move to `view`, hold still for one frame and capture it: (frame, timesteps, failure)."""
-    moved = backend.move(view_move(view, label))
+    """Move to `view` and capture a frame there (`move_to_view`; at rest the arm holds still
+    for one frame first): (frame, timesteps, failure)."""
+    moved, passing = move_to_view(backend, view, label, then)
     if not moved.ok:
         return None, moved.timesteps, moved.failure
+    if passing:
+        return backend.capture(), moved.timesteps, None
     waited = backend.wait(CAPTURE_SECONDS, "capture")
     return backend.capture(), moved.timesteps + waited.timesteps, waited.failure
 
@@ -304,8 +329,9 @@ class VisionSource:
         target: Pose,
         spec: BlockSpec,
         beside: Sequence[tuple[Pose, BlockSpec]],
+        then: Waypoint | None = None,
     ) -> Inspection:
-        frame, steps, failure = take_frame(backend, view, LOOK_AT_BUILD)
+        frame, steps, failure = take_frame(backend, view, LOOK_AT_BUILD, then)
         if frame is None or failure is not None:
             return Inspection(None, steps, failure)
         if frame.depth is None:

@@ -471,11 +471,14 @@ class _Assembler:
         if not self.config.inspect:
             self.filled[slot_id] = block
             return None
-        return self._inspect(block, slot_id, view, again)
+        then = None
+        if after and self.loose.get(after[0]) is not None:
+            then = first_move(self.carrier.waypoints(self.loose[after[0]], after[1]))
+        return self._inspect(block, slot_id, view, again, then)
 
-    def _inspect(self, block: BlockPose, slot_id: str, view: Pose | None, again: bool):
+    def _inspect(self, block: BlockPose, slot_id: str, view: Pose | None, again: bool, then=None):
         beside = [(b.pose, b.spec) for b in self.filled.values()]
-        seen, verdict = self._look_at(block, slot_id, view, beside, again)
+        seen, verdict = self._look_at(block, slot_id, view, beside, again, then)
         self._verdict(verdict)
         if seen.failure is not None:
             raise _GiveUp(seen.failure)
@@ -491,12 +494,12 @@ class _Assembler:
         self._look(recovery=True)
         raise _Replan
 
-    def _look_at(self, block: BlockPose, slot_id: str, view, beside, recovery: bool):
-        """Look at `slot_id` from `view` for `block` and judge what is seen: (the inspection,
-        the robot's verdict)."""
+    def _look_at(self, block: BlockPose, slot_id: str, view, beside, recovery: bool, then=None):
+        """Look at `slot_id` from `view` for `block` (on the way to `then`, the move that
+        comes next, if known) and judge what is seen: (the inspection, the robot's verdict)."""
         slot = self.config.structure.slot(slot_id)
         target = self.config.layout.slot_pose(slot)
-        seen = self.source.inspect(self.backend, view, target, slot.block, beside)
+        seen = self.source.inspect(self.backend, view, target, slot.block, beside, then)
         self._record(
             StepRecord(block.id, slot_id, seen.timesteps, seen.failure, "inspect", recovery)
         )

@@ -48,6 +48,10 @@ class Waypoint:
             with nothing to wait for in between.
         wait: for GRIP, wait until the fingers are there; otherwise they move while the arm
             goes on, and the next straight line waits for them.
+        pass_speed: for a TRAVEL that another travel follows: pass `pose` with the tool
+            moving this fast (m/s) toward the next one instead of stopping there (0: stop).
+        max_speed: for a LINE, the tool's top speed (m/s) under the time-optimal profile too
+            (a push, which at the arm's full speed would fling the block); None: the limits'.
     """
 
     action: Action
@@ -59,6 +63,8 @@ class Waypoint:
     motion: Motion = Motion.LINE
     through: bool = False
     wait: bool = True
+    pass_speed: float = 0.0
+    max_speed: float | None = None
 
 
 @dataclass(frozen=True)
@@ -250,9 +256,11 @@ def pick_place(
 #: pushing a block over: the closed fingers start this far (m) from the face they push, ...
 PUSH_CLEARANCE = 0.02
 #: ... push at this fraction of the block's standing height, ...
-PUSH_HEIGHT = 0.6
+PUSH_HEIGHT = 0.75
 #: ... and go this far (m) past the block's middle (it tips long before)
-PUSH_THROUGH = 0.01
+PUSH_THROUGH = 0.02
+#: ... at this top speed (m/s): at the arm's full speed the block is flung and tumbles on
+PUSH_SPEED = 0.05
 
 
 def tip_over(
@@ -298,7 +306,13 @@ def tip_over(
             move, f"move beside block {block_id}", at(start, clear_z), q.travel_speed, motion=travel
         ),
         Waypoint(move, f"come down beside block {block_id}", at(start, tool_z), q.approach_speed),
-        Waypoint(move, f"push block {block_id} over", at(end, tool_z), q.approach_speed),
+        Waypoint(
+            move,
+            f"push block {block_id} over",
+            at(end, tool_z),
+            q.approach_speed,
+            max_speed=PUSH_SPEED,
+        ),
         Waypoint(move, f"rise from block {block_id}", at(end, clear_z), q.approach_speed),
     ]
 

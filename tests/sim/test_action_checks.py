@@ -4,12 +4,13 @@ import math
 import re
 
 import numpy as np
+import pybullet
 import pytest
 
 from assemblyrl.backends.base import run_waypoints
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.sim.world import Cell
-from assemblyrl.skills import pick_place
+from assemblyrl.skills import pick_place, tip_over
 from assemblyrl.types import BlockSpec, Pose
 
 pytestmark = pytest.mark.sim
@@ -122,3 +123,28 @@ def test_the_finger_facts_match_the_simulated_fingers(cell):
         depth = tool_z - min(p[8] for p in points)
         # the stored depth is the measured one, rounded up (conservative for validation)
         assert 0 <= model.fingertip_depth - depth < 2e-4
+
+
+@pytest.mark.parametrize("yaw", [0.0, 1.2, 2.0])
+@pytest.mark.parametrize("side", [1, -1])
+def test_a_block_lying_on_its_side_is_pushed_over_onto_a_broad_face(cell, yaw, side):
+    spec = BlockSpec()
+    cell.add_block("B1", spec, Pose(-0.2, -0.2, 0.0075, yaw))
+    body = cell.sim._bodies_idx["block:B1"]
+    on_side = pybullet.getQuaternionFromEuler((math.pi / 2, 0.0, yaw))  # its width stands up
+    cell.client.resetBasePositionAndOrientation(body, (-0.2, -0.2, spec.size[1] / 2), on_side)
+    cell.clock.run(10)
+    lying, tilt = cell.block_state("B1")
+    assert math.degrees(tilt) == pytest.approx(90, abs=2)
+    arm = SimManipulator(cell)
+    pushes = 0
+    while math.degrees(tilt) > 5 and pushes < 2:  # the loop looks again and pushes again
+        # as vision reports it: a few mm and degrees off
+        seen = Pose(lying.x + 0.003, lying.y - 0.003, lying.z, lying.yaw + 0.05)
+        done = run_waypoints(arm, tip_over("B1", seen, spec, side, arm.fingertip_depth, 0.08))
+        assert done.failure is None
+        cell.clock.run(25)
+        pushes += 1
+        lying, tilt = cell.block_state("B1")
+    assert math.degrees(tilt) < 5  # on a broad face, to be picked
+    assert math.dist(lying.position[:2], (-0.2, -0.2)) < 0.06  # tipped, not flung

@@ -6,6 +6,7 @@ import pytest
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.episode import Hooks, run_episode
 from assemblyrl.experiments.runs import RunRequest, run_and_report
+from assemblyrl.perception import CAPTURE_SPEED, view_move
 from assemblyrl.pipeline import RunConfig
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.robots import ARMS
@@ -77,6 +78,30 @@ def test_a_travel_into_a_descent_passes_its_waypoint_moving_and_the_fingers_open
         assert cell.gripper.width() == pytest.approx(0.037, abs=1e-3)  # ... and is open by then
         reached = arm.move(down)
         assert reached.ok and reached.position_error < 0.002
+
+
+def test_a_view_passed_on_the_way_is_passed_slowly_heading_for_the_next_travel():
+    with Cell() as cell:
+        arm = SimManipulator(cell)
+        retreat = Pose(-0.2, 0.125, 0.028, 0.0)  # where a placement in L1-a ends
+        assert arm.move(Waypoint(Action.MOVE, "retreat", retreat, motion=Motion.TRAVEL)).ok
+        view = Pose(-0.27, 0.125, 0.042, 0.0)
+        after = Waypoint(Action.MOVE, "above", Pose(-0.2, -0.2, 0.05, 0.3), motion=Motion.TRAVEL)
+        passed = arm.move(view_move(view, "look", passing=True), following=after)
+        assert passed.ok and passed.position_error < 0.003
+        # the tool's planned velocity as it passes (forward kinematics of the joints' motion)
+        reference, ik, h = cell.controller.reference, cell.controller.ik, 1e-4
+        here = ik.forward(reference.q)[0]
+        velocity = (ik.forward(reference.q + h * reference.dq)[0] - here) / h
+        assert np.linalg.norm(velocity) == pytest.approx(CAPTURE_SPEED, rel=0.05)  # slow ...
+        toward = np.asarray(after.pose.position) - here
+        assert velocity @ toward > 0  # ... and already on its way
+        # stopping instead: at rest at the view
+        with Cell() as other:
+            arm = SimManipulator(other)
+            assert arm.move(Waypoint(Action.MOVE, "retreat", retreat, motion=Motion.TRAVEL)).ok
+            still = arm.move(view_move(view, "look"), following=after)
+            assert still.ok and not other.controller.reference.moving
 
 
 def test_the_cli_trace_is_a_csv_anyone_can_check(tmp_path):

@@ -181,12 +181,20 @@ class ArmController:
         return move_constant(self, target, speed, label)
 
     def travel(
-        self, target: Pose, label: str, into: Pose | None = None, min_duration: float = 0.0
+        self,
+        target: Pose,
+        label: str,
+        into: Pose | None = None,
+        min_duration: float = 0.0,
+        toward: Pose | None = None,
+        pass_speed: float = 0.0,
     ) -> ActionResult:
         """Free, time-optimal joint motion to `target`, taking at least `min_duration` (s).
 
         With `into`, the arm passes `target` moving toward `into` at the speed the straight
-        line to it starts with, so the line follows without a stop.
+        line to it starts with, so the line follows without a stop. With `toward` (a travel's
+        target) and `pass_speed`, it passes `target` with the tool moving at `pass_speed`
+        (m/s) along the joint-space direction to `toward`, so the next travel needs no stop.
         """
         start_steps = self.clock.timesteps
         quat = down_quaternion(target.yaw)
@@ -200,6 +208,8 @@ class ArmController:
             path, failure = self._line(target, into, goal)
             if path is not None:
                 arrive = path.slope(0.0) * blend_speed(path, self.plan_limits)
+        elif failure is None and toward is not None and pass_speed > 0.0:
+            arrive = self._passing_velocity(goal, toward, pass_speed)
         if failure is None:
             trajectory, failure = self._plan_travel(goal, arrive, min_duration)
         if failure is not None:
@@ -210,12 +220,37 @@ class ArmController:
             return self.settle(target.position, quat, label, start_steps)
         return self._passed(target.position, quat, label, start_steps)
 
-    def line(self, target: Pose, label: str, through: bool = False) -> ActionResult:
-        """Straight tool-point line to `target`, time-optimal along its length.
+    def _passing_velocity(self, goal: np.ndarray, toward: Pose, speed: float) -> np.ndarray:
+        """Joint velocity at `goal` heading straight (in joint space) for `toward`'s joints,
+        scaled so the tool point moves at `speed` (m/s); zero where `toward` is `goal`."""
+        # seeded as that travel will be, so this heads for the joints it will go to
+        seed = self.ik.posture(toward.position, toward.yaw)
+        q_next, _, _ = self.ik.solve(toward.position, down_quaternion(toward.yaw), seed)
+        step = np.asarray(q_next) - goal
+        norm = float(np.linalg.norm(step))
+        if norm < 1e-6:
+            return np.zeros_like(goal)
+        unit, h = step / norm, 1e-4
+        here, _ = self.ik.forward(goal)
+        there, _ = self.ik.forward(goal + h * unit)
+        tool_per_rad = float(np.linalg.norm(there - here)) / h
+        if tool_per_rad < 1e-9:
+            return np.zeros_like(goal)
+        return unit * (speed / tool_per_rad)
+
+    def line(
+        self, target: Pose, label: str, through: bool = False, max_speed: float | None = None
+    ) -> ActionResult:
+        """Straight tool-point line to `target`, time-optimal along its length (the tool at
+        most `max_speed` m/s fast, if given).
 
         It starts at the speed the arm already has along it (after a blended travel) and, with
         `through`, leaves `target` moving so the next move blends with it.
         """
+        limits = self.plan_limits
+        if max_speed is not None:
+            v_max, a_max, j_max = limits.cartesian
+            limits = replace(limits, cartesian=(min(v_max, max_speed), a_max, j_max))
         start_steps = self.clock.timesteps
         quat = down_quaternion(target.yaw)
         here = self._reference_pose()
@@ -231,9 +266,9 @@ class ArmController:
         if failure is None:
             slope = path.slope(0.0)
             entry = float(np.dot(self.reference.dq, slope) / max(np.dot(slope, slope), 1e-12))
-            leave = blend_speed(path, self.plan_limits) if through else 0.0
+            leave = blend_speed(path, limits) if through else 0.0
             try:
-                trajectory = plan_line(path, entry, leave, self.plan_limits, self.clock.dt)
+                trajectory = plan_line(path, entry, leave, limits, self.clock.dt)
             except PlanningFailed as exc:
                 failure = str(exc)
         if failure is not None:

@@ -13,8 +13,9 @@ import math
 from collections.abc import Sequence
 
 from assemblyrl.backends.base import Manipulator
-from assemblyrl.perception import LOOK_AT_BUILD, Inspection, Perception, view_move
+from assemblyrl.perception import LOOK_AT_BUILD, Inspection, Perception, move_to_view
 from assemblyrl.sim.world import Cell
+from assemblyrl.skills import Waypoint
 from assemblyrl.types import BlockPose, BlockSpec, Pose
 from assemblyrl.vision.depth import TopEstimate
 
@@ -53,8 +54,9 @@ class TruthSource:
         target: Pose,
         spec: BlockSpec,
         beside: Sequence[tuple[Pose, BlockSpec]],
+        then: Waypoint | None = None,
     ) -> Inspection:
-        moved = backend.move(view_move(view, LOOK_AT_BUILD))
+        moved, _ = move_to_view(backend, view, LOOK_AT_BUILD, then)
         if not moved.ok:
             return Inspection(None, moved.timesteps, moved.failure)
         states = [

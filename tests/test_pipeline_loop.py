@@ -5,16 +5,18 @@ misses a block or is noisy; and that `pipeline` never imports the simulator."""
 from __future__ import annotations
 
 import ast
+import math
 import subprocess
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import assemblyrl.pipeline as pipeline
 from assemblyrl.camera import Intrinsics, WristMount
-from assemblyrl.perception import Inspection, Perception
+from assemblyrl.perception import Inspection, Leaned, Perception
 from assemblyrl.pipeline import MAX_ATTEMPTS, Observers, RunConfig, assemble
 from assemblyrl.structures import resolve_structure
 from assemblyrl.types import ActionResult, BlockPose, BlockSpec, Pose
@@ -108,6 +110,7 @@ class FakeEyes:
     noisy_looks: int = 0
     offsets: list = field(default_factory=list)  # then each inspection sees the block this far off
     fallen: list = field(default_factory=list)  # each look the next list of blocks on a side
+    leaning: list = field(default_factory=list)  # each look the next list of leaning blocks
     stable_ids = False
     seen: list = field(default_factory=list)
     then: list = field(default_factory=list)  # the move each inspection was told comes next
@@ -117,7 +120,8 @@ class FakeEyes:
         noisy = self.noisy_looks > 0
         self.noisy_looks -= noisy
         fallen = tuple(self.fallen.pop(0)) if self.fallen else ()
-        return Perception(tuple(blocks), noisy=noisy, timesteps=2, fallen=fallen)
+        leaning = tuple(self.leaning.pop(0)) if self.leaning else ()
+        return Perception(tuple(blocks), noisy=noisy, timesteps=2, fallen=fallen, leaning=leaning)
 
     def inspect(self, backend, view, target, spec, beside, then=None) -> Inspection:
         backend.move_count = getattr(backend, "move_count", 0) + 1
@@ -247,7 +251,9 @@ def test_a_look_that_misses_a_block_looks_again():
 
 def test_blocks_never_all_seen_fail_with_what_is_missing():
     done, *_ = run(eyes=FakeEyes([blocks("D1")]))
-    assert done.failure.startswith("after 3 looks the empty slots need 1 of size 75 x 25 x 15 mm")
+    assert done.failure.startswith(
+        f"after {pipeline.MAX_LOOKS} looks the empty slots need 1 of size 75 x 25 x 15 mm"
+    )
     assert done.order == ()
 
 
@@ -293,6 +299,87 @@ def test_a_block_on_its_side_beside_a_placed_one_is_pushed_from_the_side_away_fr
     assert done.failure is None
     down = [w.pose for w in poses if w.label == "come down beside block D2"]
     assert len(down) == 1 and down[0].y < lying.pose.y  # the side away from the placed block
+
+
+def logged_moves(arm: FakeArm) -> list:
+    """Record every waypoint the fake arm is sent."""
+    poses, move = [], arm.move
+    arm.move = lambda waypoint, following=None: (poses.append(waypoint), move(waypoint))[1]
+    return poses
+
+
+def test_a_leaning_block_is_set_down_flat_where_there_is_room_and_looked_for_again():
+    # D2 leans 30 degrees against L1-a's block after a drop
+    leaning = Leaned(BlockPose("D2", Pose(-0.2, 0.08, 0.02, 1.5)), math.radians(30))
+    looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]  # a whole search without D2 flat
+    arm = FakeArm(drops=(1,))
+    sent = logged_moves(arm)
+    done, *_ = run(arm=arm, eyes=FakeEyes(looks, leaning=[[], [leaning], [leaning], [leaning]]))
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries].count("leaning") == 1
+    at = arm.log.index("grasp block D2")
+    assert arm.log[at - 1] == "descend to block D2" and "carry block D2 aside" in arm.log[at:]
+    down = next(w.pose for w in sent if w.label == "lower block D2")
+    # let go low over the pick area, clear of the other loose block (D1 is at x -0.2)
+    length, height, tilt = 0.075, 0.015, math.radians(30)
+    lowest = length / 2 * math.sin(tilt) + height / 2 * math.cos(tilt)
+    assert down.z == pytest.approx(0.006 + lowest + 0.003, abs=1e-6)
+    assert abs(down.y + 0.2) <= 0.135 and math.dist(down.position[:2], (-0.2, -0.2)) > 0.075
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}
+
+
+def test_a_block_on_its_side_with_no_room_to_push_it_is_set_down_where_there_is():
+    # D2 lies on a side between two placed blocks' footprints: no side is free to push from
+    lying = BlockPose("D2", Pose(-0.2, 0.15, 0.0125, 0.0))
+    looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
+    eyes = FakeEyes(looks, fallen=[[], [lying], [lying], [lying]])
+    arm = FakeArm(drops=(1,))
+    sent = logged_moves(arm)
+    real = pipeline._room
+    pipeline._room = lambda point, known: False
+    try:
+        done, *_ = run(arm=arm, eyes=eyes)
+    finally:
+        pipeline._room = real
+    assert done.failure is None
+    assert "push block D2 over" not in arm.log and "carry block D2 aside" in arm.log
+    aside = next(i for i, w in enumerate(sent) if w.label == "carry block D2 aside")
+    descent = sent[aside - 2]
+    assert descent.label == "descend to block D2"
+    assert descent.pose.z == pytest.approx(0.0125 + 0.006)  # gripped across its thickness
+    down = next(w.pose for w in sent if w.label == "lower block D2")
+    assert down.z == pytest.approx(0.006 + 0.0125 + 0.003)  # set down on its side, low
+
+
+def test_a_block_resting_on_another_is_set_aside_when_a_block_is_missing():
+    # D1 was dropped onto D2, hiding it: a whole search sees only D1, one block up
+    on_top = BlockPose("D1", Pose(-0.1, -0.2, 0.0225, 0.0))
+    looks = [blocks("D1", "D2"), [on_top], [on_top], [on_top], blocks("D1", "D2")]
+    arm = FakeArm(drops=(0,))
+    sent = logged_moves(arm)
+    done, *_ = run(arm=arm, eyes=FakeEyes(looks))
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries].count("stacked") == 1
+    aside = next(
+        i
+        for i, w in enumerate(sent)
+        if w.label.startswith("carry block D1/") and "aside" in w.label
+    )
+    assert sent[aside - 2].pose.z == pytest.approx(0.0225 + 0.006)  # gripped where it rests
+    assert sent[aside + 1].pose.z == pytest.approx(0.006 + 0.0075 + 0.003)  # let go low
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}
+
+
+def test_a_knocked_block_still_in_its_slot_goes_back_in_before_anything_else_goes_there():
+    # D2 is dropped; the look again at L1-a finds its block knocked 20 mm, still in its place
+    knocked = BlockPose("K", Pose(-0.2, 0.145, 0.0075, 0.0))  # slot L1-a is at y 0.125
+    far = BlockPose("F", Pose(-0.1, -0.2, 0.0075, 0.0))
+    eyes = FakeEyes([blocks("D1", "D2"), [far, knocked]], offsets=[0.0, 0.02])
+    done, *_ = run(arm=FakeArm(drops=(1,)), eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["dropped", "knocked"]
+    # the block in L1-a's place is carried back into it, the other one into L1-b
+    assert done.order == (("D1", "L1-a"), ("K/2", "L1-a"), ("F/2", "L1-b"))
 
 
 def test_a_spare_block_of_the_wrong_size_is_not_used():

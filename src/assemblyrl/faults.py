@@ -13,7 +13,7 @@ FAULT_KINDS = {
 }
 #: what the robot may notice after each kind (`metrics.Recovery.trigger`)
 SYMPTOMS = {
-    "drop": ("dropped", "missing", "too few blocks", "fallen", "knocked"),
+    "drop": ("dropped", "missing", "too few blocks", "fallen", "leaning", "stacked", "knocked"),
     "slip": ("misplaced", "missing", "dropped"),
     "nudge": ("misplaced", "missing"),
     "miss": ("too few blocks", "missing"),

@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
+import cv2
 import numpy as np
 
 from assemblyrl.backends.base import Manipulator
@@ -32,6 +33,7 @@ from assemblyrl.vision.depth import (
     TopEstimate,
     covered,
     find_top,
+    leaning_block,
     lying_spec,
     nearest_spec,
     split_by_height,
@@ -90,6 +92,8 @@ class Perception:
             another look, centred there, would see them whole.
         fallen: blocks seen lying on a side (centre, long axis), to push over before they
             can be picked.
+        leaning: blocks seen leaning on an end or against something (centre, long axis, and
+            the tilt of their top face), to set down flat before they can be picked.
     """
 
     blocks: tuple[BlockPose, ...]
@@ -101,6 +105,15 @@ class Perception:
     timesteps: int = 0
     cut: tuple[tuple[float, float], ...] = ()
     fallen: tuple[BlockPose, ...] = ()
+    leaning: tuple[Leaned, ...] = ()
+
+
+@dataclass(frozen=True)
+class Leaned:
+    """A block seen leaning: where it is (centre, long axis) and how far its top tilts (rad)."""
+
+    block: BlockPose
+    tilt: float
 
 
 @dataclass(frozen=True)
@@ -207,18 +220,28 @@ class VisionSource:
         if frame is None or failure is not None:
             return Perception((), failure=failure, timesteps=steps)
         eye, rotation = camera_pose(backend.tool_pose(), backend.mount)
-        rgb = frame.rgb
-        if known and frame.depth is not None:
-            # the placed blocks are painted out, so a loose block touching them stands alone
+        rgb, points = frame.rgb, None
+        if frame.depth is not None:
             points = back_project(frame.depth, backend.intrinsics, eye, rotation)
+        if known and points is not None:
+            # the placed blocks are painted out, so a loose block touching them stands alone
             rgb = _painted_out(rgb, points, known)
         result = detect(rgb, self.config.params, channels="rgb")
         detections = list(result.detections)
+        leaning: list[Leaned] = []
         if frame.depth is not None:  # depth tells apart blocks of two heights touching
-            heights = [spec.size[2] for spec in specs]
+            # a block's top is one block height up, or two where it rests on another
+            own = {spec.size[2] for spec in specs}
+            heights = sorted(own | {a + b for a in own for b in own})
             faces = [(max(s.size[:2]), min(s.size[:2]), s.size[2]) for s in specs]
             for outline, rejection in zip(result.rejected_outlines, result.rejected, strict=True):
                 if rejection.reason.startswith(MERGED):
+                    # one leaning on another: the tilted face is that block; the rest is seen
+                    # again once it is set down
+                    seen = self._leaning(f"L{len(leaning) + 1}", outline, points, known, specs)
+                    if seen is not None:
+                        leaning.append(seen)
+                        continue
                     split = split_by_height(
                         outline, frame.depth, float(eye[2]), heights, self.config.params.min_area_px
                     )
@@ -238,7 +261,12 @@ class VisionSource:
                 backend.intrinsics.focal_px,
             )
             if isinstance(block, str):
-                unmatched.append(block)
+                outline = np.asarray(detection.corners_px)
+                seen = self._leaning(detection_id(i), outline, points, known, specs)
+                if seen is None:
+                    unmatched.append(block)
+                else:
+                    leaning.append(seen)
             elif isinstance(block, Fallen):
                 fallen.append(block.block)
             else:
@@ -255,7 +283,24 @@ class VisionSource:
             steps,
             cut,
             tuple(fallen),
+            tuple(leaning),
         )
+
+    def _leaning(self, block_id, outline, points, known, specs) -> Leaned | None:
+        """The block leaning inside `outline` (image points), from the depth's world points
+        there less those on `known` blocks; None if none fits (`leaning_block`)."""
+        if points is None:
+            return None
+        mask = np.zeros(points.shape[:2], np.uint8)
+        hull = cv2.convexHull(np.round(np.asarray(outline, dtype=float)).astype(np.int32))
+        cv2.fillConvexPoly(mask, hull, 1)
+        inside = mask.astype(bool)
+        if known:
+            inside &= ~covered(points, known, margin=0.002)
+        seen = leaning_block(points[inside], specs, self.config.size_tolerance)
+        if seen is None:
+            return None
+        return Leaned(BlockPose(block_id, seen.pose, seen.spec), seen.tilt)
 
     def _cut(self, result: DetectionResult, shape, view: Pose):
         """Where the rejected blobs that touch the frame's border are (world x, y)."""

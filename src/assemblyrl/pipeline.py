@@ -34,6 +34,7 @@ from assemblyrl.judging import check_failure, judge  # noqa: F401  (check_failur
 from assemblyrl.metrics import Recovery, StepRecord, Verdict
 from assemblyrl.perception import (
     LOOK_AT_BUILD,
+    Leaned,
     Perception,
     StateSource,
     VisionConfig,
@@ -46,7 +47,8 @@ from assemblyrl.planning.scene import (  # noqa: F401  (build_problem, CostSourc
     build_problem,
     plan_scene,
 )
-from assemblyrl.skills import Action, SkillParams, Waypoint, push_start, tip_over
+from assemblyrl.skills import Action, SkillParams, Waypoint, push_start, set_down, tip_over
+from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle
 from assemblyrl.structures.spec import Structure
 from assemblyrl.tasks import Tolerances
 from assemblyrl.types import BlockPose, BlockSpec, Pose
@@ -57,7 +59,7 @@ SETTLE_SECONDS = 1.0
 MAX_ATTEMPTS = 5  # carries into one slot
 #: a release that stuck opens again this much higher (m): the block drops no further
 RELEASE_LIFT = 0.003
-MAX_LOOKS = 3  # searches in a row for a full set of blocks (each of up to MAX_VIEWS views)
+MAX_LOOKS = 4  # searches in a row for a full set of blocks (each of up to MAX_VIEWS views)
 #: two sightings this close (m) are one block
 SAME_BLOCK = 0.015
 #: views in one search (the look views first, then views of blocks a frame cut in two)
@@ -153,6 +155,23 @@ def assemble(
         observers: optional callbacks.
     """
     return _Assembler(config, backend, source, rng, costs, observers or Observers()).run()
+
+
+@dataclass(frozen=True)
+class _Search:
+    """What one search saw: the loose blocks, whether a frame was noisy, what is still
+    missing, in words ("" if nothing), and the blocks seen on a side or leaning."""
+
+    blocks: tuple[BlockPose, ...]
+    noisy: bool
+    problem: str
+    fallen: tuple[BlockPose, ...]
+    leaning: tuple[Leaned, ...]
+
+    @property
+    def stacked(self) -> tuple[BlockPose, ...]:
+        """The loose blocks seen resting on something (another may be hidden under them)."""
+        return tuple(b for b in self.blocks if b.pose.z - b.spec.size[2] / 2 > RESTING_ON)
 
 
 class _Replan(Exception):
@@ -261,36 +280,38 @@ class _Assembler:
     # -- looking for loose blocks ------------------------------------------------------------
 
     def _look(self, recovery: bool) -> None:
-        """Look until every empty slot has a loose block of its size (or give up)."""
+        """Look until every empty slot has a loose block of its size (or give up); blocks seen
+        on a side are pushed over, blocks seen leaning set down flat, and the robot looks
+        again."""
         problem = ""
         looks = MAX_LOOKS if self.config.inspect else 1
         for attempt in range(looks):
-            seen, noisy, problem, fallen = self._search(recovery or attempt > 0)
-            if problem and fallen and attempt + 1 < looks and self.config.inspect:
-                self._push_over(fallen)
+            search = self._search(recovery or attempt > 0)
+            problem = search.problem
+            awkward = search.fallen or search.leaning or search.stacked
+            if problem and awkward and attempt + 1 < looks and self.config.inspect:
+                self._straighten(search)
                 continue
-            if noisy and attempt + 1 < looks:
+            if search.noisy and attempt + 1 < looks:
                 self._noticed("noisy image", None, None, "a frame was noisier than a camera's")
                 continue
             if not problem:
-                self.loose = {b.id: b for b in seen}
+                self.loose = {b.id: b for b in search.blocks}
                 return
             self._noticed("too few blocks", None, None, problem)
         raise _GiveUp(f"after {looks} looks {problem}" if looks > 1 else problem)
 
-    def _search(self, recovery: bool) -> tuple[list[BlockPose], bool, str, list[BlockPose]]:
+    def _search(self, recovery: bool) -> _Search:
         """One search: the look views in turn until the empty slots' blocks are all seen, then
-        views centred on blocks a frame cut in two (not on blocks seen whole). Returns what was
-        seen, whether a frame was noisy, what is still missing, in words ("" if nothing), and
-        the blocks seen lying on a side."""
+        views centred on blocks a frame cut in two (not on blocks seen whole)."""
         seen: list[BlockPose] = []
         fallen: list[BlockPose] = []
+        leaning: list[Leaned] = []
         noisy, problem, unreachable = False, "", []
         views = list(look_views(self.config.layout, self.backend))
         if not self.config.inspect:
             views = views[:1]  # the paper's one look
         cuts: list[tuple[float, float]] = []  # where blocks were cut, in the order seen
-        visited: list[tuple[float, float]] = []
         for _ in range(MAX_VIEWS):
             cuts = [xy for xy in cuts if not _near(xy, [b.pose.position[:2] for b in seen])]
             if views:
@@ -299,7 +320,6 @@ class _Assembler:
                 view = recentred(view, cuts.pop(0), self.backend.mount)
             else:
                 break
-            visited.append(view.position[:2])
             perception = self._look_once(view, recovery)
             if perception.failure is not None:  # that view cannot be had: the others may do
                 unreachable.append(
@@ -309,6 +329,9 @@ class _Assembler:
             noisy |= perception.noisy
             seen += [b for b in self._loose_in(perception) if not _seen(b, seen)]
             fallen += [b for b in perception.fallen if not _seen(b, fallen)]
+            leaning += [
+                b for b in perception.leaning if not _seen(b.block, [x.block for x in leaning])
+            ]
             problem = self._shortfall(seen, perception)
             if not problem:
                 break
@@ -320,11 +343,67 @@ class _Assembler:
             problem += "; " + "; ".join(unreachable)
         if not seen and unreachable:
             problem = "; ".join(unreachable)
-        return seen, noisy, problem, fallen
+        return _Search(tuple(seen), noisy, problem, tuple(fallen), tuple(leaning))
 
-    def _push_over(self, fallen: Sequence[BlockPose]) -> None:
+    def _straighten(self, search: _Search) -> None:
+        """Make the awkward blocks of a search pickable, then it looks again: each leaning one
+        is picked up and set down flat where there is room, as is each one resting on another
+        (which may hide a block the search is short of); each one on a side is pushed over,
+        or, with no room beside it, set down on its side where there is room (the next look
+        pushes it over)."""
+        others = [(b.pose, b.spec) for b in (*self.filled.values(), *search.blocks)]
+        others += [(b.pose, b.spec) for b in search.fallen]
+        others += [(b.block.pose, b.block.spec) for b in search.leaning]
+        for block in search.stacked:
+            detail = f"block {block.id} rests on another, {block.pose.z * 1000:.0f} mm up"
+            self._noticed("stacked", None, block.id, detail)
+            self._set_aside(block, min(block.spec.size[:2]), block.spec.size[2] / 2, others)
+        for leaned in search.leaning:
+            block, tilt = leaned.block, leaned.tilt
+            length, width = max(block.spec.size[:2]), min(block.spec.size[:2])
+            height = block.spec.size[2]
+            below = length / 2 * math.sin(tilt) + height / 2 * math.cos(tilt)
+            self._noticed(
+                "leaning",
+                None,
+                block.id,
+                f"block {block.id} leans, tilted {math.degrees(tilt):.0f}°",
+            )
+            self._set_aside(block, width, below, others)
+        self._push_over(search.fallen, others)
+
+    def _set_aside(
+        self,
+        block: BlockPose,
+        grip_width: float,
+        below_centre: float,
+        others: list[tuple[Pose, BlockSpec]],
+    ) -> None:
+        """Pick `block` up across `grip_width` and let it go low where none of `others` lies
+        (`skills.set_down`), and add it there to `others`; `below_centre` is how far its
+        lowest point is below its centre."""
+        spot = _free_spot(self.config.layout, block, others)
+        if spot is None:
+            self._noticed(
+                "no room", None, block.id, f"no room in the pick area for block {block.id}"
+            )
+            return
+        grasp_z = block.pose.z + self.config.skills.grasp_above_center
+        below_tool = self.config.skills.grasp_above_center + below_centre
+        clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
+        waypoints = set_down(
+            block.id, block.pose, grip_width, grasp_z, below_tool, spot, clear, self.config.skills
+        )
+        done = run_waypoints(self.backend, waypoints)
+        self._record(StepRecord(block.id, "", done.timesteps, done.failure, "carry", True))
+        if done.failure is not None and not done.lost_hold:
+            raise _GiveUp(done.failure)
+        others.append((Pose(*spot, block.spec.size[2] / 2, block.pose.yaw), block.spec))
+
+    def _push_over(self, fallen: Sequence[BlockPose], others: list[tuple[Pose, BlockSpec]]) -> None:
         """Push each block seen lying on a side over onto a broad face (`skills.tip_over`),
-        from a side where the fingers come down clear of the blocks known to stand."""
+        from a side where the fingers come down clear of the blocks known to stand; with no
+        such side, set it down on its side where there is room."""
         clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
         known = [(b.pose, b.spec) for b in self.filled.values()]
         for block in fallen:
@@ -338,6 +417,9 @@ class _Assembler:
                     block.id,
                     f"block {block.id} lies on a side, with no room beside it to push it over",
                 )
+                # gripped across its thickness; its lowest point is half its width down
+                width, thickness = min(block.spec.size[:2]), block.spec.size[2]
+                self._set_aside(block, thickness, width / 2, others)
                 continue
             self._noticed("fallen", None, block.id, f"block {block.id} lies on a side")
             depth = self.backend.fingertip_depth
@@ -388,8 +470,23 @@ class _Assembler:
     # -- carrying ----------------------------------------------------------------------------
 
     def _carry_plan(self) -> None:
-        """Plan the empty slots with the loose blocks and carry the plan out."""
+        """Plan the empty slots with the loose blocks and carry the plan out (first, a block
+        still in an empty slot, out of tolerance, goes back into it: nothing else fits there)."""
         remaining = [s for s in self.config.structure.ids if s not in self.filled]
+        supports = self.config.structure.supports
+        for slot_id in remaining:
+            squatter = self._in_slot(slot_id)
+            if squatter is None or any(s not in self.filled for s in supports[slot_id]):
+                continue
+            if squatter.spec == self.config.structure.slot(slot_id).block:
+                self._place(self.loose.pop(squatter.id), slot_id, None)
+            else:  # of another size: out of the way, then look again
+                others = [(b.pose, b.spec) for b in (*self.filled.values(), *self.loose.values())]
+                self._set_aside(
+                    squatter, min(squatter.spec.size[:2]), squatter.spec.size[2] / 2, others
+                )
+                self._look(recovery=True)
+            return
         home = self.backend.tool_pose().position
         costs = self.costs if self.plans == 0 else None
         plan, problem = plan_scene(
@@ -408,6 +505,22 @@ class _Assembler:
         for i, (block_id, slot_id) in enumerate(steps):
             after = steps[i + 1] if i + 1 < len(steps) else None
             self._place(self.loose.pop(block_id), slot_id, after)
+
+    def _in_slot(self, slot_id: str) -> BlockPose | None:
+        """A loose block lying partly in an empty slot's place, on its layer (a knocked one,
+        or one that fell there): it must go before anything can be placed there."""
+        slot = self.config.structure.slot(slot_id)
+        target = self.config.layout.slot_pose(slot)
+        place = rectangle(target.position[:2], np.asarray(slot.block.size[:2]) / 2, target.yaw)
+        for block in self.loose.values():
+            if abs(block.pose.z - target.z) > SAME_BLOCK:
+                continue
+            half = np.asarray(block.spec.size[:2]) / 2
+            lies = rectangle(block.pose.position[:2], half, block.pose.yaw)
+            overlap = clip_convex(place, lies)
+            if len(overlap) >= 3 and polygon_area(overlap) > IN_SLOT_AREA:
+                return block
+        return None
 
     def _place(self, block: BlockPose, slot_id: str, after: tuple[str, str] | None) -> None:
         """Carry `block` into `slot_id` and look at it; carry it again while it lies flat
@@ -570,6 +683,42 @@ def _room(point: tuple[float, float], known: Sequence[tuple[Pose, BlockSpec]]) -
         if math.hypot(along, across) < PUSH_ROOM:
             return False
     return True
+
+
+#: a loose block whose footprint overlaps an empty slot's by more than this (m²) lies in it
+IN_SLOT_AREA = 1e-5
+#: a loose block whose bottom is this far (m) above the table rests on something
+RESTING_ON = 0.005
+#: a block set aside goes where its centre is this far (m) from every other block's, beyond
+#: the two blocks' half lengths
+ASIDE_CLEARANCE = 0.015
+#: candidate spots for it, on a grid this fine (m) over the pick area
+ASIDE_GRID = 0.01
+
+
+def _free_spot(
+    layout: CellLayout, block: BlockPose, others: Sequence[tuple[Pose, BlockSpec]]
+) -> tuple[float, float] | None:
+    """The point of the pick area farthest from every other block, if it is far enough that
+    `block` set down there, at any yaw, touches none (None otherwise)."""
+    half = max(block.spec.size[:2]) / 2
+    (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
+    xs = np.arange(cx - sx / 2 + half, cx + sx / 2 - half + 1e-9, ASIDE_GRID)
+    ys = np.arange(cy - sy / 2 + half, cy + sy / 2 - half + 1e-9, ASIDE_GRID)
+    best, best_gap = None, -math.inf
+    for x in xs:
+        for y in ys:
+            gap = min(
+                (
+                    math.dist((x, y), pose.position[:2]) - half - max(spec.size[:2]) / 2
+                    for pose, spec in others
+                    if math.dist(pose.position[:2], block.pose.position[:2]) > SAME_BLOCK
+                ),
+                default=math.inf,
+            )
+            if gap > best_gap:
+                best, best_gap = (float(x), float(y)), gap
+    return best if best_gap >= ASIDE_CLEARANCE else None
 
 
 def _near(xy: tuple[float, float], others) -> bool:

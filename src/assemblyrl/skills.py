@@ -328,3 +328,59 @@ def push_start(lying: Pose, spec: BlockSpec, side: int) -> tuple[float, float]:
     across = _across(lying, side)
     start = -(spec.size[2] / 2 + PUSH_CLEARANCE)
     return (lying.x + start * across[0], lying.y + start * across[1])
+
+
+#: a block set down is let go with its lowest point this far (m) above the table
+SET_DOWN_DROP = 0.003
+
+
+def set_down(
+    block_id: str,
+    where: Pose,
+    grip_width: float,
+    grasp_z: float,
+    below_tool: float,
+    spot: tuple[float, float],
+    clear_z: float,
+    params: SkillParams | None = None,
+) -> list[Waypoint]:
+    """Waypoints that pick a block up where it lies awkwardly and let it go low over `spot`.
+
+    For a block that leans (gripped across its width: its side faces stay upright when it
+    leans on an end) it lands on its broad face; for one on its side with no room to push it
+    over (gripped across its thickness) it lands on its side again, where there is room.
+
+    Args:
+        block_id: for labels.
+        where: the block's centre (x, y) and the yaw of its long axis.
+        grip_width: the block's extent between the fingers (m).
+        grasp_z: the tool's height for the grasp.
+        below_tool: how far the held block's lowest point is below the tool point (m).
+        spot: where (x, y) to set it down, clear of other blocks.
+        clear_z: a tool height that clears everything around (the travels' height).
+        params: openings.
+    """
+    q = params or SkillParams()
+    yaw = grip_yaw(where.yaw, math.pi)
+    above = max(clear_z, grasp_z + q.approach_height)
+    release_z = below_tool + SET_DOWN_DROP
+    hold = grip_width * 0.5
+    move, grip, travel, line = Action.MOVE, Action.GRIP, Motion.TRAVEL, Motion.LINE
+
+    def at(xy: tuple[float, float], z: float) -> Pose:
+        return Pose(xy[0], xy[1], z, yaw)
+
+    here = (where.x, where.y)
+    return [
+        Waypoint(grip, f"open for block {block_id}", width=grip_width + q.pregrasp_margin),
+        Waypoint(move, f"move above block {block_id}", at(here, above), motion=travel),
+        Waypoint(move, f"descend to block {block_id}", at(here, grasp_z), motion=line),
+        Waypoint(grip, f"grasp block {block_id}", width=0.0, min_hold=hold),
+        Waypoint(move, f"lift block {block_id}", at(here, above), min_hold=hold, motion=line),
+        Waypoint(
+            move, f"carry block {block_id} aside", at(spot, above), min_hold=hold, motion=travel
+        ),
+        Waypoint(move, f"lower block {block_id}", at(spot, release_z), min_hold=hold, motion=line),
+        Waypoint(grip, f"let go of block {block_id}", width=grip_width + q.release_margin),
+        Waypoint(move, f"rise from block {block_id}", at(spot, above), motion=line),
+    ]

@@ -3,12 +3,21 @@ recovered from; without faults the robot's verdicts match the scorer's."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
+import pybullet
 import pytest
 
+from assemblyrl.backends.base import run_waypoints
+from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.episode import run_episode
 from assemblyrl.experiments.runs import RunRequest, build_config
+from assemblyrl.perception import VisionSource
+from assemblyrl.sim.world import Cell
+from assemblyrl.skills import set_down
+from assemblyrl.types import BlockSpec, Pose
+from assemblyrl.viewpoints import look_views
 
 pytestmark = pytest.mark.sim
 
@@ -28,8 +37,8 @@ SYMPTOM = {
 }
 
 
-#: a seed where the dropped block lands flat and in reach; in some it lands on its side or
-#: against the tower, beyond what the gripper's skills can pick (the benchmark counts them)
+#: a seed where the dropped block lands flat and in reach (in others it lands on its side,
+#: leaning, or on other blocks, and takes more recoveries; the benchmark counts them)
 DROP_SEED = 1
 
 
@@ -57,3 +66,38 @@ def test_without_faults_each_block_is_looked_at_once_and_judged_as_the_truth(tow
     open_loop = run_episode(replace(tower1, inspect=False), seed=1)
     assert open_loop.success and open_loop.inspections == ()
     assert open_loop.timesteps < record.timesteps  # the looks cost time
+
+
+def test_a_block_leaning_on_a_stack_is_seen_leaning_and_set_down_flat(tower1):
+    spec = BlockSpec()
+    with Cell() as cell:
+        cell.add_block("B3", spec, Pose(-0.15, -0.2, 0.0075, math.pi / 2))
+        cell.add_block("B2", spec, Pose(-0.15, -0.2, 0.0225, math.pi / 2))
+        # B1 rests an end on the 30 mm stack's edge and the other on the table
+        tilt = math.asin(0.03 / 0.075)
+        x = -0.15 - 0.0125 - 0.0375 * math.cos(tilt) + 0.004
+        cell.add_block("B1", spec, Pose(x, -0.2, 0.02, 0.0))
+        body = cell.sim._bodies_idx["block:B1"]
+        leaning = pybullet.getQuaternionFromEuler((0.0, -tilt, 0.0))
+        z = 0.015 + 0.0075 * math.cos(tilt)
+        cell.client.resetBasePositionAndOrientation(body, (x, -0.2, z), leaning)
+        cell.clock.run(100)
+        truth, truth_tilt = cell.block_state("B1")
+        assert math.degrees(truth_tilt) > 15  # it leans
+        arm = SimManipulator(cell)
+        view = look_views(tower1.layout, arm)[0]
+        seen = VisionSource(tower1.vision).look(arm, view, [spec] * 3)
+        (leaned,) = seen.leaning
+        assert leaned.block.pose.position == pytest.approx(truth.position, abs=0.004)
+        assert math.degrees(abs(leaned.tilt - truth_tilt)) < 3
+        assert math.degrees(abs(math.remainder(leaned.block.pose.yaw - truth.yaw, math.pi))) < 3
+        # gripped across its width where it is, let go low over a clear spot: it lands flat
+        below = 0.0375 * math.sin(leaned.tilt) + 0.0075 * math.cos(leaned.tilt)
+        g = tower1.skills.grasp_above_center
+        waypoints = set_down(
+            "B1", leaned.block.pose, 0.025, leaned.block.pose.z + g, g + below, (-0.3, -0.25), 0.08
+        )
+        assert run_waypoints(arm, waypoints).failure is None
+        cell.clock.run(25)
+        after, after_tilt = cell.block_state("B1")
+        assert math.degrees(after_tilt) < 3 and math.dist(after.position[:2], (-0.3, -0.25)) < 0.01

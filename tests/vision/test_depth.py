@@ -13,6 +13,7 @@ from assemblyrl.camera import Intrinsics, WristMount, back_project, camera_pose,
 from assemblyrl.types import BlockSpec, Detection, Pose
 from assemblyrl.vision.depth import (
     find_top,
+    leaning_block,
     nearest_spec,
     split_by_height,
     split_by_shape,
@@ -180,3 +181,54 @@ def test_noise_level_tells_a_clean_frame_from_a_noisy_one():
     noisy = np.clip(clean + rng.normal(0, 12, clean.shape), 0, 255).astype(np.uint8)
     assert noise_level(clean) < 1.0
     assert noise_level(noisy) == pytest.approx(12, rel=0.2)
+
+
+def block_top(centre, yaw: float, tilt: float, spec: BlockSpec, step: float = 0.001):
+    """Points every `step` m on the top face of a block centred at `centre`, its long axis at
+    `yaw`, leaning by `tilt` (its long axis rising)."""
+    length, width, height = spec.size
+    along = np.array(
+        [math.cos(yaw) * math.cos(tilt), math.sin(yaw) * math.cos(tilt), math.sin(tilt)]
+    )
+    across = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+    up = np.cross(along, across)
+    top = np.asarray(centre) + up * height / 2
+    a = np.arange(-length / 2, length / 2 + 1e-9, step)
+    b = np.arange(-width / 2, width / 2 + 1e-9, step)
+    return np.array([top + s * along + t * across for s in a for t in b])
+
+
+@pytest.mark.parametrize("yaw", [0.3, 1.9, -2.5])
+@pytest.mark.parametrize("tilt_deg", [12, 30, 45])
+def test_a_leaning_blocks_centre_yaw_and_tilt_come_from_its_tilted_top(yaw, tilt_deg):
+    tilt = math.radians(tilt_deg)
+    centre = (-0.15, 0.12, 0.03)
+    points = block_top(centre, yaw, tilt, JENGA)
+    table = np.array([(x, y, 0.0) for x in np.arange(-0.2, -0.1, 0.002) for y in (0.05, 0.2)])
+    rng = np.random.default_rng(1)
+    noisy = points + rng.normal(0, 0.0003, points.shape)  # a depth sensor's sub-mm noise
+    seen = leaning_block(np.vstack([noisy, table]), [JENGA], 0.008)
+    assert seen is not None and seen.spec == JENGA
+    assert seen.pose.position == pytest.approx(centre, abs=0.003)
+    assert math.degrees(seen.tilt) == pytest.approx(tilt_deg, abs=2)
+    # the long axis, either way along it
+    off = abs(math.remainder(seen.pose.yaw - yaw, math.pi))
+    assert math.degrees(off) < 3
+
+
+def test_a_leaning_block_touching_a_flat_one_is_found_past_the_flat_face():
+    flat_block = block_top((-0.2, 0.1, 0.0075), 0.0, 0.0, JENGA)
+    leaning = block_top((-0.15, 0.1, 0.02), 1.0, math.radians(25), JENGA)
+    seen = leaning_block(
+        np.vstack([flat_block, flat_block + np.array([0.0, 0.03, 0.0]), leaning]), [JENGA], 0.008
+    )
+    assert seen is not None
+    assert seen.pose.position == pytest.approx((-0.15, 0.1, 0.02), abs=0.003)
+
+
+def test_no_leaning_block_where_the_face_is_flat_too_steep_or_of_no_block_size():
+    assert leaning_block(block_top((-0.2, 0.1, 0.0075), 0.4, 0.0, JENGA), [JENGA], 0.008) is None
+    steep = block_top((-0.2, 0.1, 0.03), 0.4, math.radians(70), JENGA)
+    assert leaning_block(steep, [JENGA], 0.008) is None
+    plank = block_top((-0.2, 0.1, 0.03), 0.4, math.radians(20), BlockSpec((0.15, 0.05, 0.015)))
+    assert leaning_block(plank, [JENGA], 0.008) is None

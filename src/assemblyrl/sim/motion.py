@@ -212,6 +212,12 @@ class ArmController:
             arrive = self._passing_velocity(goal, toward, pass_speed)
         if failure is None:
             trajectory, failure = self._plan_travel(goal, arrive, min_duration)
+            if failure is not None and into is None and (np.any(arrive) or self.reference.moving):
+                # a travel on from a pass, or one that would pass its end, that would sag or
+                # leave the limits: brake first and end at rest
+                self.stop()
+                arrive = np.zeros_like(goal)
+                trajectory, failure = self._plan_travel(goal, arrive, min_duration)
         if failure is not None:
             self.stop()
             return self.stopped(target.position, quat, label, start_steps, failure)

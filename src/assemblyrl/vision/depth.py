@@ -334,3 +334,108 @@ def _best(points, weight: float, centres, angles, half) -> tuple[float, np.ndarr
         if scores[i] > best[0]:
             best = (float(scores[i]), centres[i], float(angle), float(counts[i]))
     return best
+
+
+#: a plane's points lie within this distance (m) of it
+PLANE_BAND = 0.0015
+#: a block leaning on something: its top face tilted between these (degrees)
+LEANING_TILT = (8.0, 60.0)
+#: points this low (m) are the table
+ABOVE_TABLE = 0.003
+
+
+@dataclass(frozen=True)
+class Leaning:
+    """A block seen leaning (resting on an end or against something): its centre, the yaw of
+    its long axis, how far its top face tilts, and its size."""
+
+    pose: Pose
+    tilt: float
+    spec: BlockSpec
+
+
+def leaning_block(
+    points: np.ndarray,
+    specs: Sequence[BlockSpec],
+    tolerance: float,
+    rng: np.random.Generator | None = None,
+) -> Leaning | None:
+    """The block whose tilted top face is the largest plane among `points`, if one fits.
+
+    A block that leans shows its top face as a tilted plane, so the band of nearest depths
+    `top_face` keeps is a sliver of it. Here a plane is fitted to the points above the table
+    (RANSAC, then least squares on its inliers), the face measured in that plane (its long and
+    short sides, a minimum-area rectangle), and matched to the block sizes whose broad face it
+    is, tilted by `LEANING_TILT`.
+
+    Args:
+        points: world points (N, 3) inside a detection's outline.
+        specs: the block sizes that may be seen.
+        tolerance: how far (m) each side may be off.
+        rng: for the RANSAC samples (seeded: the same frame gives the same answer).
+    """
+    rng = rng if rng is not None else np.random.default_rng(0)
+    points = points[np.isfinite(points).all(axis=1) & (points[:, 2] > ABOVE_TABLE)]
+    # the largest plane, or, past flat faces (blocks it touches), the next largest
+    for _ in range(3):
+        if len(points) < 30:
+            return None
+        face, normal = _largest_plane(points, rng)
+        if face is None:
+            return None
+        tilt = math.degrees(math.acos(min(1.0, float(normal[2]))))
+        if tilt < LEANING_TILT[0]:
+            points = points[~_on_plane(points, face.mean(axis=0), normal)]
+            continue
+        if tilt > LEANING_TILT[1]:
+            return None
+        return _leaning_face(face, normal, math.radians(tilt), specs, tolerance)
+    return None
+
+
+def _on_plane(points: np.ndarray, point: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    return np.abs((points - point) @ normal) < PLANE_BAND
+
+
+def _largest_plane(points: np.ndarray, rng: np.random.Generator):
+    """RANSAC's plane with the most points within `PLANE_BAND`, refitted to them by least
+    squares: (its points, its upward normal), or (None, None)."""
+    best, best_count = None, 0
+    for _ in range(200):
+        a, b, c = points[rng.choice(len(points), 3, replace=False)]
+        normal = np.cross(b - a, c - a)
+        norm = float(np.linalg.norm(normal))
+        if norm < 1e-9:
+            continue
+        normal = normal / norm
+        count = int(np.sum(_on_plane(points, a, normal)))
+        if count > best_count:
+            best, best_count = (a, normal), count
+    if best is None or best_count < 30:
+        return None, None
+    face = points[_on_plane(points, *best)]
+    centroid = face.mean(axis=0)
+    _, _, axes = np.linalg.svd(face - centroid, full_matrices=False)
+    normal = axes[2] if axes[2][2] > 0 else -axes[2]
+    return points[_on_plane(points, centroid, normal)], normal
+
+
+def _leaning_face(face, normal, tilt: float, specs, tolerance: float) -> Leaning | None:
+    """The block whose tilted top face `face` is: measured in its own plane, matched."""
+    centroid = face.mean(axis=0)
+    u = np.cross(normal, [0.0, 0.0, 1.0])  # level, in the plane
+    u = u / np.linalg.norm(u) if np.linalg.norm(u) > 1e-9 else np.array([1.0, 0.0, 0.0])
+    v = np.cross(normal, u)  # up the slope
+    flat = np.column_stack([(face - centroid) @ u, (face - centroid) @ v]) * 1000.0  # mm
+    (cu, cv), (su, sv), angle = cv2.minAreaRect(flat.astype(np.float32))
+    long_side, short_side = max(su, sv) / 1000.0, min(su, sv) / 1000.0
+    theta = math.radians(angle) if su >= sv else math.radians(angle + 90.0)
+    along = math.cos(theta) * u + math.sin(theta) * v  # the face's long axis, in the world
+    centre = centroid + (cu * u + cv * v) / 1000.0
+    for spec in dict.fromkeys(specs):
+        length, width = max(spec.size[:2]), min(spec.size[:2])
+        if abs(long_side - length) <= tolerance and abs(short_side - width) <= tolerance:
+            middle = centre - normal * spec.size[2] / 2
+            yaw = math.atan2(float(along[1]), float(along[0]))
+            return Leaning(Pose(*(float(x) for x in middle), yaw), tilt, spec)
+    return None

@@ -45,6 +45,7 @@ class FakeArm:
 
     empty_grasps: int = 0  # the first N grasps close on nothing
     drops: tuple = ()  # the carries (counted from 0) that lose their block
+    caught: int = 0  # the first N releases stop at 29 mm, a finger caught on the block
     carries: int = 0
     dt: float = 0.04
     base_position: tuple = (-0.6, 0.0, 0.0)
@@ -81,6 +82,11 @@ class FakeArm:
                 self.empty_grasps -= 1
                 return ActionResult(label, 1, f"{label}: nothing was held", width=0.0)
             return ActionResult(label, 1, width=self.width)
+        if self.caught and label.startswith("release"):  # a finger pad catches on the block
+            self.caught -= 1
+            self.width = 0.029
+            failure = f"{label}: the fingers stopped at 29.0 mm of {width * 1000:.1f} mm asked for"
+            return ActionResult(label, 1, failure, width=self.width)
         self.width = width
         return ActionResult(label, 1, width=width)
 
@@ -380,6 +386,16 @@ def test_a_knocked_block_still_in_its_slot_goes_back_in_before_anything_else_goe
     assert [r.trigger for r in done.recoveries] == ["dropped", "knocked"]
     # the block in L1-a's place is carried back into it, the other one into L1-b
     assert done.order == (("D1", "L1-a"), ("K/2", "L1-a"), ("F/2", "L1-b"))
+
+
+def test_a_release_that_catches_twice_but_clears_the_block_goes_on_and_is_inspected():
+    done, arm, *_ = run(arm=FakeArm(caught=2))
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["release blocked", "release blocked"]
+    at = arm.log.index("release block D1 again")
+    assert arm.log[at - 2 : at] == ["grip block D1 again", "lift block D1 a little"]
+    assert arm.log[at + 1] == "retreat from slot L1-a"  # on, and the look judges it
+    assert done.order == (("D1", "L1-a"), ("D2", "L1-b"))
 
 
 def test_a_spare_block_of_the_wrong_size_is_not_used():

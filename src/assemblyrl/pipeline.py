@@ -59,6 +59,8 @@ SETTLE_SECONDS = 1.0
 MAX_ATTEMPTS = 5  # carries into one slot
 #: a release that stuck opens again this much higher (m): the block drops no further
 RELEASE_LIFT = 0.003
+#: fingers open this much (m) wider than the block have let go of it
+RELEASE_FREE = 0.002
 MAX_LOOKS = 4  # searches in a row for a full set of blocks (each of up to MAX_VIEWS views)
 #: two sightings this close (m) are one block
 SAME_BLOCK = 0.015
@@ -243,6 +245,12 @@ class _Assembler:
             opened = self.backend.grip(release.width, f"release block {block.id} again")
             steps += lifted.timesteps + opened.timesteps
             failure = lifted.failure or opened.failure
+            free = min(block.spec.size[:2]) + RELEASE_FREE
+            if lifted.ok and not opened.ok and (opened.width or 0.0) >= free:
+                # short of the width asked for, but clear of the block: go on, and let the
+                # inspection tell whether it stayed
+                self._noticed("release blocked", slot_id, block.id, opened.failure)
+                failure = None
         if failure is None:
             left = run_waypoints(self.backend, [retreat], following)
             steps, failure = steps + left.timesteps, left.failure

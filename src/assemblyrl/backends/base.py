@@ -44,7 +44,9 @@ class Manipulator(Protocol):
     def move(self, waypoint: Waypoint, following: Waypoint | None = None) -> ActionResult:
         """Move the tool point to `waypoint.pose` as its `motion` says (a free travel or a
         straight line); a `through` waypoint is passed moving toward `following`, the next
-        move, when one is given."""
+        move, when one is given, as is a travel with a `pass_speed` that another travel
+        follows (at that speed: a frame taken on the move). A line keeps under its
+        `max_speed`, if it has one. A backend that cannot pass a pose stops there."""
         ...
 
     def grip(

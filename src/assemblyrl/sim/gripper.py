@@ -128,7 +128,7 @@ class Gripper:
         # ramping from there would spend steps "opening" fingers that do not move.
         self._target = self.width()
         self._goal = width
-        self.pending = (width, label)
+        self.pending = (width, label, width > self.width())  # the width, its label, opening?
         return None
 
     def finish(self, min_hold: float | None = None) -> ActionResult:
@@ -138,10 +138,10 @@ class Gripper:
             min_hold: if given, the fingers are closing on a block: the action fails when they
                 end closer than this (nothing was caught between them). Without it the action
                 fails when the fingers end more than `WIDTH_TOLERANCE` from the width asked
-                for (something blocked them).
+                for (something blocked them); fingers that open may end wider.
         """
         assert self.pending is not None, "finish() without a started gripper action"
-        width, label = self.pending
+        width, label, opening = self.pending
         start = self.clock.timesteps
         per_step = round(self.clock.dt / self.clock.physics_dt)
         # the opening over the last control step, checked every physics step: the action
@@ -165,7 +165,7 @@ class Gripper:
             self.clock.run(1)
         current = self.width()
         self.pending = None
-        failure = self._failure(width, current, label, min_hold)
+        failure = self._failure(width, current, label, min_hold, opening)
         if not done:  # neither there nor stopped: never report a grip that is still going on
             failure = (
                 f"{label}: the fingers were still moving at {current * 1000:.1f} mm after "
@@ -183,12 +183,16 @@ class Gripper:
         return refused if refused is not None else self.finish(min_hold)
 
     @staticmethod
-    def _failure(width: float, current: float, label: str, min_hold: float | None) -> str | None:
+    def _failure(
+        width: float, current: float, label: str, min_hold: float | None, opening: bool
+    ) -> str | None:
         if min_hold is not None:
             if current < min_hold:
                 return f"{label}: the fingers closed to {current * 1000:.1f} mm, nothing was held"
             return None
-        if abs(current - width) > WIDTH_TOLERANCE:
+        # fingers that open are asked to open at least so far: wider is no failure
+        off = width - current if opening else abs(current - width)
+        if off > WIDTH_TOLERANCE:
             return (
                 f"{label}: the fingers stopped at {current * 1000:.1f} mm of the "
                 f"{width * 1000:.1f} mm asked for"

@@ -383,7 +383,7 @@ def test_a_knocked_block_still_in_its_slot_goes_back_in_before_anything_else_goe
     eyes = FakeEyes([blocks("D1", "D2"), [far, knocked]], offsets=[0.0, 0.02])
     done, *_ = run(arm=FakeArm(drops=(1,)), eyes=eyes)
     assert done.failure is None
-    assert [r.trigger for r in done.recoveries] == ["dropped", "knocked"]
+    assert [r.trigger for r in done.recoveries] == ["dropped", "knocked", "in slot"]
     # the block in L1-a's place is carried back into it, the other one into L1-b
     assert done.order == (("D1", "L1-a"), ("K/2", "L1-a"), ("F/2", "L1-b"))
 

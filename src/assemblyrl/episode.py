@@ -211,8 +211,9 @@ def fault_records(
     built: bool,
 ) -> tuple[FaultRecord, ...]:
     """Each injected fault with what the robot noticed of it: the first thing noticed after
-    it, of a kind that follows from it, that no earlier fault has taken. A slip or nudge is
-    effective if the scorer's check at the next inspection failed."""
+    it, of a kind that follows from it, that no earlier fault has taken (none for a fault
+    that had no effect). A slip or nudge is effective if the scorer's check at the next
+    inspection failed."""
     taken: set[int] = set()
     records = []
     for fault in injected:
@@ -221,13 +222,18 @@ def fault_records(
         if fault.kind in MAYBE_HARMLESS:
             after = next((i for i in inspections if i.at_timestep >= at), None)
             effective = after is None or not after.truth_ok
-        match = next(
-            (
-                i
-                for i, r in enumerate(noticed)
-                if i not in taken and r.at_timestep >= at and r.trigger in SYMPTOMS[fault.kind]
-            ),
-            None,
+        # a fault that changed nothing has nothing to be noticed by: it takes no symptom
+        match = (
+            next(
+                (
+                    i
+                    for i, r in enumerate(noticed)
+                    if i not in taken and r.at_timestep >= at and r.trigger in SYMPTOMS[fault.kind]
+                ),
+                None,
+            )
+            if effective
+            else None
         )
         if match is not None:
             taken.add(match)

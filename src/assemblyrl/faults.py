@@ -15,7 +15,7 @@ FAULT_KINDS = {
 SYMPTOMS = {
     "drop": ("dropped", "missing", "too few blocks", "fallen", "leaning", "stacked", "knocked"),
     "slip": ("misplaced", "missing", "dropped"),
-    "nudge": ("misplaced", "missing"),
+    "nudge": ("misplaced", "missing", "knocked"),
     "miss": ("too few blocks", "missing"),
     "noise": ("noisy image", "too few blocks", "misplaced"),
 }

@@ -57,7 +57,8 @@ class Recovery:
 
     Attributes:
         trigger: "empty grasp", "dropped", "misplaced", "missing", "knocked", "fallen",
-            "leaning", "stacked", "no room", "too few blocks", "noisy image" or "release blocked".
+            "leaning", "stacked", "in slot", "no room", "too few blocks", "noisy image" or
+            "release blocked".
         slot, block: what it concerned, where known.
         detail: what was seen, in words.
         at_timestep: the loop's timesteps when it was noticed.

@@ -486,6 +486,8 @@ class _Assembler:
             squatter = self._in_slot(slot_id)
             if squatter is None or any(s not in self.filled for s in supports[slot_id]):
                 continue
+            detail = f"block {squatter.id} lies partly in empty slot {slot_id}"
+            self._noticed("in slot", slot_id, squatter.id, detail)
             if squatter.spec == self.config.structure.slot(slot_id).block:
                 self._place(self.loose.pop(squatter.id), slot_id, None)
             else:  # of another size: out of the way, then look again

@@ -8,8 +8,8 @@ notice what follows from it.
   the fingers open for a moment, the block falls, and they close again on nothing.
 - ``slip``: as the fingers close, the block shifts 12-25 mm along them (the fingers keep it),
   so it is placed that far off.
-- ``nudge``: after the retreat from a slot, the block just placed is pushed 10-30 mm or turned
-  10-30 degrees on its support (to a place no other block takes).
+- ``nudge``: after the retreat from a slot, the block just placed there is pushed 10-30 mm or
+  turned 10-30 degrees on its support (to a place no other block takes).
 - ``miss``: one block in view is painted out of a frame of a look for loose blocks (colour
   and depth), as if the detector had not seen it.
 - ``noise``: a camera frame is rendered under another light and gets Gaussian sensor noise.
@@ -42,6 +42,8 @@ DROP_OPENING = 0.01
 REGRIP_SECONDS = 0.15
 NOISE_SIGMA = 12.0  # grey levels
 PAD_HALF_WIDTH = 0.012  # m
+#: the label a release into a slot starts with (a block set aside elsewhere is not placed)
+PLACEMENT = "release block"
 OTHER_LIGHT = Lighting(direction=(-0.6, 0.4, 0.7), color=(1.0, 0.9, 0.8), ambient=0.45, diffuse=0.5)
 
 
@@ -94,8 +96,8 @@ class FaultyManipulator(SimManipulator):
             self._held = self._between_fingers()
             if self._held is not None and self._chance("slip"):
                 self._slip(self._held)
-        elif min_hold is None:  # the fingers open: a release if they held a block and wait
-            if self._held is not None and wait:
+        elif min_hold is None:  # the fingers open: a placement if they held a block and wait
+            if self._held is not None and wait and label.startswith(PLACEMENT):
                 self._placed = self._held
             self._held = None
         return result

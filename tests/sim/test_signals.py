@@ -9,6 +9,15 @@ from assemblyrl.sim.signals import interrupts_deferred
 from assemblyrl.sim.world import Cell
 
 
+@pytest.fixture(autouse=True)
+def python_sigint_handler():
+    """Python's own Ctrl-C handler for each test, whatever the shell that started pytest left
+    (a background job starts with SIGINT ignored, and the interrupt would never arrive)."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
 def test_an_interrupt_is_held_until_the_block_ends_then_delivered():
     reached_end = False
     with pytest.raises(KeyboardInterrupt), interrupts_deferred():

@@ -127,6 +127,12 @@ def digest(folder: Path) -> dict[str, str]:
     }
 
 
+def ctrl_c_as_usual() -> None:
+    """In the child, Ctrl-C's default action, whatever the shell that started pytest left (a
+    background job starts with SIGINT ignored, and a child would ignore it too)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.sim
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_an_interrupted_run_keeps_its_finished_episodes(tmp_path, sig):
@@ -138,7 +144,7 @@ def test_an_interrupted_run_keeps_its_finished_episodes(tmp_path, sig):
     process = subprocess.Popen(
         [sys.executable, "-m", "assemblyrl.cli", "run", "--structure", "tower:1", "--state",
          "truth", "--episodes", "10", "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_as_usual,
     )  # fmt: skip
     lines = out / "episodes.jsonl"
     deadline = time.monotonic() + 120
@@ -256,7 +262,7 @@ def test_an_interrupted_compare_keeps_its_finished_layouts(tmp_path):
     process = subprocess.Popen(
         [sys.executable, "-m", "assemblyrl.cli", "compare", "--structure", "tower:1",
          "--planners", "fixed,random", "--layouts", "20", "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_as_usual,
         env={**os.environ, "ASSEMBLYRL_CACHE": str(tmp_path / "cache")},
     )  # fmt: skip
     deadline = time.monotonic() + 120

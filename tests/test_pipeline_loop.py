@@ -292,26 +292,24 @@ def test_a_block_seen_on_its_side_is_pushed_over_and_looked_for_again():
     assert {s for _, s in done.order} == {"L1-a", "L1-b"}
 
 
+def logged_moves(arm: FakeArm) -> list:
+    """Record every waypoint the fake arm is sent."""
+    poses, move = [], arm.move
+    arm.move = lambda waypoint, following=None: (poses.append(waypoint), move(waypoint))[1]
+    return poses
+
+
 def test_a_block_on_its_side_beside_a_placed_one_is_pushed_from_the_side_away_from_it():
     # D2 is dropped and lands on a side against L1-a's block (y = 0.125, along x)
     lying = BlockPose("D2", Pose(-0.2, 0.095, 0.0125, 0.0))
     looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
     eyes = FakeEyes(looks, fallen=[[], [lying], [lying], [lying]])
     arm = FakeArm(drops=(1,))
-    poses = []
-    move = arm.move
-    arm.move = lambda waypoint, following=None: (poses.append(waypoint), move(waypoint))[1]
+    poses = logged_moves(arm)
     done, *_ = run(arm=arm, eyes=eyes)
     assert done.failure is None
     down = [w.pose for w in poses if w.label == "come down beside block D2"]
     assert len(down) == 1 and down[0].y < lying.pose.y  # the side away from the placed block
-
-
-def logged_moves(arm: FakeArm) -> list:
-    """Record every waypoint the fake arm is sent."""
-    poses, move = [], arm.move
-    arm.move = lambda waypoint, following=None: (poses.append(waypoint), move(waypoint))[1]
-    return poses
 
 
 def test_a_leaning_block_is_set_down_flat_where_there_is_room_and_looked_for_again():
@@ -334,19 +332,15 @@ def test_a_leaning_block_is_set_down_flat_where_there_is_room_and_looked_for_aga
     assert {s for _, s in done.order} == {"L1-a", "L1-b"}
 
 
-def test_a_block_on_its_side_with_no_room_to_push_it_is_set_down_where_there_is():
+def test_a_block_on_its_side_with_no_room_to_push_it_is_set_down_where_there_is(monkeypatch):
     # D2 lies on a side between two placed blocks' footprints: no side is free to push from
     lying = BlockPose("D2", Pose(-0.2, 0.15, 0.0125, 0.0))
     looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
     eyes = FakeEyes(looks, fallen=[[], [lying], [lying], [lying]])
     arm = FakeArm(drops=(1,))
     sent = logged_moves(arm)
-    real = pipeline._room
-    pipeline._room = lambda point, known: False
-    try:
-        done, *_ = run(arm=arm, eyes=eyes)
-    finally:
-        pipeline._room = real
+    monkeypatch.setattr(pipeline, "_room", lambda point, known: False)
+    done, *_ = run(arm=arm, eyes=eyes)
     assert done.failure is None
     assert "push block D2 over" not in arm.log and "carry block D2 aside" in arm.log
     aside = next(i for i, w in enumerate(sent) if w.label == "carry block D2 aside")

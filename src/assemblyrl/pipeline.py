@@ -47,7 +47,15 @@ from assemblyrl.planning.scene import (  # noqa: F401  (build_problem, CostSourc
     build_problem,
     plan_scene,
 )
-from assemblyrl.skills import Action, SkillParams, Waypoint, push_start, set_down, tip_over
+from assemblyrl.skills import (
+    RELEASE,
+    Action,
+    SkillParams,
+    Waypoint,
+    push_start,
+    set_down,
+    tip_over,
+)
 from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle
 from assemblyrl.structures.spec import Structure
 from assemblyrl.tasks import Tolerances
@@ -242,7 +250,7 @@ class _Assembler:
             here = self.backend.tool_pose()
             up = Pose(here.x, here.y, here.z + RELEASE_LIFT, here.yaw)
             lifted = self.backend.move(Waypoint(Action.MOVE, f"lift block {block.id} a little", up))
-            opened = self.backend.grip(release.width, f"release block {block.id} again")
+            opened = self.backend.grip(release.width, f"{RELEASE} {block.id} again")
             steps += lifted.timesteps + opened.timesteps
             failure = lifted.failure or opened.failure
             free = min(block.spec.size[:2]) + RELEASE_FREE
@@ -365,7 +373,7 @@ class _Assembler:
         for block in search.stacked:
             detail = f"block {block.id} rests on another, {block.pose.z * 1000:.0f} mm up"
             self._noticed("stacked", None, block.id, detail)
-            self._set_aside(block, min(block.spec.size[:2]), block.spec.size[2] / 2, others)
+            self._set_aside_flat(block, others)
         for leaned in search.leaning:
             block, tilt = leaned.block, leaned.tilt
             length, width = max(block.spec.size[:2]), min(block.spec.size[:2])
@@ -407,6 +415,11 @@ class _Assembler:
         if done.failure is not None and not done.lost_hold:
             raise _GiveUp(done.failure)
         others.append((Pose(*spot, block.spec.size[2] / 2, block.pose.yaw), block.spec))
+
+    def _set_aside_flat(self, block: BlockPose, others: list[tuple[Pose, BlockSpec]]) -> None:
+        """`_set_aside` for a block lying flat: gripped across its width, its bottom half its
+        height down."""
+        self._set_aside(block, min(block.spec.size[:2]), block.spec.size[2] / 2, others)
 
     def _push_over(self, fallen: Sequence[BlockPose], others: list[tuple[Pose, BlockSpec]]) -> None:
         """Push each block seen lying on a side over onto a broad face (`skills.tip_over`),
@@ -492,9 +505,7 @@ class _Assembler:
                 self._place(self.loose.pop(squatter.id), slot_id, None)
             else:  # of another size: out of the way, then look again
                 others = [(b.pose, b.spec) for b in (*self.filled.values(), *self.loose.values())]
-                self._set_aside(
-                    squatter, min(squatter.spec.size[:2]), squatter.spec.size[2] / 2, others
-                )
+                self._set_aside_flat(squatter, others)
                 self._look(recovery=True)
             return
         home = self.backend.tool_pose().position

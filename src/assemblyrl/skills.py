@@ -165,6 +165,11 @@ def pick_height(specs: Sequence[BlockSpec], params: SkillParams | None = None) -
     return tallest + q.approach_height + q.grasp_above_center + tallest / 2
 
 
+#: how the release of a block into its slot is labelled: "release block B1" (fault injection
+#: tells a placement from a block let go elsewhere by it)
+RELEASE = "release block"
+
+
 def pick_place(
     block_id: str,
     start: Pose,
@@ -241,7 +246,7 @@ def pick_place(
             move, carry, place_above, q.travel_speed, min_hold=hold, motion=travel, through=True
         ),
         Waypoint(move, lower, release, q.approach_speed, min_hold=hold, motion=line),
-        Waypoint(grip, f"release block {block_id}", width=width + q.release_margin),
+        Waypoint(grip, f"{RELEASE} {block_id}", width=width + q.release_margin),
         Waypoint(
             move,
             f"retreat from slot {slot_id}",

@@ -63,9 +63,9 @@ class SimManipulator:
             fingers = 0.0
             if gripper.pending is not None:  # long enough for the fingers to get there too
                 fingers = gripper.remaining_seconds() + FINGERS_CATCH_UP
-            toward = None  # a travel into a travel passes its pose, if it has a pass speed
-            if following is not None and following.motion is Motion.TRAVEL:
-                toward = following.pose if waypoint.pass_speed > 0 else None
+            # a travel into a travel passes its pose, if it has a pass speed
+            passes = following is not None and following.motion is Motion.TRAVEL
+            toward = following.pose if passes and waypoint.pass_speed > 0 else None
             return arm.travel(pose, label, into, fingers, toward, waypoint.pass_speed)
         # a straight line goes near blocks: the fingers must be where they were sent first
         waited = self._finish_grip(label)

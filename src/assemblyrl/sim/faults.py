@@ -33,7 +33,7 @@ from assemblyrl.faults import FAULT_KINDS, SYMPTOMS  # noqa: F401  (the kinds: A
 from assemblyrl.perception import LOOK_AT_BUILD
 from assemblyrl.sim.camera import Lighting, project
 from assemblyrl.sim.world import Cell, _corners, _separated
-from assemblyrl.skills import Motion, Waypoint
+from assemblyrl.skills import RELEASE, Motion, Waypoint
 from assemblyrl.types import ActionResult
 
 #: a grip that gives way opens this much wider than the block (m) ...
@@ -42,8 +42,6 @@ DROP_OPENING = 0.01
 REGRIP_SECONDS = 0.15
 NOISE_SIGMA = 12.0  # grey levels
 PAD_HALF_WIDTH = 0.012  # m
-#: the label a release into a slot starts with (a block set aside elsewhere is not placed)
-PLACEMENT = "release block"
 OTHER_LIGHT = Lighting(direction=(-0.6, 0.4, 0.7), color=(1.0, 0.9, 0.8), ambient=0.45, diffuse=0.5)
 
 
@@ -97,7 +95,7 @@ class FaultyManipulator(SimManipulator):
             if self._held is not None and self._chance("slip"):
                 self._slip(self._held)
         elif min_hold is None:  # the fingers open: a placement if they held a block and wait
-            if self._held is not None and wait and label.startswith(PLACEMENT):
+            if self._held is not None and wait and label.startswith(RELEASE):
                 self._placed = self._held
             self._held = None
         return result

@@ -380,16 +380,16 @@ def leaning_block(
     for _ in range(3):
         if len(points) < 30:
             return None
-        face, normal = _largest_plane(points, rng)
-        if face is None:
+        on_plane, normal = _largest_plane(points, rng)
+        if on_plane is None:
             return None
         tilt = math.degrees(math.acos(min(1.0, float(normal[2]))))
         if tilt < LEANING_TILT[0]:
-            points = points[~_on_plane(points, face.mean(axis=0), normal)]
+            points = points[~on_plane]
             continue
         if tilt > LEANING_TILT[1]:
             return None
-        return _leaning_face(face, normal, math.radians(tilt), specs, tolerance)
+        return _leaning_face(points[on_plane], normal, math.radians(tilt), specs, tolerance)
     return None
 
 
@@ -399,7 +399,7 @@ def _on_plane(points: np.ndarray, point: np.ndarray, normal: np.ndarray) -> np.n
 
 def _largest_plane(points: np.ndarray, rng: np.random.Generator):
     """RANSAC's plane with the most points within `PLANE_BAND`, refitted to them by least
-    squares: (its points, its upward normal), or (None, None)."""
+    squares: (which points lie on it, its upward normal), or (None, None)."""
     best, best_count = None, 0
     for _ in range(200):
         a, b, c = points[rng.choice(len(points), 3, replace=False)]
@@ -417,7 +417,7 @@ def _largest_plane(points: np.ndarray, rng: np.random.Generator):
     centroid = face.mean(axis=0)
     _, _, axes = np.linalg.svd(face - centroid, full_matrices=False)
     normal = axes[2] if axes[2][2] > 0 else -axes[2]
-    return points[_on_plane(points, centroid, normal)], normal
+    return _on_plane(points, centroid, normal), normal
 
 
 def _leaning_face(face, normal, tilt: float, specs, tolerance: float) -> Leaning | None:

@@ -19,8 +19,9 @@ import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from assemblyrl.errors import AssemblyError, AssemblyWarning
+from assemblyrl.errors import ArmFault, AssemblyError, AssemblyWarning
 
+EXIT_FAULT = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
@@ -85,13 +86,73 @@ def _names(registry) -> str:
     return ", ".join(registry)
 
 
-def _add_speed_scale(parser) -> None:
+def _add_speed_scale(parser, default: float | None = 1.0, extra: str = "") -> None:
     parser.add_argument(
         "--speed-scale",
         type=float,
-        default=1.0,
-        help="multiply every speed, acceleration and jerk limit by this (0.01 <= F <= 1)",
+        default=default,
+        help="multiply every speed, acceleration and jerk limit by this (0.01 <= F <= 1)" + extra,
     )
+
+
+def _add_kortex(parser) -> None:
+    """The real arm's options (`--backend kortex`)."""
+    parser.add_argument(
+        "--backend", default="sim", help="sim, or kortex: a real Kinova Gen3 through Kortex"
+    )
+    parser.add_argument("--robot-ip", help="the Gen3's address (kortex)")
+    parser.add_argument("--username", help="Kortex user (kortex; else ASSEMBLYRL_KORTEX_USER)")
+    parser.add_argument(
+        "--password", help="Kortex password (kortex; else ASSEMBLYRL_KORTEX_PASSWORD)"
+    )
+
+
+#: options only the real arm takes, and their defaults (given otherwise: refused)
+KORTEX_ONLY = {
+    "robot_ip": None,
+    "username": None,
+    "password": None,
+    "dry_run": False,
+    "workspace": None,
+    "table_z": None,
+    "action_timeout": None,
+}
+#: options only the simulator takes, and their defaults
+SIM_ONLY = {
+    "video": None,
+    "picture": None,
+    "trace": None,
+    "gui": False,
+    "inject": (),
+    "fault_rate": None,
+    "episodes": 1,
+    "motion": "optimal",
+    "detector": None,
+}
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def _refuse_others(args: argparse.Namespace, backend: str, options: dict) -> None:
+    from assemblyrl.errors import ConfigError
+
+    for name, default in options.items():
+        if getattr(args, name, default) != default:
+            raise ConfigError(f"{_flag(name)} does not apply to --backend {backend}")
+
+
+def _numbers(text: str, count: int, option: str) -> tuple[float, ...]:
+    from assemblyrl.errors import ConfigError
+
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != count:
+        raise ConfigError(f"{option} takes {count} comma-separated numbers, not {text!r}")
+    return values
 
 
 def _add_run(sub) -> None:
@@ -102,13 +163,12 @@ def _add_run(sub) -> None:
     from assemblyrl.sim.robots import ARMS
     from assemblyrl.vision.detect import METHODS
 
-    run = sub.add_parser("run", help="assemble a structure in simulation")
+    run = sub.add_parser("run", help="assemble a structure in simulation or on a real Gen3")
     run.add_argument("--structure", default="tower", help="tower, wall, tower:N, wall:LxC, FILE")
-    run.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
+    run.add_argument("--robot", help=f"one of: {_names(ARMS)} (default: panda; kortex: kinova)")
     run.add_argument(
         "--state",
-        default="vision",
-        help=f"where block poses come from: {', '.join(SOURCE_NAMES)}",
+        help=f"where block poses come from: {', '.join(SOURCE_NAMES)} (default: vision)",
     )
     run.add_argument(
         "--detector", help=f"vision pipeline: {_names(METHODS)} (default: paper; vision only)"
@@ -137,7 +197,7 @@ def _add_run(sub) -> None:
         default="optimal",
         help=f"motion profile: {_names(PROFILES)}",
     )
-    _add_speed_scale(run)
+    _add_speed_scale(run, None, " (default: 1; kortex: 0.3)")
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     run.add_argument("--gui", action="store_true", help="open a PyBullet window (needs a display)")
     run.add_argument("--tolerance-mm", type=float, default=10.0, help="per-block position")
@@ -156,6 +216,23 @@ def _add_run(sub) -> None:
         action="store_true",
         help="the paper's open loop: no look at each placed block, no recovery",
     )
+    _add_kortex(run)
+    run.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="kortex: connect, read the arm, print the poses it would send; move nothing",
+    )
+    run.add_argument(
+        "--workspace",
+        help="kortex: XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX the tool point stays in (m, the arm's base "
+        "frame; default: 0.15,0.70,-0.45,0.40,0.00,0.45)",
+    )
+    run.add_argument(
+        "--table-z", type=float, help="kortex: the table's height (m, base frame; default 0)"
+    )
+    run.add_argument(
+        "--action-timeout", type=float, help="kortex: stop the arm after an action this long (30 s)"
+    )
     run.set_defaults(handler=cmd_run)
 
 
@@ -164,12 +241,18 @@ def _fault_list(text: str) -> tuple[str, ...]:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from assemblyrl.errors import ConfigError
     from assemblyrl.experiments.runs import RunRequest, run_and_report
 
+    if args.backend == "kortex":
+        return _run_on_arm(args)
+    if args.backend != "sim":
+        raise ConfigError(f"unknown --backend {args.backend!r}; choose from: sim, kortex")
+    _refuse_others(args, "sim", KORTEX_ONLY)
     request = RunRequest(
         structure=args.structure,
-        robot=args.robot,
-        state=args.state,
+        robot=args.robot or "panda",
+        state=args.state or "vision",
         planner=args.planner,
         detector=args.detector,
         calibration=args.calibration,
@@ -181,7 +264,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         picture=args.picture,
         trace=args.trace,
         motion=args.motion,
-        speed_scale=args.speed_scale,
+        speed_scale=1.0 if args.speed_scale is None else args.speed_scale,
         gui=args.gui,
         tolerance_mm=args.tolerance_mm,
         tolerance_deg=args.tolerance_deg,
@@ -191,6 +274,48 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     # without --json the run prints its own table as it ends
     return _report(args, lambda: run_and_report(request, quiet=args.json).to_json(), lambda _: "")
+
+
+def _run_on_arm(args: argparse.Namespace) -> int:
+    from assemblyrl.backends.kortex import Workspace, load_api
+    from assemblyrl.errors import ConfigError
+    from assemblyrl.experiments.live import DEFAULT_SPEED_SCALE, LiveRequest, describe, run_on_arm
+
+    load_api()  # no kortex_api: say how to install it, before anything else
+    _refuse_others(args, "kortex", SIM_ONLY)
+    if args.robot not in (None, "kinova"):
+        raise ConfigError("--backend kortex drives a Kinova Gen3: --robot must be kinova")
+    if args.state not in (None, "vision"):
+        raise ConfigError("--backend kortex sees through its camera: --state must be vision")
+    if args.robot_ip is None:
+        raise ConfigError("--backend kortex needs --robot-ip IP (the arm's address)")
+    workspace = Workspace()
+    if args.workspace is not None:
+        box = _numbers(args.workspace, 6, "--workspace")
+        workspace = Workspace(box[0::2], box[1::2], workspace.table_z)
+    if args.table_z is not None:
+        workspace = Workspace(workspace.low, workspace.high, args.table_z)
+    request = LiveRequest(
+        robot_ip=args.robot_ip,
+        structure=args.structure,
+        planner=args.planner,
+        calibration=args.calibration,
+        speed_scale=DEFAULT_SPEED_SCALE if args.speed_scale is None else args.speed_scale,
+        workspace=workspace,
+        seed=args.seed,
+        out=args.out,
+        overwrite=args.overwrite,
+        dry_run=args.dry_run,
+        tolerance_mm=args.tolerance_mm,
+        tolerance_deg=args.tolerance_deg,
+        timeout_s=30.0 if args.action_timeout is None else args.action_timeout,
+        inspect=not args.no_inspect,
+    )
+    return _report(
+        args,
+        lambda: run_on_arm(request, args.username, args.password).to_json(),
+        describe,
+    )
 
 
 def _add_detect(sub) -> None:
@@ -236,11 +361,22 @@ def _add_calibrate(sub) -> None:
     cal.add_argument("--plot", type=Path, help="folder for the per-axis plots (PNG)")
     cal.add_argument("--save-demos", type=Path, help="save the demonstrations as CSV")
     cal.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    _add_kortex(cal)
+    _add_speed_scale(cal, None, " (kortex; default: 0.3)")
     cal.set_defaults(handler=cmd_calibrate)
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
+    from assemblyrl.errors import ConfigError
     from assemblyrl.experiments.vision import CalibrateRequest, run_calibration
+
+    if args.backend not in ("sim", "kortex"):
+        raise ConfigError(f"unknown --backend {args.backend!r}; choose from: sim, kortex")
+    if args.backend == "kortex":
+        return _calibrate_on_arm(args)
+    _refuse_others(args, "sim", {"robot_ip": None, "username": None, "password": None})
+    if args.speed_scale is not None:
+        raise ConfigError("--speed-scale does not apply to simulated demonstrations")
 
     request = CalibrateRequest(
         samples=args.samples,
@@ -254,6 +390,41 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         save_demos=args.save_demos,
     )
     return _report(args, lambda: run_calibration(request), _calibration_text)
+
+
+def _calibrate_on_arm(args: argparse.Namespace) -> int:
+    """The paper's demonstrations collected on the real Gen3, guided in the terminal."""
+    from assemblyrl.backends.kortex import Credentials, KortexManipulator, load_api
+    from assemblyrl.errors import ConfigError
+    from assemblyrl.experiments.live import DEFAULT_SPEED_SCALE, collect_on_arm
+    from assemblyrl.experiments.vision import CalibrateRequest, run_calibration
+
+    api = load_api()
+    if args.robot_ip is None:
+        raise ConfigError("--backend kortex needs --robot-ip IP (the arm's address)")
+    for name, default in (("demos", None), ("fast", False)):
+        if getattr(args, name) != default:
+            raise ConfigError(f"{_flag(name)} does not apply to --backend kortex")
+    request = CalibrateRequest(
+        samples=args.samples,
+        seed=args.seed,
+        robot="kinova",
+        model=args.model,
+        out=args.out,
+        plot=args.plot,
+        save_demos=args.save_demos,
+    )
+    credentials = Credentials.resolve(args.username, args.password, os.environ)
+    scale = DEFAULT_SPEED_SCALE if args.speed_scale is None else args.speed_scale
+    arm = KortexManipulator(args.robot_ip, credentials, speed_scale=scale, api=api)
+
+    def work() -> dict:
+        with arm:
+            say = (lambda text: print(text, file=sys.stderr)) if args.json else print
+            demos = collect_on_arm(arm, request.n_samples, say=say)
+        return run_calibration(request, (demos, f"the Gen3 at {args.robot_ip}"))
+
+    return _report(args, work, _calibration_text)
 
 
 def _calibration_text(report: dict) -> str:
@@ -512,6 +683,9 @@ def main(argv: list[str] | None = None) -> int:
     except AssemblyError as exc:
         print(f"assemblyrl: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_USAGE
+    except ArmFault as exc:  # the real arm was stopped; its record is written
+        print(f"assemblyrl: arm stopped: {' '.join(str(exc).split())}", file=sys.stderr)
+        return EXIT_FAULT
     except BrokenPipeError:  # `assemblyrl ... | head`: the reader left, nothing to report
         return _reader_left()
     except SystemExit as exc:  # rich exits 1 itself when stdout's reader has left

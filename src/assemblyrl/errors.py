@@ -41,6 +41,11 @@ class MissingDependencyError(AssemblyError):
         )
 
 
+class ArmFault(Exception):
+    """A real arm was stopped mid-run: an aborted action, a timeout, a lost link, a pose
+    refused by the safety limits. Not a user mistake: the CLI prints it and exits with 1."""
+
+
 class AssemblyWarning(UserWarning):
     """Something harmless the user should know: an ignored option, a cache recomputed.
 

@@ -160,12 +160,15 @@ def _demonstrations(request: CalibrateRequest):
     return demos, f"simulated, seed {request.seed}, detector {method}"
 
 
-def run_calibration(request: CalibrateRequest) -> dict:
-    """Collect (or load) demonstrations, fit both models, write what was asked for."""
+def run_calibration(request: CalibrateRequest, collected=None) -> dict:
+    """Collect (or load) demonstrations, fit both models, write what was asked for.
+
+    `collected`: (demonstrations, where they come from) made elsewhere (on the real arm).
+    """
     from assemblyrl.vision.calibrate import MODEL_KINDS
     from assemblyrl.vision.demonstrations import save_demonstrations_csv
 
-    demos, source = _demonstrations(request)
+    demos, source = collected if collected is not None else _demonstrations(request)
     try:
         models, report = fit_and_evaluate(demos.pixels, demos.displacements, rng=request.seed)
     except CalibrationError as exc:  # name the demonstrations the fit could not use

@@ -1,0 +1,4 @@
+from kortex_api.autogen.messages._message import Enum
+
+DeviceType = Enum(UNSPECIFIED_DEVICE_TYPE=0, BASE=1, ACTUATOR=3, INTERCONNECT=6, VISION=7)
+UNSPECIFIED_DEVICE_TYPE, BASE, ACTUATOR, INTERCONNECT, VISION = 0, 1, 3, 6, 7

@@ -63,6 +63,8 @@ POLL = 0.02
 #: the gripper: readings this close (position units, 0 open to 1 closed) mean it stopped
 GRIP_STILL = 0.002
 GRIP_TIMEOUT = 5.0
+#: the fingers take this long (s) to get going: readings before it may not have changed yet
+GRIP_START = 0.3
 #: an opening that ends this much short of its width (m) failed (a pad caught on a block)
 GRIP_SHORT = 0.002
 #: the session closes itself after this long without a message (ms), as Kinova's examples set
@@ -531,12 +533,21 @@ class KortexManipulator:
         start = time.monotonic()
         self._call(label, lambda: self.base.SendGripperCommand(command))
         now, last = self.gripper_width(), None
-        while last is None or abs(now - last) > GRIP_STILL * self.max_opening:
-            if time.monotonic() - start > GRIP_TIMEOUT:
-                self.stop()
-                raise ArmFault(f"{label}: the fingers did not stop within {GRIP_TIMEOUT:g} s")
-            time.sleep(POLL * 5)
-            last, now = now, self.gripper_width()
+        try:
+            # until the fingers are there, or have stopped (on a block) after starting to move
+            while abs(now - width) > GRIP_STILL * self.max_opening and (
+                last is None
+                or abs(now - last) > GRIP_STILL * self.max_opening
+                or time.monotonic() - start < GRIP_START
+            ):
+                if time.monotonic() - start > GRIP_TIMEOUT:
+                    self.stop()
+                    raise ArmFault(f"{label}: the fingers did not stop within {GRIP_TIMEOUT:g} s")
+                time.sleep(POLL * 5)
+                last, now = now, self.gripper_width()
+        except KeyboardInterrupt:
+            self.stop()
+            raise
         steps = math.ceil((time.monotonic() - start) / self.dt)
         failure = None
         if min_hold is not None and now < min_hold:

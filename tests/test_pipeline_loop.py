@@ -46,6 +46,7 @@ class FakeArm:
     empty_grasps: int = 0  # the first N grasps close on nothing
     drops: tuple = ()  # the carries (counted from 0) that lose their block
     caught: int = 0  # the first N releases stop at 29 mm, a finger caught on the block
+    blocked: int = 0  # the first N descents to a block stop 14 mm short, on something beside it
     carries: int = 0
     dt: float = 0.04
     base_position: tuple = (-0.6, 0.0, 0.0)
@@ -55,6 +56,7 @@ class FakeArm:
     pose: Pose = field(default_factory=lambda: Pose(-0.3, 0.0, 0.3, 0.0))
     width: float = 0.035
     log: list = field(default_factory=list)
+    moved: list = field(default_factory=list)  # (label, pose) of every move
 
     def connect(self): ...
 
@@ -66,8 +68,16 @@ class FakeArm:
     def __exit__(self, *exc): ...
 
     def move(self, waypoint, following=None) -> ActionResult:
-        self.pose = waypoint.pose
         self.log.append(waypoint.label)
+        self.moved.append((waypoint.label, waypoint.pose))
+        if self.blocked and waypoint.label.startswith("descend to block"):
+            self.blocked -= 1
+            self.pose = Pose(
+                *waypoint.pose.position[:2], waypoint.pose.z + 0.014, waypoint.pose.yaw
+            )
+            failure = f"{waypoint.label}: the arm stopped 14.0 mm and 0.0 deg from its target"
+            return ActionResult(waypoint.label, 1, failure, 0.014)
+        self.pose = waypoint.pose
         if waypoint.min_hold is not None and waypoint.label.startswith("carry"):
             if self.carries in self.drops:
                 self.width = 0.0
@@ -196,6 +206,31 @@ def test_an_empty_grasp_looks_again_and_plans_again():
     assert done.order == (("D1/2", "L1-a"), ("D2/2", "L1-b"))
     assert done.extra_timesteps > 0
     assert "rise to look again" in arm.log  # up from the block before travelling to look
+
+
+def test_a_blocked_descent_looks_again_and_grips_the_block_off_centre():
+    eyes = FakeEyes([blocks("D1", "D2"), blocks("D1", "D2")])
+    done, arm, _, _ = run(arm=FakeArm(blocked=1), eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["blocked"]
+    assert done.order == (("D1/2", "L1-a"), ("D2/2", "L1-b"))
+    (block,) = [b for b in blocks("D1") if b.id == "D1"]
+    descents = [pose for label, pose in arm.moved if label == "descend to block D1/2"]
+    # a quarter of its 75 mm length along its axis, away from D2 (which lies at +x)
+    axis = np.array([np.cos(0.3), np.sin(0.3)])
+    shift = np.asarray(descents[0].position[:2]) - np.asarray(block.pose.position[:2])
+    assert shift @ axis == pytest.approx(-0.01875) and abs(shift @ [-axis[1], axis[0]]) < 1e-9
+    # and it goes into its slot centred: the tool over the slot is as far off its centre
+    slot = RunConfig(STRUCTURE).layout.slot_pose(STRUCTURE.slot("L1-a"))
+    (release,) = [pose for label, pose in arm.moved if label == "lower block D1/2 into slot L1-a"]
+    assert np.hypot(release.x - slot.x, release.y - slot.y) == pytest.approx(0.01875)
+
+
+def test_a_blocked_block_waits_while_the_others_fill_the_slots():
+    eyes = FakeEyes([blocks("D1", "D2", "D3")])
+    done, *_ = run(arm=FakeArm(blocked=1), eyes=eyes)
+    assert done.failure is None and [r.trigger for r in done.recoveries] == ["blocked"]
+    assert done.order == (("D2/2", "L1-a"), ("D3/2", "L1-b"))
 
 
 def test_a_dropped_block_is_looked_for_and_carried_again():

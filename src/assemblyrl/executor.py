@@ -68,8 +68,11 @@ class Carrier:
         travel_z = travel_heights(structure, layout, skills)
         return cls(structure.slots, layout, travel_z, skills, tuple(base))
 
-    def waypoints(self, block: BlockPose, slot_id: str) -> list[Waypoint]:
-        """The pick-and-place of `block` (where it is believed to be) into slot `slot_id`."""
+    def waypoints(
+        self, block: BlockPose, slot_id: str, grasp_offset: float = 0.0
+    ) -> list[Waypoint]:
+        """The pick-and-place of `block` (where it is believed to be) into slot `slot_id`,
+        gripped `grasp_offset` along its long axis from its centre."""
         target = self.layout.slot_pose(self.slots[slot_id])
         return pick_place(
             block.id,
@@ -81,4 +84,5 @@ class Carrier:
             self.skills,
             self.base,
             self.pick_z,
+            grasp_offset,
         )

@@ -213,6 +213,8 @@ class _Assembler:
         self.predicted: float | None = None
         self.cost_failures: tuple[SegmentFailure, ...] = ()
         self.plans = 0
+        #: where pick descents were blocked (x, y), and how often there
+        self.blocked: Counter[tuple[float, float]] = Counter()
 
     def run(self) -> Assembly:
         failure = None
@@ -511,7 +513,7 @@ class _Assembler:
         home = self.backend.tool_pose().position
         costs = self.costs if self.plans == 0 else None
         plan, problem = plan_scene(
-            self.config, list(self.loose.values()), self.rng, home, costs, remaining
+            self.config, self._pickable(remaining), self.rng, home, costs, remaining
         )
         if (
             self.plans == 0
@@ -526,6 +528,38 @@ class _Assembler:
         for i, (block_id, slot_id) in enumerate(steps):
             after = steps[i + 1] if i + 1 < len(steps) else None
             self._place(self.loose.pop(block_id), slot_id, after)
+
+    def _blocked_at(self, block: BlockPose) -> int:
+        """How often a pick descent was blocked where `block` lies."""
+        return sum(n for xy, n in self.blocked.items() if math.dist(xy, _key(block)) < SAME_BLOCK)
+
+    def _pickable(self, remaining: Sequence[str]) -> list[BlockPose]:
+        """The loose blocks to plan with: those no descent was blocked at, if they are enough
+        for the empty slots (picking them may free the others), else all."""
+        loose = list(self.loose.values())
+        free = [b for b in loose if not self._blocked_at(b)]
+        need = Counter(self.config.structure.slot(s).block for s in remaining)
+        have = Counter(b.spec for b in free)
+        return free if all(have[spec] >= n for spec, n in need.items()) else loose
+
+    def _grasp_offset(self, block: BlockPose) -> float:
+        """Where along its long axis to grip a block a descent was blocked at: a quarter of
+        its length from the centre, away from the nearest block known beside it (the other
+        way on each try after); at its centre otherwise."""
+        tries = self._blocked_at(block)
+        if not tries:
+            return 0.0
+        axis = np.array([math.cos(block.pose.yaw), math.sin(block.pose.yaw)])
+        here = np.asarray(block.pose.position[:2])
+        others = [b.pose.position[:2] for b in (*self.filled.values(), *self.loose.values())]
+        others = [xy for xy in others if math.dist(xy, here) > SAME_BLOCK]
+        side = 1.0
+        if others:
+            nearest = min(others, key=lambda xy: math.dist(xy, here))
+            side = -1.0 if float((np.asarray(nearest) - here) @ axis) > 0 else 1.0
+        if tries % 2 == 0:
+            side = -side
+        return side * GRASP_SHIFT * max(block.spec.size[:2])
 
     def _in_slot(self, slot_id: str) -> BlockPose | None:
         """A loose block lying partly in an empty slot's place, on its layer (a knocked one,
@@ -564,7 +598,7 @@ class _Assembler:
     def _carry(self, block, slot_id, after, again: bool) -> BlockPose | None:
         """One carry and its inspection: None if the block is in its slot, or the block as
         now seen, to carry again."""
-        waypoints = self.carrier.waypoints(block, slot_id)
+        waypoints = self.carrier.waypoints(block, slot_id, self._grasp_offset(block))
         view = None
         if self.config.inspect:
             # the tool keeps the yaw it released at: the wrist need not turn to look
@@ -589,6 +623,14 @@ class _Assembler:
             raise _GiveUp(done.failure)
         if failed and _blocked_release(done.failed_at):
             self._release_again(block, slot_id, done, waypoints, following)
+        elif failed and done.failed_at is waypoints[DESCENT] and not done.lost_hold:
+            # the open fingers came down on something beside the block: rise, look again, and
+            # take the others first, or grip this one nearer its other end
+            self._noticed("blocked", slot_id, block.id, done.failure)
+            self.blocked[_key(block)] += 1
+            self._rise(slot_id, block.id)
+            self._look(recovery=True)
+            raise _Replan
         elif failed:
             if not done.lost_hold:
                 raise _GiveUp(done.failure)
@@ -668,6 +710,16 @@ class _Assembler:
             else:
                 self._noticed("knocked", filled_id, placed.id, verdict.reason)
                 del self.filled[filled_id]
+
+
+#: the pick-and-place's descent to the block (`skills.pick_place`)
+DESCENT = 2
+#: a grip moved off a block's centre, after a blocked descent: this fraction of its length
+GRASP_SHIFT = 0.25
+
+
+def _key(block: BlockPose) -> tuple[float, float]:
+    return (round(block.pose.x, 4), round(block.pose.y, 4))
 
 
 def _blocked_release(waypoint: Waypoint | None) -> bool:

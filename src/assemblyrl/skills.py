@@ -180,6 +180,7 @@ def pick_place(
     params: SkillParams | None = None,
     base: tuple[float, ...] | None = None,
     pick_z: float = 0.0,
+    grasp_offset: float = 0.0,
 ) -> list[Waypoint]:
     """Waypoints carrying block `block_id` from `start` to `target` (block centres, world).
 
@@ -195,6 +196,8 @@ def pick_place(
             one carried); the lift from a block ends there, going up.
         params: speeds, heights and openings.
         base: where the arm's base stands (world), so yaws are chosen relative to the arm.
+        grasp_offset: grip the block this far (m) along its long axis from its centre (the
+            fingers clear of something beside one end); it is placed centred all the same.
     """
     q = params or SkillParams()
     half_height = spec.size[2] / 2
@@ -203,18 +206,28 @@ def pick_place(
     headings = (heading(base, start), heading(base, target))
     pick_yaw, place_yaw = grasp_yaws(start.yaw, target.yaw, symmetry, q.yaw_range, headings)
 
-    def at(pose: Pose, dz: float, yaw: float) -> Pose:
-        return Pose(pose.x, pose.y, pose.z + dz, yaw)
+    # the tool over the grip point; the held block's centre keeps its place in the tool frame,
+    # so over the slot the tool is as far from the centre, turned with the wrist
+    turn = place_yaw + start.yaw - pick_yaw
+    pick_shift = (grasp_offset * math.cos(start.yaw), grasp_offset * math.sin(start.yaw))
+    place_shift = (grasp_offset * math.cos(turn), grasp_offset * math.sin(turn))
+
+    def at_pick(dz: float) -> Pose:
+        return Pose(start.x + pick_shift[0], start.y + pick_shift[1], start.z + dz, pick_yaw)
+
+    def at_place(dz: float) -> Pose:
+        x, y = target.x + place_shift[0], target.y + place_shift[1]
+        return Pose(x, y, target.z + dz, place_yaw)
 
     above = half_height + q.approach_height
     # empty fingers come down from just above the block; a carried block is lifted clear of
     # the other loose blocks
-    pick_approach = at(start, above, pick_yaw)
-    pick_above = at(start, max(above, pick_z - start.z), pick_yaw)
-    place_above = at(target, max(above, travel_z - target.z), place_yaw)
-    grasp = at(start, q.grasp_above_center, pick_yaw)
-    release = at(target, q.grasp_above_center + q.place_clearance, place_yaw)
-    retreat = at(target, q.grasp_above_center + q.retreat_height, place_yaw)
+    pick_approach = at_pick(above)
+    pick_above = at_pick(max(above, pick_z - start.z))
+    place_above = at_place(max(above, travel_z - target.z))
+    grasp = at_pick(q.grasp_above_center)
+    release = at_place(q.grasp_above_center + q.place_clearance)
+    retreat = at_place(q.grasp_above_center + q.retreat_height)
     move, grip, travel, line = Action.MOVE, Action.GRIP, Motion.TRAVEL, Motion.LINE
     # Half the block's width: a held block keeps the fingers at its width, an empty grasp or a
     # block that slipped out lets them close to nothing.

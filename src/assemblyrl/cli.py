@@ -107,6 +107,34 @@ def _add_kortex(parser) -> None:
     )
 
 
+def _add_safety(parser) -> None:
+    """The real arm's safety limits."""
+    parser.add_argument(
+        "--workspace",
+        help="kortex: XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX the tool point stays in (m, the arm's base "
+        "frame; default: 0.15,0.70,-0.45,0.40,0.00,0.45)",
+    )
+    parser.add_argument(
+        "--table-z", type=float, help="kortex: the table's height (m, base frame; default 0)"
+    )
+    parser.add_argument(
+        "--action-timeout", type=float, help="kortex: stop the arm after an action this long (30 s)"
+    )
+
+
+def _workspace(args: argparse.Namespace):
+    """The safety box and table of `--workspace` / `--table-z` (defaults where not given)."""
+    from assemblyrl.backends.kortex import Workspace
+
+    workspace = Workspace()
+    if args.workspace is not None:
+        box = _numbers(args.workspace, 6, "--workspace")
+        workspace = Workspace(box[0::2], box[1::2], workspace.table_z)
+    if args.table_z is not None:
+        workspace = Workspace(workspace.low, workspace.high, args.table_z)
+    return workspace
+
+
 #: options only the real arm takes, and their defaults (given otherwise: refused)
 KORTEX_ONLY = {
     "robot_ip": None,
@@ -222,17 +250,7 @@ def _add_run(sub) -> None:
         action="store_true",
         help="kortex: connect, read the arm, print the poses it would send; move nothing",
     )
-    run.add_argument(
-        "--workspace",
-        help="kortex: XMIN,XMAX,YMIN,YMAX,ZMIN,ZMAX the tool point stays in (m, the arm's base "
-        "frame; default: 0.15,0.70,-0.45,0.40,0.00,0.45)",
-    )
-    run.add_argument(
-        "--table-z", type=float, help="kortex: the table's height (m, base frame; default 0)"
-    )
-    run.add_argument(
-        "--action-timeout", type=float, help="kortex: stop the arm after an action this long (30 s)"
-    )
+    _add_safety(run)
     run.set_defaults(handler=cmd_run)
 
 
@@ -277,7 +295,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _run_on_arm(args: argparse.Namespace) -> int:
-    from assemblyrl.backends.kortex import Workspace, load_api
+    from assemblyrl.backends.kortex import load_api
     from assemblyrl.errors import ConfigError
     from assemblyrl.experiments.live import DEFAULT_SPEED_SCALE, LiveRequest, describe, run_on_arm
 
@@ -289,12 +307,7 @@ def _run_on_arm(args: argparse.Namespace) -> int:
         raise ConfigError("--backend kortex sees through its camera: --state must be vision")
     if args.robot_ip is None:
         raise ConfigError("--backend kortex needs --robot-ip IP (the arm's address)")
-    workspace = Workspace()
-    if args.workspace is not None:
-        box = _numbers(args.workspace, 6, "--workspace")
-        workspace = Workspace(box[0::2], box[1::2], workspace.table_z)
-    if args.table_z is not None:
-        workspace = Workspace(workspace.low, workspace.high, args.table_z)
+    workspace = _workspace(args)
     request = LiveRequest(
         robot_ip=args.robot_ip,
         structure=args.structure,
@@ -363,6 +376,7 @@ def _add_calibrate(sub) -> None:
     cal.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     _add_kortex(cal)
     _add_speed_scale(cal, None, " (kortex; default: 0.3)")
+    _add_safety(cal)
     cal.set_defaults(handler=cmd_calibrate)
 
 
@@ -374,7 +388,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise ConfigError(f"unknown --backend {args.backend!r}; choose from: sim, kortex")
     if args.backend == "kortex":
         return _calibrate_on_arm(args)
-    _refuse_others(args, "sim", {"robot_ip": None, "username": None, "password": None})
+    sim_only = {"robot_ip": None, "username": None, "password": None, "workspace": None}
+    _refuse_others(args, "sim", {**sim_only, "table_z": None, "action_timeout": None})
     if args.speed_scale is not None:
         raise ConfigError("--speed-scale does not apply to simulated demonstrations")
 
@@ -416,7 +431,10 @@ def _calibrate_on_arm(args: argparse.Namespace) -> int:
     )
     credentials = Credentials.resolve(args.username, args.password, os.environ)
     scale = DEFAULT_SPEED_SCALE if args.speed_scale is None else args.speed_scale
-    arm = KortexManipulator(args.robot_ip, credentials, speed_scale=scale, api=api)
+    timeout = 30.0 if args.action_timeout is None else args.action_timeout
+    arm = KortexManipulator(
+        args.robot_ip, credentials, _workspace(args), scale, timeout=timeout, api=api
+    )
 
     def work() -> dict:
         with arm:

@@ -66,9 +66,10 @@ def test_a_move_is_one_reach_pose_in_the_base_frame_at_the_scaled_speed(kortex):
     (sent,) = device.sent
     assert sent == pytest.approx((0.4, -0.1, 0.2, 180.0, 0.0, math.degrees(0.3)))
     assert math.dist(here.position, (-0.2, -0.1, 0.2)) < 1e-9
-    assert device.calls[:3] == [
+    assert device.calls[:4] == [
         "TCPTransport.connect",
         "SessionManager.CreateSession",
+        "ControlConfigClient.GetToolConfiguration",
         "BaseClient.SetServoingMode",
     ]
     assert device.calls[-3:] == CLOSE
@@ -133,7 +134,7 @@ def test_a_lost_link_tries_the_emergency_stop_and_closes_the_session(kortex):
 
 def test_bad_credentials_are_refused_before_anything_moves(kortex):
     api, device = kortex
-    with pytest.raises(LoginRefused, match="refused a session for user 'admin'"):
+    with pytest.raises(LoginRefused, match="refused the session's user name or password"):
         _arm(api, credentials=Credentials("admin", "wrong")).connect()
     assert device.calls == [
         "TCPTransport.connect",
@@ -220,3 +221,45 @@ class _Blank(FrameSource):
 
     def read(self) -> Frame:
         return Frame(np.full((360, 640, 3), 120, np.uint8), np.full((360, 640), 0.5, np.float32))
+
+
+def test_an_arm_whose_tool_point_is_elsewhere_is_refused_and_let_go(kortex):
+    from assemblyrl.backends.kortex import ToolMismatch
+
+    api, device = kortex
+    device.tool = (0.0, 0.0, 0.120, 0.0, 0.0, 0.0)  # the gripper's interface, not its tips
+    with pytest.raises(ToolMismatch, match=r"needs \(0, 0, 0.142, 0, 0, 90\)"):
+        _arm(api).connect()
+    assert "BaseClient.SetServoingMode" not in device.calls
+    assert device.calls[-3:] == CLOSE and not device.session
+
+
+def test_a_session_is_closed_when_connecting_fails_after_the_login(kortex, monkeypatch):
+    from kortex_api.autogen.client_stubs import DeviceManagerClientRpc
+
+    api, device = kortex
+
+    def broken(self):
+        raise RuntimeError("no answer")
+
+    monkeypatch.setattr(DeviceManagerClientRpc.DeviceManagerClient, "ReadAllDevices", broken)
+    with pytest.raises(ArmFault, match="read the camera's intrinsics"):
+        _arm(api).connect()
+    assert not device.session or "SessionManager.CloseSession" in device.calls
+    assert device.calls[-1] == "TCPTransport.disconnect"
+
+
+def test_an_error_between_actions_still_stops_the_arm(kortex):
+    api, device = kortex
+    with pytest.raises(RuntimeError), _arm(api) as arm:
+        arm.move(_move())
+        raise RuntimeError("the vision failed")
+    assert device.calls[-4:] == ["BaseClient.Stop", *CLOSE]
+
+
+def test_speeds_past_the_arms_limits_are_refused(kortex):
+    from assemblyrl.errors import ConfigError
+
+    api, _ = kortex
+    with pytest.raises(ConfigError, match="--speed-scale"):
+        _arm(api, speed_scale=5.0)

@@ -58,8 +58,9 @@ REACH_TOLERANCE = 0.004
 #: the arm's top tool speed (m/s) and turn rate (deg/s) at speed scale 1 (Kinova's limits)
 MAX_TRANSLATION = 0.5
 MAX_ORIENTATION = 100.0
-#: how often a wait for an action's end looks at the link and the clock (s)
+#: how often a wait for an action's end looks at the clock (s), and asks the arm (s)
 POLL = 0.02
+LINK_CHECK = 0.5
 #: the gripper: readings this close (position units, 0 open to 1 closed) mean it stopped
 GRIP_STILL = 0.002
 GRIP_TIMEOUT = 5.0
@@ -80,6 +81,17 @@ class LoginRefused(AssemblyError):
     """The arm refused the session's credentials."""
 
 
+class ToolMismatch(AssemblyError):
+    """The arm's tool transform is not the tool point assemblyrl's gripper model uses."""
+
+
+#: the tool transform (x, y, z in m; theta_x, theta_y, theta_z in deg from the arm's interface)
+#: of the tool point the Gen3 model uses: between the 2F-85's fingertips, the fingers closing
+#: along its y axis (the URDF's `tool` joint)
+TOOL_TRANSFORM = (0.0, 0.0, 0.142, 0.0, 0.0, 90.0)
+TOOL_TOLERANCE = (0.002, 1.0)  # m, deg
+
+
 def load_api() -> SimpleNamespace:
     """Kinova's modules, by their real names.
 
@@ -94,6 +106,7 @@ def load_api() -> SimpleNamespace:
     try:
         from kortex_api.autogen.client_stubs import (
             BaseClientRpc,
+            ControlConfigClientRpc,
             DeviceManagerClientRpc,
             VisionConfigClientRpc,
         )
@@ -110,11 +123,15 @@ def load_api() -> SimpleNamespace:
     except ModuleNotFoundError as exc:
         if exc.name is not None and exc.name.split(".")[0] == "kortex_api":
             raise KortexUnavailable(INSTALL_HINT) from None
+        raise KortexUnavailable(f"kortex_api does not import ({exc})") from None
+    except Exception as exc:  # a protobuf other than the 3.20 it pins, typically
         raise KortexUnavailable(
-            f"kortex_api is installed but does not import ({exc}); it needs protobuf 3.20"
+            f"kortex_api is installed but does not import ({type(exc).__name__}: {exc}); it "
+            "needs protobuf 3.20: install it in a virtual environment of its own"
         ) from None
     return SimpleNamespace(
         BaseClient=BaseClientRpc.BaseClient,
+        ControlConfigClient=ControlConfigClientRpc.ControlConfigClient,
         DeviceManagerClient=DeviceManagerClientRpc.DeviceManagerClient,
         VisionConfigClient=VisionConfigClientRpc.VisionConfigClient,
         Base_pb2=Base_pb2,
@@ -209,6 +226,10 @@ class FrameSource:
     def close(self) -> None: ...
 
 
+#: a grab that takes this long (s) waited for a new frame (at 30 frames/s, one comes every 33 ms)
+FRESH_GRAB = 0.012
+
+
 class RtspCamera(FrameSource):
     """The vision module's streams, as Kinova serves them: colour at rtsp://IP/color (OpenCV
     reads it) and depth at rtsp://IP/depth (16-bit millimetres, readable through OpenCV only
@@ -224,7 +245,7 @@ class RtspCamera(FrameSource):
         "video/x-raw,format=GRAY16_LE ! appsink"
     )
 
-    def __init__(self, ip: str, flush: int = 2) -> None:
+    def __init__(self, ip: str, flush: int = 60) -> None:
         self.ip, self.flush = ip, flush
         self._color = self._depth = None
 
@@ -242,9 +263,15 @@ class RtspCamera(FrameSource):
 
         if self._color is None:
             raise ArmFault("the camera was not opened")
-        for _ in range(self.flush):  # the streams buffer: take the newest frame
-            self._color.grab()
-        ok, bgr = self._color.read()
+        # the stream buffers frames while the arm moves: grab until a grab has to wait for a
+        # new frame (the buffer is empty), then that frame is fresh
+        for _ in range(self.flush):
+            began = time.monotonic()
+            if not self._color.grab():
+                break
+            if time.monotonic() - began > FRESH_GRAB:
+                break
+        ok, bgr = self._color.retrieve()
         if not ok:
             raise ArmFault(f"no frame from rtsp://{self.ip}/color")
         depth = None
@@ -323,6 +350,10 @@ class KortexManipulator:
     ) -> None:
         from assemblyrl.sim.robots.kinova_gen3 import gen3_model  # the Gen3's facts
 
+        if not (isinstance(speed_scale, float | int) and 0.01 <= speed_scale <= 1.0):
+            raise ConfigError(f"--speed-scale must be from 0.01 to 1, not {speed_scale!r}")
+        if not (isinstance(timeout, float | int) and 0 < timeout <= 600):
+            raise ConfigError(f"the action timeout must be from 0 to 600 s, not {timeout!r}")
         model = gen3_model()
         self.ip, self.port, self.credentials = ip, port, credentials
         self.workspace = workspace or Workspace()
@@ -338,6 +369,7 @@ class KortexManipulator:
         self.base = None
         self._link_error: str | None = None
         self._moving = self._camera_open = False
+        self._halted = False  # stopped since the last command that moves
 
     # -- the link ----------------------------------------------------------------------------
 
@@ -362,13 +394,18 @@ class KortexManipulator:
         except api.KServerException as exc:
             self.close()
             raise LoginRefused(
-                f"the arm at {self.ip} refused a session for user "
-                f"{self.credentials.username!r} ({_server_error(exc)})"
+                f"the arm at {self.ip} refused the session's user name or password "
+                f"({_server_error(exc)})"
             ) from None
         self._sessions = sessions
-        self.base = api.BaseClient(self._router)
-        self._call("set single-level servoing", self._servoing)
-        self.intrinsics = self._call("read the camera's intrinsics", self._read_intrinsics)
+        try:  # whatever goes wrong from here on, the session is closed
+            self.base = api.BaseClient(self._router)
+            self._call("read the tool configuration", self._check_tool)
+            self._call("set single-level servoing", self._servoing)
+            self.intrinsics = self._call("read the camera's intrinsics", self._read_intrinsics)
+        except BaseException:
+            self.close()
+            raise
 
     def close(self) -> None:
         """Stop the arm if an action runs, close the session and the link (each step tried
@@ -394,13 +431,16 @@ class KortexManipulator:
         self.connect()
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, kind, *exc: object) -> None:
+        if kind is not None and not self._halted:  # an error or Ctrl-C between actions
+            self.stop()
         self.close()
 
     def stop(self) -> None:
         """Stop the arm: `Stop`, or `ApplyEmergencyStop` when the link is lost (whichever
         reaches it; neither raises)."""
         self._moving = False
+        self._halted = True
         if self.base is None:
             return
         if self._link_error is None and _quietly(self.base.Stop):
@@ -414,6 +454,8 @@ class KortexManipulator:
         """One request to the arm; a failure stops the arm and is an `ArmFault`."""
         try:
             return call()
+        except (AssemblyError, ArmFault):  # ours, about what the arm said: as they are
+            raise
         except self.api.KServerException as exc:
             self.stop()
             raise ArmFault(f"{what}: the arm refused ({_server_error(exc)})") from None
@@ -421,6 +463,25 @@ class KortexManipulator:
             self._link_error = str(exc) or type(exc).__name__
             self.stop()
             raise ArmFault(f"{what}: lost the link to the arm ({self._link_error})") from None
+
+    def _check_tool(self) -> None:
+        """Refuse an arm whose tool point is not the model's (its poses would be elsewhere)."""
+        got = self.api.ControlConfigClient(self._router).GetToolConfiguration().tool_transform
+        have = (got.x, got.y, got.z, got.theta_x, got.theta_y, got.theta_z)
+        far, turned = TOOL_TOLERANCE
+        off = math.dist(have[:3], TOOL_TRANSFORM[:3]) > far
+        off |= any(
+            abs(math.remainder(a - b, 360.0)) > turned
+            for a, b in zip(have[3:], TOOL_TRANSFORM[3:], strict=True)
+        )
+        if off:
+            shown = ", ".join(f"{v:g}" for v in have)
+            wanted = ", ".join(f"{v:g}" for v in TOOL_TRANSFORM)
+            raise ToolMismatch(
+                f"the arm's tool transform is ({shown}); the Gen3 model's tool point needs "
+                f"({wanted}) (x, y, z m; theta x, y, z deg): set it in Kinova's Web App "
+                "(Configurations > Robot > Tool)"
+            )
 
     def _servoing(self) -> None:
         mode = self.api.Base_pb2.ServoingModeInformation()
@@ -495,10 +556,13 @@ class KortexManipulator:
         options = api.Base_pb2.NotificationOptions()
         handle = self._call(label, lambda: base.OnNotificationActionTopic(on_action, options))
         try:
-            self._moving = True
+            self._moving, self._halted = True, False
             self._call(label, lambda: base.ExecuteAction(action))
-            start = time.monotonic()
+            start = last_check = time.monotonic()
             while not done.wait(POLL):
+                if time.monotonic() - last_check > LINK_CHECK:  # the link answers, or is lost
+                    last_check = time.monotonic()
+                    self._call(label, self.base.GetMeasuredCartesianPose)
                 if self._link_error is not None:
                     self.stop()
                     raise ArmFault(f"{label}: lost the link to the arm ({self._link_error})")
@@ -531,9 +595,10 @@ class KortexManipulator:
         finger.finger_identifier = 1
         finger.value = min(1.0, max(0.0, 1.0 - width / self.max_opening))
         start = time.monotonic()
-        self._call(label, lambda: self.base.SendGripperCommand(command))
-        now, last = self.gripper_width(), None
         try:
+            self._halted = False
+            self._call(label, lambda: self.base.SendGripperCommand(command))
+            now, last = self.gripper_width(), None
             # until the fingers are there, or have stopped (on a block) after starting to move
             while abs(now - width) > GRIP_STILL * self.max_opening and (
                 last is None

@@ -6,10 +6,12 @@ is the robot's own verdict (every slot seen filled within tolerance).
 
 Order of work: the request's options are checked when it is made; then that `kortex_api`
 imports; the output folder; the structure (against the Gen3's reach and hand) and the
-calibration; only then the arm is connected. `--dry-run` connects, reads the arm's state and
+calibration; only then the arm is connected (its tool transform checked against the
+model's). `--dry-run` connects, reads the arm's state and
 prints every pose it knows it would send (the looks, and each slot's approach, release and
-retreat), each checked against the safety limits, and moves nothing. The run's record
-(`live.json`) is written when the run ends however it ends; the credentials never are.
+retreat), each checked against the safety limits, and moves nothing. Once connected, the
+run's record (`live.json`) is written when it ends however it ends (a stopped arm, Ctrl-C, a
+crash); the credentials never are.
 """
 
 from __future__ import annotations
@@ -284,8 +286,16 @@ def run_on_arm(
             rng = np.random.default_rng(request.seed)
             done = assemble(config, backend, source, rng, None, observers)
             failure = done.failure
-    except (ArmFault, KeyboardInterrupt) as exc:
-        failure = f"arm stopped: {exc}" if isinstance(exc, ArmFault) else "interrupted (Ctrl-C)"
+    except BaseException as exc:  # the record says why the run ended, whatever it was
+        if isinstance(exc, ArmFault):
+            failure = f"arm stopped: {exc}"
+        elif isinstance(exc, KeyboardInterrupt):
+            failure = "interrupted (Ctrl-C)"
+        else:
+            failure = f"crashed: {type(exc).__name__}: {exc}"
+        stop = getattr(backend, "stop", None)
+        if stop is not None:  # between actions too: nothing may go on moving
+            stop()
         if written:
             _write(folder, request, started, state, planned, done, failure)
         raise

@@ -53,6 +53,8 @@ class Device:
         self.users = {"admin": "admin"} if users is None else dict(users)
         self.addresses = set(addresses)
         self.calls: list[str] = []
+        # the Web App's tool transform: the 2F-85's fingertips, as assemblyrl's model has it
+        self.tool = (0.0, 0.0, 0.142, 0.0, 0.0, 90.0)
         self.sent: list[tuple[float, ...]] = []  # every ReachPose target, in order
         self.link_up = True
         self.connected = False

@@ -145,7 +145,18 @@ def test_bad_credentials_are_refused_before_anything_moves(kortex):
     assert not device.connected and not device.session
 
 
-def test_ctrl_c_during_an_action_stops_the_arm_and_closes_the_session(kortex):
+@pytest.fixture
+def ctrl_c():
+    """Python's own Ctrl-C handler for the test, whatever the runner left (a background
+    launch ignores SIGINT, and the double's simulated Ctrl-C would then do nothing)."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_ctrl_c_during_an_action_stops_the_arm_and_closes_the_session(kortex, ctrl_c):
     api, device = kortex
     device.interrupt_next = True
     with pytest.raises(KeyboardInterrupt), _arm(api) as arm:

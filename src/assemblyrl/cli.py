@@ -417,9 +417,7 @@ def _calibrate_on_arm(args: argparse.Namespace) -> int:
     api = load_api()
     if args.robot_ip is None:
         raise ConfigError("--backend kortex needs --robot-ip IP (the arm's address)")
-    for name, default in (("demos", None), ("fast", False)):
-        if getattr(args, name) != default:
-            raise ConfigError(f"{_flag(name)} does not apply to --backend kortex")
+    _refuse_others(args, "kortex", {"demos": None, "fast": False})
     request = CalibrateRequest(
         samples=args.samples,
         seed=args.seed,

@@ -213,8 +213,8 @@ class _Assembler:
         self.predicted: float | None = None
         self.cost_failures: tuple[SegmentFailure, ...] = ()
         self.plans = 0
-        #: where pick descents were blocked (x, y), and how often there
-        self.blocked: Counter[tuple[float, float]] = Counter()
+        #: where pick descents were blocked (x, y), once for each time
+        self.blocked: list[tuple[float, float]] = []
 
     def run(self) -> Assembly:
         failure = None
@@ -531,7 +531,8 @@ class _Assembler:
 
     def _blocked_at(self, block: BlockPose) -> int:
         """How often a pick descent was blocked where `block` lies."""
-        return sum(n for xy, n in self.blocked.items() if math.dist(xy, _key(block)) < SAME_BLOCK)
+        here = block.pose.position[:2]
+        return sum(math.dist(xy, here) < SAME_BLOCK for xy in self.blocked)
 
     def _pickable(self, remaining: Sequence[str]) -> list[BlockPose]:
         """The loose blocks to plan with: those no descent was blocked at, if they are enough
@@ -627,7 +628,7 @@ class _Assembler:
             # the open fingers came down on something beside the block: rise, look again, and
             # take the others first, or grip this one nearer its other end
             self._noticed("blocked", slot_id, block.id, done.failure)
-            self.blocked[_key(block)] += 1
+            self.blocked.append(block.pose.position[:2])
             self._rise(slot_id, block.id)
             self._look(recovery=True)
             raise _Replan
@@ -716,10 +717,6 @@ class _Assembler:
 DESCENT = 2
 #: a grip moved off a block's centre, after a blocked descent: this fraction of its length
 GRASP_SHIFT = 0.25
-
-
-def _key(block: BlockPose) -> tuple[float, float]:
-    return (round(block.pose.x, 4), round(block.pose.y, 4))
 
 
 def _blocked_release(waypoint: Waypoint | None) -> bool:

@@ -40,6 +40,7 @@ from assemblyrl.camera import Frame, Intrinsics
 from assemblyrl.errors import ArmFault, AssemblyError, ConfigError
 from assemblyrl.skills import Waypoint
 from assemblyrl.types import ActionResult, Pose, Vec3
+from assemblyrl.validation import require_number
 
 KORTEX_VERSION = "2.6.0"
 KORTEX_WHEEL = (
@@ -350,10 +351,8 @@ class KortexManipulator:
     ) -> None:
         from assemblyrl.sim.robots.kinova_gen3 import gen3_model  # the Gen3's facts
 
-        if not (isinstance(speed_scale, float | int) and 0.01 <= speed_scale <= 1.0):
-            raise ConfigError(f"--speed-scale must be from 0.01 to 1, not {speed_scale!r}")
-        if not (isinstance(timeout, float | int) and 0 < timeout <= 600):
-            raise ConfigError(f"the action timeout must be from 0 to 600 s, not {timeout!r}")
+        require_number("--speed-scale", speed_scale, 0.01, 1.0)
+        require_number("--action-timeout", timeout, 0.0, 600.0, positive=True)
         model = gen3_model()
         self.ip, self.port, self.credentials = ip, port, credentials
         self.workspace = workspace or Workspace()

@@ -96,13 +96,31 @@ def collect_demonstrations(
                     f"calibration sample {k}: expected one block in view, "
                     f"found {len(result.detections)} ({reasons})"
                 )
-            # the top face's centre, as an episode's estimate takes it (see `perception`)
-            face = top_face(result.detections[0], frame.depth)
-            pixels.append((face[0] if face is not None else result.detections[0]).center_px)
+            pixels.append(demonstration_pixel(result.detections[0], frame.depth))
             displacements.append((pose.x - observe.x, pose.y - observe.y))
             if on_sample is not None:
                 on_sample(k)
     return Demonstrations(np.asarray(pixels), np.asarray(displacements))
+
+
+def demonstration_pixel(detection, depth) -> tuple[float, float]:
+    """Where a demonstration's block is in the image: its top face's centre, as an episode's
+    estimate takes it (see `perception`), or the detection's without depth."""
+    face = top_face(detection, depth) if depth is not None else None
+    return (face[0] if face is not None else detection).center_px
+
+
+def vision_config(model: PixelModel, specs, mount, camera: Intrinsics, layout, method: str):
+    """The vision state source's settings for a camera: the calibrated model, the block areas
+    a detection may have (`area_range`) from the observation height, and the depth of the
+    calibration blocks' top faces there."""
+    from assemblyrl.perception import VisionConfig
+
+    height = observation_height(mount, layout)
+    areas = area_range(specs, height, camera)
+    # the calibration images default blocks: their top faces are this far from the camera
+    reference = height - CALIBRATION_BLOCK.size[2]
+    return VisionConfig(model, DetectParams(method=method, expected_area_px=areas), reference)
 
 
 def area_range(specs, height: float, camera: Intrinsics):

@@ -51,6 +51,8 @@ from assemblyrl.viewpoints import look_views
 from assemblyrl.workcell import CellLayout, MotionConfig
 
 ROBOT = "kinova"
+#: the detector the real arm sees with (the paper's)
+DEFAULT_DETECTOR = "paper"
 #: the real arm's default speed fraction
 DEFAULT_SPEED_SCALE = 0.3
 LIVE_FILES = ("live.json", "config.json")
@@ -175,14 +177,12 @@ def structure_config(request: LiveRequest, vision: VisionConfig | None) -> RunCo
 def arm_vision(model, structure, backend: Manipulator) -> VisionConfig:
     """The user's calibration and the detector's expectations for the arm's camera (at the
     size its stream serves: `backend.intrinsics` after a first frame)."""
-    from assemblyrl.experiments.calibration import CALIBRATION_BLOCK, area_range
-    from assemblyrl.sim.world import observation_height
-    from assemblyrl.vision import DetectParams
+    from assemblyrl.experiments.calibration import vision_config
 
-    height = observation_height(backend.mount, CellLayout())
-    areas = area_range([s.block for s in structure.slots], height, backend.intrinsics)
-    reference = height - CALIBRATION_BLOCK.size[2]
-    return VisionConfig(model, DetectParams(method="paper", expected_area_px=areas), reference)
+    specs = [s.block for s in structure.slots]
+    return vision_config(
+        model, specs, backend.mount, backend.intrinsics, CellLayout(), DEFAULT_DETECTOR
+    )
 
 
 def planned_poses(config: RunConfig, backend: Manipulator, workspace: Workspace):
@@ -379,12 +379,15 @@ def collect_on_arm(
     Returns:
         The `Demonstrations`, for the same fit as simulated ones.
     """
-    from assemblyrl.experiments.calibration import CALIBRATION_BLOCK, area_range
+    from assemblyrl.experiments.calibration import (
+        CALIBRATION_BLOCK,
+        area_range,
+        demonstration_pixel,
+    )
     from assemblyrl.perception import take_frame
     from assemblyrl.sim.world import observation_height
     from assemblyrl.vision import DetectParams
     from assemblyrl.vision.demonstrations import Demonstrations
-    from assemblyrl.vision.depth import top_face
     from assemblyrl.vision.detect import detect
 
     layout = CellLayout()
@@ -411,8 +414,7 @@ def collect_on_arm(
             say(f"  the camera sees {len(found.detections)} blocks, not one ({reasons}): again")
             continue
         misses = 0
-        face = top_face(found.detections[0], frame.depth) if frame.depth is not None else None
-        centre = (face[0] if face is not None else found.detections[0]).center_px
+        centre = demonstration_pixel(found.detections[0], frame.depth)
         ask(f"[{k}/{samples}] jog the arm until the open fingers are centred over it, then Enter ")
         here = backend.tool_pose()
         pixels.append(centre)

@@ -18,12 +18,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from assemblyrl.episode import STATE_SOURCES, Hooks, check_layouts, run_episode
 from assemblyrl.errors import AssemblyError, ConfigError, Interrupted, warn
-from assemblyrl.experiments.calibration import (
-    CALIBRATION_BLOCK,
-    CalibrationSetup,
-    area_range,
-    cached_model,
-)
+from assemblyrl.experiments.calibration import CalibrationSetup, cached_model, vision_config
 from assemblyrl.experiments.run_report import RunResult, print_summary
 from assemblyrl.metrics import EpisodeRecord
 from assemblyrl.outputs import (
@@ -38,13 +33,13 @@ from assemblyrl.sim.clock import PROFILES, MotionConfig
 from assemblyrl.sim.faults import FAULT_KINDS
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
-from assemblyrl.sim.world import CellLayout, observation_height, require_display
+from assemblyrl.sim.world import CellLayout, require_display
 from assemblyrl.skills import SkillParams
 from assemblyrl.structures import resolve_structure, validate
 from assemblyrl.structures.io import naming_the_file
 from assemblyrl.tasks import Tolerances
 from assemblyrl.validation import require_choice, require_int, require_number, require_seed
-from assemblyrl.vision import DetectParams, load_model
+from assemblyrl.vision import load_model
 from assemblyrl.vision.detect import METHODS
 from assemblyrl.vision.draw import draw_detections
 
@@ -228,12 +223,8 @@ def _vision(request: RunRequest, structure, layout: CellLayout, console: Console
 
             model = cached_model(setup, on_sample=advance)
     arm = ARMS[request.robot].model()
-    height = observation_height(arm.wrist_mount, layout)
     specs = [slot.block for slot in structure.slots]
-    areas = area_range(specs, height, arm.camera)
-    # the calibration images default blocks: their top faces are this far from the camera
-    reference = height - CALIBRATION_BLOCK.size[2]
-    return VisionConfig(model, DetectParams(method=method, expected_area_px=areas), reference)
+    return vision_config(model, specs, arm.wrist_mount, arm.camera, layout, method)
 
 
 def _progress(console: Console) -> Progress:

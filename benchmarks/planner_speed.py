@@ -18,25 +18,35 @@ have 2C - 1, 3C - 1, 4C - 2, 5C - 2, ... blocks, so 12 and 16 blocks occur only 
 walls (1x12, 1x16) with no precedence at all; the default walls have 8, 10, 11, 13, 14 (two
 shapes), 15 and 17.
 
+With `--scale`, it measures instead how planning scales to 50 blocks: towers, offset walls and
+pyramids of 6 to 50 blocks, each planner's seconds and cost (greedy, fixed, the exact DP while
+it stays under its state cap, and `certified` with 60 s up to 20 blocks and 120 s above), each
+cost's gap to the best proven lower bound, and a plot of both against the block count.
+
 Usage: python benchmarks/planner_speed.py [--json] [--walls 3x3,4x3] [--seeds 1] [--budget-s 30]
+       python benchmarks/planner_speed.py --scale [--out F.json] [--plot F.png] [--seeds 1]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from assemblyrl.episode import block_ids
 from assemblyrl.pipeline import build_problem
 from assemblyrl.planning import (
+    FixedPlanner,
     GreedyPlanner,
     PlanningError,
     QLearningPlanner,
     SequencingProblem,
+    certify,
     solve,
 )
 from assemblyrl.planning.costs import GeometricCost
@@ -72,7 +82,12 @@ def wall_size(layers: int, bottom: int) -> int:
 
 def wall_problem(layers: int, bottom: int, seed: int) -> SequencingProblem:
     """The built-in `wall:LxC` as the pipeline poses it, blocks scattered by `seed`."""
-    structure = get_builtin(f"wall:{layers}x{bottom}")
+    return structure_problem(f"wall:{layers}x{bottom}", seed)
+
+
+def structure_problem(name: str, seed: int) -> SequencingProblem:
+    """A built-in structure as the pipeline poses it, blocks scattered by `seed`."""
+    structure = get_builtin(name)
     layout = CellLayout()
     places = {s.id: layout.slot_pose(s).position for s in structure.slots}
     (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
@@ -178,11 +193,149 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--seeds", type=int, default=1, help="block scatters per wall")
     parser.add_argument("--budget-s", type=float, default=30.0, help="seconds per Q-learning run")
     parser.add_argument("--max-states", type=int, default=1_000_000, help="exact planner cap")
+    parser.add_argument("--scale", action="store_true", help="planners from 6 to 50 blocks")
+    parser.add_argument("--out", help="--scale: write the JSON report here too")
+    parser.add_argument("--plot", help="--scale: write the plot here (PNG)")
     return parser.parse_args(argv)
+
+
+#: --scale: (family, built-in) from 6 to 50 blocks
+SCALE_STRUCTURES = [
+    ("tower", "tower:3"),
+    ("tower", "tower:5"),
+    ("tower", "tower:7"),
+    ("tower", "tower:10"),
+    ("tower", "tower:15"),
+    ("tower", "tower:25"),
+    ("wall", "wall:3x3"),
+    ("wall", "wall:3x5"),
+    ("wall", "wall:5x4"),
+    ("wall", "wall:3x7"),
+    ("wall", "wall:4x8"),
+    ("wall", "wall:4x13"),
+    ("pyramid", "pyramid:3"),
+    ("pyramid", "pyramid:4"),
+    ("pyramid", "pyramid:5"),
+    ("pyramid", "pyramid:6"),
+    ("pyramid", "pyramid:9"),
+]
+#: the exact DP is tried up to this many blocks (it passes its cap soon after)
+EXACT_UP_TO = 14
+
+
+def _timed(planner, problem: SequencingProblem) -> tuple[object, float]:
+    start = time.perf_counter()
+    return planner.plan(problem), _since(start)
+
+
+def bench_scale(name: str, family: str, seed: int, max_states: int) -> dict:
+    """Every planner on one structure: seconds, cost, and gap to the best lower bound."""
+    problem = structure_problem(name, seed)
+    n = len(problem.slots)
+    row: dict = {"structure": name, "family": family, "blocks": n, "seed": seed}
+    limit = 60.0 if n <= 20 else 120.0
+    start = time.perf_counter()
+    certificate = certify(problem, time_limit=limit)
+    row["certified"] = {
+        "seconds": _since(start),
+        "time_limit_s": limit,
+        "cost": certificate.plan.cost,
+        "lower_bound": certificate.lower_bound,
+        "proven_optimal": certificate.proven_optimal,
+        "rounds": certificate.rounds,
+    }
+    bound = certificate.lower_bound
+    for label, planner in (("greedy", GreedyPlanner()), ("fixed", FixedPlanner())):
+        plan, seconds = _timed(planner, problem)
+        row[label] = {"seconds": seconds, "cost": plan.cost}
+    if n <= EXACT_UP_TO:
+        row["exact"] = bench_exact(problem, 1.0, max_states)
+        if row["exact"]["solved"]:
+            bound = max(bound, row["exact"]["cost"])
+    row["best_lower_bound"] = bound
+    for label in ("certified", "greedy", "fixed", "exact"):
+        if "cost" in row.get(label, {}):
+            row[label]["gap_pct"] = round(100 * (row[label]["cost"] - bound) / bound, 4)
+    return row
+
+
+def plot_scale(rows: list[dict], path: str) -> None:
+    """Planner seconds and gap to the best bound against the block count, per family."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_time, ax_gap) = plt.subplots(1, 2, figsize=(10, 4))
+    markers = {"tower": "o", "wall": "s", "pyramid": "^"}
+    colours = {"certified": "tab:blue", "greedy": "tab:orange", "fixed": "tab:gray"}
+    for planner, colour in colours.items():
+        for family, marker in markers.items():
+            points = sorted((r["blocks"], r[planner]) for r in rows if r["family"] == family)
+            if not points:
+                continue
+            x = [b for b, _ in points]
+            label = f"{planner} ({family})"
+            ax_gap.plot(
+                x,
+                [p["gap_pct"] for _, p in points],
+                marker=marker,
+                color=colour,
+                label=label,
+                linewidth=1,
+            )
+            if planner == "certified":
+                ax_time.plot(
+                    x,
+                    [p["seconds"] for _, p in points],
+                    marker=marker,
+                    color=colour,
+                    label=family,
+                    linewidth=1,
+                )
+    ax_time.set(
+        xlabel="blocks",
+        ylabel="certified planner seconds",
+        yscale="log",
+        title="time to proof (or to the time limit)",
+    )
+    ax_gap.set(
+        xlabel="blocks",
+        ylabel="% above the best proven lower bound",
+        title="cost gap to the lower bound",
+    )
+    ax_time.legend(fontsize=7)
+    ax_gap.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+
+
+def main_scale(args: argparse.Namespace) -> int:
+    rows = []
+    for family, name in SCALE_STRUCTURES:
+        for seed in range(args.seeds):
+            row = bench_scale(name, family, seed, args.max_states)
+            rows.append(row)
+            print(json.dumps(row), file=sys.stderr, flush=True)
+    report = {
+        "benchmark": "planner_speed --scale",
+        "cost": "GeometricCost: 0.25 m/s straight lines + 1 s overhead, 25 Hz timesteps",
+        "machine": f"{os.cpu_count()} cores",
+        "results": rows,
+    }
+    text = json.dumps(report, indent=1)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    if args.plot:
+        plot_scale(rows, args.plot)
+    print(text if args.json else json.dumps({"structures": len(rows)}))
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.scale:
+        return main_scale(args)
     walls = [tuple(int(v) for v in w.split("x")) for w in args.walls.split(",")]
     rows, skip, stopped = [], set(), {}
     for layers, bottom in sorted(walls, key=lambda w: wall_size(*w)):

@@ -43,6 +43,13 @@ def one_error_line(result) -> str:
         (["run", "--detector", "sharp"], "unknown detector"),
         (["plan", "--seed", "-5"], "--seed"),
         (["plan", "--planner", "clever"], "unknown planner"),
+        (["plan", "--time-limit", "5"], "--time-limit applies to the certified planner only"),
+        (["plan", "--planner", "certified", "--time-limit", "0"], "--time-limit must be at least"),
+        (
+            ["plan", "--planner", "certified", "--time-limit", "nan"],
+            "--time-limit must be a finite",
+        ),
+        (["run", "--time-limit", "5"], "--time-limit applies to the certified planner only"),
         (["train", "--seed", "-1"], "--seed"),
         (["train", "--episodes", "0"], "--episodes"),
         (["calibrate", "--seed", "-1"], "--seed"),
@@ -286,3 +293,22 @@ def test_an_output_file_that_is_the_run_folder_is_refused(tmp_path):
     line = one_error_line(cli("run", "--out", str(same), "--video", str(same)))
     assert "is the run folder itself" in line
     assert not same.exists()
+
+
+@pytest.mark.sim
+def test_a_certified_plan_reports_its_bound(tmp_path):
+    env = {**os.environ, "ASSEMBLYRL_CACHE": str(tmp_path / "cache")}
+    args = ["plan", "--structure", "tower:2", "--planner", "certified", "--time-limit", "30"]
+    result = subprocess.run(
+        [sys.executable, "-m", "assemblyrl.cli", *args, "--json"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)  # nothing but the object on stdout
+    assert report["planner"] == "certified" and report["proven_optimal"] is True
+    assert report["gap"] == 0.0
+    assert report["lower_bound_timesteps"] == report["cost_timesteps"]
+    assert report["cost_timesteps"] == report["optimal_cost_timesteps"]  # the DP agrees
+    assert len(report["order"]) == 4

@@ -207,6 +207,7 @@ def _add_run(sub) -> None:
         help="pixel-to-arm model JSON (default: simulator calibration; vision only)",
     )
     run.add_argument("--planner", default="fixed", help=f"one of: {_names(PLANNERS)}")
+    _add_time_limit(run)
     run.add_argument("--seed", type=int, default=0, help="seed of the first episode (>= 0)")
     run.add_argument("--episodes", type=int, default=1, help="episodes, seeds S, S+1, ...")
     run.add_argument("--out", type=Path, help="output folder (default: a new runs/<timestamp>/)")
@@ -272,6 +273,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         robot=args.robot or "panda",
         state=args.state or "vision",
         planner=args.planner,
+        time_limit=args.time_limit,
         detector=args.detector,
         calibration=args.calibration,
         seed=args.seed,
@@ -312,6 +314,7 @@ def _run_on_arm(args: argparse.Namespace) -> int:
         robot_ip=args.robot_ip,
         structure=args.structure,
         planner=args.planner,
+        time_limit=args.time_limit,
         calibration=args.calibration,
         speed_scale=DEFAULT_SPEED_SCALE if args.speed_scale is None else args.speed_scale,
         workspace=workspace,
@@ -455,6 +458,14 @@ def _calibration_text(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _add_time_limit(parser) -> None:
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        help="certified planner: seconds per plan; the best plan and bound by then (default: 60)",
+    )
+
+
 def _add_plan(sub) -> None:
     from assemblyrl.planning.registry import PLANNERS
     from assemblyrl.sim.robots import ARMS
@@ -463,6 +474,7 @@ def _add_plan(sub) -> None:
     plan.add_argument("--structure", default="tower", help="tower, wall, tower:N, wall:LxC, FILE")
     plan.add_argument("--seed", type=int, default=0, help="the layout, as `run --seed`")
     plan.add_argument("--planner", default="qlearning", help=f"one of: {_names(PLANNERS)}")
+    _add_time_limit(plan)
     plan.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     _add_speed_scale(plan)
     plan.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -472,7 +484,9 @@ def _add_plan(sub) -> None:
 def cmd_plan(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.sequencing import PlanRequest, plan_report
 
-    request = PlanRequest(args.structure, args.seed, args.planner, args.robot, args.speed_scale)
+    request = PlanRequest(
+        args.structure, args.seed, args.planner, args.robot, args.speed_scale, args.time_limit
+    )
     return _report(args, lambda: plan_report(request), _plan_text)
 
 
@@ -480,6 +494,9 @@ def _plan_text(report: dict) -> str:
     steps = ", ".join(f"{b}->{s}" for b, s in report["order"])
     optimum = report["optimal_cost_timesteps"]
     text = f"{report['planner']}: {steps}\ncost {report['cost_timesteps']:.0f} timesteps"
+    if report.get("lower_bound_timesteps") is not None:
+        proven = "proven optimal" if report["proven_optimal"] else f"gap {100 * report['gap']:.2f}%"
+        text += f", lower bound {report['lower_bound_timesteps']:.1f} ({proven})"
     if optimum:
         text += f", optimum {optimum:.0f} ({report['gap_percent']:+.2f}%)"
     failed = report.get("cost_failures") or []

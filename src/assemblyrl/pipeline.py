@@ -86,6 +86,8 @@ class RunConfig:
     robot: str = "panda"
     state: str = "truth"
     planner: str = "fixed"
+    #: the certified planner's budget per plan (s); None: its default
+    time_limit: float | None = None
     tolerances: Tolerances = field(default_factory=Tolerances)
     skills: SkillParams = field(default_factory=SkillParams)
     layout: CellLayout = field(default_factory=CellLayout)

@@ -42,7 +42,7 @@ from assemblyrl.metrics import Recovery, StepRecord, Verdict
 from assemblyrl.outputs import RunDirectory
 from assemblyrl.perception import VisionConfig, VisionSource
 from assemblyrl.pipeline import Observers, RunConfig, assemble
-from assemblyrl.planning.registry import PLANNERS
+from assemblyrl.planning.registry import PLANNERS, planner_settings
 from assemblyrl.skills import SkillParams
 from assemblyrl.tasks import Tolerances
 from assemblyrl.types import BlockPose, Pose
@@ -70,6 +70,7 @@ class LiveRequest:
     robot_ip: str
     structure: str = "tower"
     planner: str = "fixed"
+    time_limit: float | None = None
     calibration: Path | None = None
     speed_scale: float = DEFAULT_SPEED_SCALE
     workspace: Workspace = field(default_factory=Workspace)
@@ -91,6 +92,7 @@ class LiveRequest:
                     f"--robot-ip {self.robot_ip!r} is neither an IP address nor a host name"
                 ) from None
         require_choice("planner", self.planner, PLANNERS)
+        planner_settings(self.planner, self.time_limit)
         require_number("--speed-scale", self.speed_scale, 0.01, 1.0)
         require_number("--tolerance-mm", self.tolerance_mm, 0.01, 1000.0, positive=True)
         require_number("--tolerance-deg", self.tolerance_deg, 0.01, 180.0, positive=True)
@@ -165,6 +167,7 @@ def structure_config(request: LiveRequest, vision: VisionConfig | None) -> RunCo
         robot=ROBOT,
         state="vision",
         planner=request.planner,
+        time_limit=request.time_limit,
         tolerances=Tolerances(position=request.tolerance_mm / 1000, yaw_deg=request.tolerance_deg),
         skills=skills,
         layout=layout,

@@ -28,7 +28,7 @@ from assemblyrl.outputs import (
 )
 from assemblyrl.perception import VisionConfig
 from assemblyrl.pipeline import RunConfig
-from assemblyrl.planning.registry import PLANNERS
+from assemblyrl.planning.registry import PLANNERS, planner_settings
 from assemblyrl.sim.clock import PROFILES, MotionConfig
 from assemblyrl.sim.faults import FAULT_KINDS
 from assemblyrl.sim.robots import ARMS
@@ -65,6 +65,7 @@ class RunRequest:
     robot: str = "panda"
     state: str = "vision"
     planner: str = "fixed"
+    time_limit: float | None = None  # the certified planner's budget per plan (s)
     detector: str | None = None  # None: the default detector (vision only)
     calibration: Path | None = None
     seed: int = 0
@@ -87,6 +88,7 @@ class RunRequest:
         require_choice("robot", self.robot, ARMS)
         require_choice("state source", self.state, STATE_SOURCES)
         require_choice("planner", self.planner, PLANNERS)
+        planner_settings(self.planner, self.time_limit)
         if self.detector is not None:
             require_choice("detector", self.detector, METHODS)
         require_int("--episodes", self.episodes, 1, MAX_EPISODES)
@@ -198,6 +200,7 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
         robot=request.robot,
         state=request.state,
         planner=request.planner,
+        time_limit=request.time_limit,
         tolerances=tolerances,
         skills=skills,
         motion=MotionConfig(request.motion, request.speed_scale),

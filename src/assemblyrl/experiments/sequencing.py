@@ -26,9 +26,10 @@ from assemblyrl.outputs import (
     check_output_file,
 )
 from assemblyrl.pipeline import RunConfig, build_problem, plan_scene
+from assemblyrl.planning.certified import OPTIMALITY_TOLERANCE
 from assemblyrl.planning.exact import solve
 from assemblyrl.planning.qlearning import QLearningPlanner
-from assemblyrl.planning.registry import PLANNERS
+from assemblyrl.planning.registry import PLANNERS, planner_settings
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
@@ -101,6 +102,20 @@ def _optimal(problem) -> float | None:
         return None
 
 
+def _certified_gap(plan) -> float | None:
+    """(cost - proven lower bound) / cost, for a plan that comes with a bound."""
+    if plan.lower_bound is None:
+        return None
+    return round(max(0.0, plan.cost - plan.lower_bound) / plan.cost, 6) if plan.cost > 0 else 0.0
+
+
+def _proven(plan) -> bool | None:
+    """Whether the plan's bound proves it optimal (None: its planner proves nothing)."""
+    if plan.lower_bound is None:
+        return None
+    return plan.cost - plan.lower_bound <= OPTIMALITY_TOLERANCE
+
+
 @dataclass(frozen=True)
 class PlanRequest(_NamesAStructure):
     """The options of `assemblyrl plan`, checked when made (the structure is resolved)."""
@@ -110,17 +125,24 @@ class PlanRequest(_NamesAStructure):
     planner: str = "qlearning"
     robot: str = "panda"
     speed_scale: float = 1.0
+    time_limit: float | None = None  # the certified planner's budget (s)
 
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
         self._check((self.seed,), self.planner)
+        planner_settings(self.planner, self.time_limit)
 
 
 def plan_report(request: PlanRequest) -> dict:
     """`assemblyrl plan`: one planner's plan, its cost and the optimum on the learned model."""
     structure, seed, planner, robot = request.resolved, request.seed, request.planner, request.robot
     config = RunConfig(
-        structure, robot=robot, planner=planner, measure_all=True, motion=request.motion
+        structure,
+        robot=robot,
+        planner=planner,
+        time_limit=request.time_limit,
+        measure_all=True,
+        motion=request.motion,
     )
     blocks, rng = scene(structure, seed, config.layout)
     start = time.perf_counter()
@@ -139,6 +161,9 @@ def plan_report(request: PlanRequest) -> dict:
         "order": [list(step) for step in plan.steps],
         "cost_timesteps": _rounded(plan.cost),
         "cost_s": plan.cost / 25,
+        "lower_bound_timesteps": _rounded(plan.lower_bound),
+        "gap": _certified_gap(plan),
+        "proven_optimal": _proven(plan),
         "optimal_cost_timesteps": _rounded(optimal),
         "gap_percent": gap,
         "seconds": round(seconds, 3),

@@ -3,6 +3,7 @@
 Planning never imports the simulator; a cost comes in as a `CostFn` callable.
 """
 
+from assemblyrl.planning.certified import Certificate, CertifiedPlanner, certify
 from assemblyrl.planning.exact import ExactPlanner, ExactSolution, optimal_cost, optimal_plan, solve
 from assemblyrl.planning.heuristics import FixedPlanner, GreedyPlanner, RandomPlanner
 from assemblyrl.planning.problem import (
@@ -22,6 +23,8 @@ from assemblyrl.planning.registry import PLANNERS, Planner, PlannerFactory, make
 __all__ = [
     "HOME",
     "PLANNERS",
+    "Certificate",
+    "CertifiedPlanner",
     "CostFn",
     "ExactPlanner",
     "ExactSolution",
@@ -38,6 +41,7 @@ __all__ = [
     "SequencingProblem",
     "State",
     "TrainingLog",
+    "certify",
     "make_planner",
     "optimal_cost",
     "optimal_plan",

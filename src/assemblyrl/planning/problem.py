@@ -57,10 +57,13 @@ class Plan:
     Attributes:
         steps: (block id, slot id) pairs in execution order.
         cost: sum of the step costs.
+        lower_bound: a proven lower bound on the optimal cost, from planners that prove one
+            (`certified`); None from the others.
     """
 
     steps: tuple[tuple[str, str], ...]
     cost: float
+    lower_bound: float | None = None
 
 
 @dataclass(frozen=True, eq=False)

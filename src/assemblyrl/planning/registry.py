@@ -7,10 +7,13 @@ from typing import Protocol
 
 import numpy as np
 
+from assemblyrl.errors import ConfigError
+from assemblyrl.planning.certified import CertifiedPlanner
 from assemblyrl.planning.exact import ExactPlanner
 from assemblyrl.planning.heuristics import FixedPlanner, GreedyPlanner, RandomPlanner
 from assemblyrl.planning.problem import Plan, PlanningError, SequencingProblem
 from assemblyrl.planning.qlearning import QLearningPlanner
+from assemblyrl.validation import require_number
 
 
 class Planner(Protocol):
@@ -26,11 +29,31 @@ PlannerFactory = Callable[..., Planner]
 #: Planner name -> factory taking that planner's settings as keyword arguments.
 PLANNERS: dict[str, PlannerFactory] = {
     "optimal": ExactPlanner,
+    "certified": CertifiedPlanner,
     "qlearning": QLearningPlanner,
     "greedy": GreedyPlanner,
     "random": RandomPlanner,
     "fixed": FixedPlanner,
 }
+
+
+#: the planners a time limit (`--time-limit`) applies to
+TIMED = frozenset({"certified"})
+
+
+def planner_settings(name: str, time_limit: float | None) -> dict[str, float]:
+    """The settings the command line gives planner `name`: a time limit only where it applies.
+
+    Raises:
+        ConfigError: a time limit for a planner that has none, or not a positive number.
+    """
+    if time_limit is None:
+        return {}
+    if name not in TIMED:
+        raise ConfigError(
+            f"--time-limit applies to the {', '.join(sorted(TIMED))} planner only, not {name!r}"
+        )
+    return {"time_limit": require_number("--time-limit", time_limit, 0.1, 86_400.0)}
 
 
 def make_planner(name: str, **settings: object) -> Planner:

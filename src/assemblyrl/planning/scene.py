@@ -13,7 +13,7 @@ import numpy as np
 
 from assemblyrl.planning.costs import GeometricCost
 from assemblyrl.planning.problem import CostFn, Plan, SequencingProblem
-from assemblyrl.planning.registry import make_planner
+from assemblyrl.planning.registry import make_planner, planner_settings
 from assemblyrl.structures.spec import Structure
 from assemblyrl.types import BlockPose, Vec3
 
@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from assemblyrl.pipeline import RunConfig
 
 #: planners whose plans depend on the cost get the measured model; the others a geometric prior
-COST_AWARE = frozenset({"optimal", "qlearning", "greedy"})
+COST_AWARE = frozenset({"optimal", "certified", "qlearning", "greedy"})
 
 #: the learned cost model of a scene's loose blocks (what `assemble` is given to plan with)
 CostSource = Callable[[Sequence[BlockPose]], CostFn]
@@ -81,7 +81,9 @@ def plan_scene(
     problem = build_problem(config.structure, blocks, cost, remaining)
     try:
         # the problem lists slots bottom-up, which is the `fixed` planner's order
-        return make_planner(config.planner).plan(problem, rng), problem
+        settings = planner_settings(config.planner, config.time_limit)
+        planner = make_planner(config.planner, **settings)
+        return planner.plan(problem, rng), problem
     finally:
         close = getattr(cost, "close", None)
         if close is not None:

@@ -135,7 +135,20 @@ def test_the_planner_is_registered_with_its_time_limit():
     assert make_planner("optimal").plan(hand_problem()).lower_bound is None
 
 
-@pytest.mark.parametrize("limit", [0, -1, math.inf, math.nan])
+def test_a_plan_one_grid_step_above_the_optimum_is_not_called_optimal():
+    """Greedy's plan costs 3.001 and no single move improves it; the optimum is 3.0 (a review
+    found this proven optimal when the tolerance was a whole step of the 0.001 grid)."""
+    table = {(HOME, "s0"): 1.0, (HOME, "s2"): 1.0, ("s0", "s1"): 1.0, ("s1", "s2"): 1.001}
+    table |= {("s2", "s1"): 1.0, ("s1", "s0"): 1.0}
+    problem = SequencingProblem.build(
+        ["s0", "s1", "s2"], {}, ["b0", "b1", "b2"], None, lambda at, b, s: table.get((at, s), 10.0)
+    )
+    certificate = certify(problem, time_limit=10)
+    check(problem, certificate, solve(problem).plan.cost)
+    assert certificate.proven_optimal and certificate.plan.cost == 3.0
+
+
+@pytest.mark.parametrize("limit", [0, -1, math.inf, math.nan, True])
 def test_a_bad_time_limit_is_refused(limit):
     with pytest.raises(PlanningError, match="time_limit"):
         CertifiedPlanner(time_limit=limit)

@@ -26,7 +26,6 @@ from assemblyrl.outputs import (
     check_output_file,
 )
 from assemblyrl.pipeline import RunConfig, build_problem, plan_scene
-from assemblyrl.planning.certified import OPTIMALITY_TOLERANCE
 from assemblyrl.planning.exact import solve
 from assemblyrl.planning.qlearning import QLearningPlanner
 from assemblyrl.planning.registry import PLANNERS, planner_settings
@@ -113,7 +112,7 @@ def _proven(plan) -> bool | None:
     """Whether the plan's bound proves it optimal (None: its planner proves nothing)."""
     if plan.lower_bound is None:
         return None
-    return plan.cost - plan.lower_bound <= OPTIMALITY_TOLERANCE
+    return plan.lower_bound >= plan.cost  # a proof reports the bound as the cost
 
 
 @dataclass(frozen=True)

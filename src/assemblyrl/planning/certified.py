@@ -50,9 +50,13 @@ from assemblyrl.planning.problem import (
 
 #: the default wall-clock budget of one plan (s)
 DEFAULT_TIME_LIMIT = 60.0
-#: a plan within this many timesteps of the bound is proven optimal (costs are measured to a
-#: thousandth of a timestep)
-OPTIMALITY_TOLERANCE = 1e-3
+#: costs on no grid: a plan within this many timesteps of the bound is proven optimal
+OPTIMALITY_TOLERANCE = 1e-6
+#: the grids costs may lie on (whole timesteps; thousandths, as the cost lab measures)
+GRIDS = (1.0, 1e-3)
+#: a bound this close below a grid value (in grid units) is rounded up to it: more than the
+#: solvers' tolerances add up to, far less than a step of the grid
+ROUNDING_SLACK = 0.01
 #: the share of the budget the first local search may take before the bound is worked on
 HEURISTIC_SHARE = 0.2
 #: stand-in cost of a block that does not fit a slot, in the assignment
@@ -66,7 +70,8 @@ class Certificate:
     Attributes:
         plan: the best plan found (its cost in `plan.cost`).
         lower_bound: no plan costs less (control timesteps).
-        proven_optimal: the plan's cost meets the bound (within `OPTIMALITY_TOLERANCE`).
+        proven_optimal: the plan's cost meets the bound (then the bound is reported as the
+            plan's cost).
         rounds: integer programmes solved.
         seconds: wall time taken.
     """
@@ -80,9 +85,9 @@ class Certificate:
     @property
     def gap(self) -> float:
         """(plan cost - lower bound) / plan cost: 0 for a proven optimum."""
-        if self.plan.cost <= 0:
+        if self.proven_optimal:
             return 0.0
-        return max(0.0, (self.plan.cost - self.lower_bound) / self.plan.cost)
+        return max(0.0, (self.plan.cost - self.lower_bound) / max(abs(self.plan.cost), 1e-12))
 
 
 @dataclass(frozen=True)
@@ -96,7 +101,8 @@ class CertifiedPlanner:
     time_limit: float = DEFAULT_TIME_LIMIT
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.time_limit, int | float) and 0 < self.time_limit < math.inf):
+        number = isinstance(self.time_limit, int | float) and not isinstance(self.time_limit, bool)
+        if not (number and 0 < self.time_limit < math.inf):
             raise PlanningError(
                 f"time_limit must be a positive number of seconds, got {self.time_limit!r}"
             )
@@ -119,19 +125,21 @@ def certify(
 
     Args:
         problem: the sequencing problem.
-        time_limit: wall-clock budget; the plan and bound found by then are returned.
+        time_limit: wall-clock budget for the search, once every step's cost is known (asking
+            a simulated cost model for them comes first and is not counted); the plan and
+            bound found by then are returned.
         rng: a Generator or seed for the local search's move order.
     """
+    instance = _Instance(problem)
     start = time.perf_counter()
     deadline = start + time_limit
-    instance = _Instance(problem)
     gen = np.random.default_rng(rng)
     greedy = GreedyPlanner().plan(problem)
     order = [problem.slots.index(s) for _, s in greedy.steps]
     best = instance.improve(order, start + HEURISTIC_SHARE * time_limit, gen)
     bound = _Bound(instance)
     lower, rounds = instance.rounded_up(instance.entry_bound()), 0
-    while best.cost - lower > OPTIMALITY_TOLERANCE and time.perf_counter() < deadline:
+    while best.cost - lower > instance.tolerance and time.perf_counter() < deadline:
         found = bound.round(best.cost, deadline)
         rounds += 1
         lower = max(lower, instance.rounded_up(found.lower))
@@ -139,11 +147,11 @@ def certify(
             candidate = instance.improve(found.order, min(deadline, time.perf_counter() + 1.0), gen)
             if candidate.cost < best.cost:
                 best = candidate
-        if found.exhausted:
-            break
-    lower = min(lower, best.cost)
+        if found.exhausted or (found.order is None and found.lower == -math.inf):
+            break  # proven, or the relaxation gave nothing (out of time)
     plan = instance.plan(best)
-    proven = plan.cost - lower <= OPTIMALITY_TOLERANCE
+    proven = plan.cost - lower <= instance.tolerance
+    lower = plan.cost if proven else min(lower, plan.cost)
     plan = replace(plan, lower_bound=lower)
     return Certificate(plan, lower, proven, rounds, time.perf_counter() - start)
 
@@ -196,8 +204,10 @@ class _Instance:
         finite = cost[np.isfinite(cost)]
         # costs on a grid (whole timesteps, or thousandths as measured) give bounds on it too
         self.grid = next(
-            (g for g in (1.0, 1e-3) if np.allclose(finite / g, np.round(finite / g), 0, 1e-6)), 0.0
+            (g for g in GRIDS if np.allclose(finite / g, np.round(finite / g), 1e-12, 1e-9)), 0.0
         )
+        #: plans this close to the bound are optimal: within half a step of the grid
+        self.tolerance = self.grid / 2 if self.grid else OPTIMALITY_TOLERANCE
 
     def entry_bound(self) -> float:
         """Every slot is entered once: the cheapest ways in, added up."""
@@ -207,7 +217,7 @@ class _Instance:
         """A lower bound raised to the next value a plan's cost can take."""
         if self.grid == 0.0 or not math.isfinite(bound):
             return bound
-        return math.ceil(bound / self.grid - 1e-6) * self.grid
+        return math.ceil(bound / self.grid - ROUNDING_SLACK) * self.grid
 
     def arc_allowed(self, loc: int, s: int) -> bool:
         """Whether slot `s` can be filled right after `loc` (a slot, or home as -1)."""
@@ -321,10 +331,8 @@ class _Bound:
                 method="highs",
                 options={"time_limit": max(deadline - time.perf_counter(), 0.01)},
             )
-        if result.status == 1:
+        if result.status != 0:  # out of time (or numerical trouble): no bound from it
             return None
-        if result.status != 0:
-            raise PlanningError(f"the certified planner's relaxation failed: {result.message}")
         return float(result.fun), np.asarray(result.lower.marginals)
 
     def cut(self, sources: set[int], targets: set[int], high: int) -> None:
@@ -342,7 +350,7 @@ class _Bound:
         if solved is None:
             return _Round(-math.inf, None, False)
         relaxed, reduced = solved
-        slack = upper - relaxed + OPTIMALITY_TOLERANCE
+        slack = upper - relaxed + self.instance.tolerance
         keep = np.flatnonzero(reduced <= slack)
         keep = np.union1d(keep, np.arange(len(self.costs), self.size))
         left = max(deadline - time.perf_counter(), 0.1)
@@ -360,7 +368,7 @@ class _Bound:
             exhausted = result.status == 2
             lower = upper if exhausted else max(relaxed, bound if bound is not None else relaxed)
             return _Round(min(lower, upper), None, exhausted)
-        bound = result.fun if result.status == 0 else getattr(result, "mip_dual_bound", None)
+        bound = getattr(result, "mip_dual_bound", None)  # the bound, not the solution's cost
         if bound is None or not math.isfinite(bound):
             bound = relaxed
         chosen = keep[result.x[: len(keep)] > 0.5]

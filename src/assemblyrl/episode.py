@@ -30,7 +30,7 @@ from assemblyrl.sim.world import Cell, sample_layout
 from assemblyrl.skills import grasp_variant
 from assemblyrl.structures.spec import Structure, validate
 from assemblyrl.tasks import success
-from assemblyrl.types import BlockPose, BlockSpec
+from assemblyrl.types import BlockPose, BlockSpec, Pose
 from assemblyrl.workcell import CellLayout
 
 #: state source name -> how an episode makes it from its cell and config
@@ -98,19 +98,30 @@ def arm_base(robot: str) -> tuple[float, ...]:
     return ARMS[robot].model().base_position
 
 
-def scene_costs(config: RunConfig, blocks: Sequence[BlockPose]) -> MeasuredCost:
+def scene_costs(
+    config: RunConfig, blocks: Sequence[BlockPose], start: Pose | None = None
+) -> MeasuredCost:
     """The learned manipulation cost of a scene: segments measured in simulation, cached.
 
     The lab that measures them builds the scene as the robot believes it to be (the estimated
-    block poses), so the model is what the robot can learn, not what only the simulator knows.
+    block poses), so the model is what the robot can learn, not what only the simulator knows;
+    its first moves start where the arm is when it plans (`start`, a tool pose at rest; None:
+    home, where an episode starts).
     """
     slots = config.structure.slots
-    key = scene_key(config.robot, config.layout, slots, blocks, config.skills, config.motion)
+    key = scene_key(config.robot, config.layout, slots, blocks, config.skills, config.motion, start)
     travel_z = travel_heights(config.structure, config.layout, config.skills)
 
     def lab() -> MoveLab:
         return MoveLab(
-            config.robot, config.layout, slots, blocks, travel_z, config.skills, config.motion
+            config.robot,
+            config.layout,
+            slots,
+            blocks,
+            travel_z,
+            config.skills,
+            config.motion,
+            start,
         )
 
     by_id = {b.id: b for b in blocks}
@@ -151,7 +162,7 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
             on_perceived=hooks.on_perceived, on_placed=cell.remove_ghost, on_inspected=judged
         )
         measured = config.planner in COST_AWARE or config.measure_all
-        costs = (lambda blocks: scene_costs(config, blocks)) if measured else None
+        costs = (lambda blocks, start: scene_costs(config, blocks, start)) if measured else None
         start = cell.clock.timesteps
         source = STATE_SOURCES[config.state](cell, config)
         done = assemble(config, backend, source, rng, costs, observers)

@@ -217,6 +217,8 @@ class _Assembler:
         self.plans = 0
         #: where pick descents were blocked (x, y), once for each time
         self.blocked: list[tuple[float, float]] = []
+        #: where the arm started (home): the cost lab measures first moves from elsewhere
+        self.start = backend.tool_pose()
 
     def run(self) -> Assembly:
         failure = None
@@ -512,10 +514,11 @@ class _Assembler:
                 self._set_aside_flat(squatter, others)
                 self._look(recovery=True)
             return
-        home = self.backend.tool_pose().position
+        tool = self.backend.tool_pose()
         costs = self.costs if self.plans == 0 else None
+        moved = not _at_rest_at(tool, self.start)
         plan, problem = plan_scene(
-            self.config, self._pickable(remaining), self.rng, home, costs, remaining
+            self.config, self._pickable(remaining), self.rng, tool, costs, remaining, moved
         )
         if (
             self.plans == 0
@@ -803,6 +806,12 @@ def _seen(block: BlockPose, seen: Sequence[BlockPose]) -> bool:
 
 def _size(spec: BlockSpec) -> str:
     return " x ".join(f"{side * 1000:.0f}" for side in spec.size) + " mm"
+
+
+def _at_rest_at(a: Pose, b: Pose) -> bool:
+    """Two tool poses the cost lab need not tell apart (within 2 mm and half a degree)."""
+    turn = abs(math.remainder(a.yaw - b.yaw, math.tau))
+    return math.dist(a.position, b.position) < 0.002 and turn < math.radians(0.5)
 
 
 def same_place(a: Pose, b: Pose) -> bool:

@@ -53,3 +53,29 @@ def test_a_failed_grasp_is_penalised_reported_and_not_written_to_the_cache(tmp_p
     saved = json.loads(path.read_text())["segments"]
     assert list(saved["reach"].values()) and all(0 < v < 200 for v in saved["reach"].values())
     assert saved["pick"] == saved["carry"] == saved["place"] == {}
+
+
+def test_first_moves_are_measured_from_where_the_arm_plans(tmp_path, monkeypatch):
+    """A vision run plans at the observation pose, not at home: the lab starts there too."""
+    from assemblyrl.episode import scene_costs
+    from assemblyrl.types import Pose
+
+    monkeypatch.setenv("ASSEMBLYRL_CACHE", str(tmp_path))
+    structure = resolve_structure("tower:1")
+    config = RunConfig(structure)
+    blocks = layout_blocks(structure, config.layout, np.random.default_rng(0))
+    block = min(blocks, key=lambda b: b.pose.y)  # the block nearest the pick area's far edge
+    over = Pose(block.pose.x, block.pose.y, 0.3, 0.0)  # a view right above it
+    first, second = structure.ids
+    from_home, from_view = scene_costs(config, blocks), scene_costs(config, blocks, over)
+    assert from_home.path != from_view.path  # a cache per start pose
+    whole = [model(HOME, block.id, first) for model in (from_home, from_view)]
+    reach = [next(iter(model.tables["reach"].values())) for model in (from_home, from_view)]
+    assert abs(reach[0] - reach[1]) > 0.5  # the reach from each start, measured
+    # the rest starts above the block either way (the fingers may open a physics step apart)
+    assert whole[0] - reach[0] == pytest.approx(whole[1] - reach[1], abs=0.2)
+    other = next(b for b in blocks if b.id != block.id)
+    # after the first placement both arms are in the same state: the same costs
+    assert from_home(first, other.id, second) == pytest.approx(from_view(first, other.id, second))
+    from_home.close()
+    from_view.close()

@@ -146,7 +146,7 @@ def plan_report(request: PlanRequest) -> dict:
     blocks, rng = scene(structure, seed, config.layout)
     start = time.perf_counter()
     with Console(stderr=True).status("measuring manipulation costs in simulation (cached)"):
-        plan, problem = plan_scene(config, blocks, rng, costs=lambda b: scene_costs(config, b))
+        plan, problem = plan_scene(config, blocks, rng, costs=lambda b, _: scene_costs(config, b))
         seconds = time.perf_counter() - start
         optimal = _optimal(problem)
     problem.cost.close()

@@ -15,7 +15,7 @@ from assemblyrl.planning.costs import GeometricCost
 from assemblyrl.planning.problem import CostFn, Plan, SequencingProblem
 from assemblyrl.planning.registry import make_planner, planner_settings
 from assemblyrl.structures.spec import Structure
-from assemblyrl.types import BlockPose, Vec3
+from assemblyrl.types import BlockPose, Pose
 
 if TYPE_CHECKING:
     from assemblyrl.pipeline import RunConfig
@@ -23,8 +23,9 @@ if TYPE_CHECKING:
 #: planners whose plans depend on the cost get the measured model; the others a geometric prior
 COST_AWARE = frozenset({"optimal", "certified", "qlearning", "greedy"})
 
-#: the learned cost model of a scene's loose blocks (what `assemble` is given to plan with)
-CostSource = Callable[[Sequence[BlockPose]], CostFn]
+#: the learned cost model of a scene's loose blocks, measured with the arm starting at a tool
+#: pose (None: at home, where an episode starts): what `assemble` is given to plan with
+CostSource = Callable[[Sequence[BlockPose], Pose | None], CostFn]
 
 
 def build_problem(
@@ -59,25 +60,28 @@ def plan_scene(
     config: RunConfig,
     blocks: Sequence[BlockPose],
     rng: np.random.Generator,
-    home: Vec3 | None = None,
+    tool: Pose | None = None,
     costs: CostSource | None = None,
     remaining: Sequence[str] | None = None,
+    moved: bool = False,
 ) -> tuple[Plan, SequencingProblem]:
     """The configured planner's plan for a scene, and the problem it was made on.
 
     Cost-aware planners (and every planner with `measure_all`, and any plan made without
-    `home`) plan on `costs`, the learned model; the others, and any plan made without
-    `costs`, on the geometric prior from `home` (the tool position now).
+    `tool`) plan on `costs`, the learned model, measured from `tool` where the arm has `moved`
+    from home (a vision run plans at the observation pose) and from home otherwise; the
+    others, and any plan made without `costs`, on the geometric prior from `tool` (the tool
+    pose now).
     """
-    wanted = config.planner in COST_AWARE or config.measure_all or home is None
+    wanted = config.planner in COST_AWARE or config.measure_all or tool is None
     measured = costs is not None and wanted
     if measured:
-        cost = costs(blocks)
+        cost = costs(blocks, tool if moved else None)
     else:
-        if home is None:
-            raise ValueError("a plan without the learned cost model needs the tool position")
+        if tool is None:
+            raise ValueError("a plan without the learned cost model needs the tool pose")
         slots = {s.id: config.layout.slot_pose(s).position for s in config.structure.slots}
-        cost = GeometricCost(home, {b.id: b.pose.position for b in blocks}, slots)
+        cost = GeometricCost(tool.position, {b.id: b.pose.position for b in blocks}, slots)
     problem = build_problem(config.structure, blocks, cost, remaining)
     try:
         # the problem lists slots bottom-up, which is the `fixed` planner's order

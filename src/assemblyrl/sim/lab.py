@@ -21,13 +21,13 @@ from assemblyrl.planning.costs import MeasurementFailed
 from assemblyrl.planning.problem import HOME
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.world import Cell, CellLayout
-from assemblyrl.skills import SkillParams, Waypoint, grasp_variant
-from assemblyrl.types import BlockPose, Slot
+from assemblyrl.skills import Action, Motion, SkillParams, Waypoint, grasp_variant
+from assemblyrl.types import BlockPose, Pose, Slot
 
 #: What a measured segment means. Bump it whenever the motion, gripper, skill or simulator
 #: code changes how many timesteps a move takes: it is part of every `scene_key`, so cost
 #: caches measured by older code are never read again.
-MEASUREMENT_VERSION = 4
+MEASUREMENT_VERSION = 5
 
 # indices of each segment's waypoints in `skills.pick_place`
 REACH, PICK, CARRY, PLACE = slice(0, 2), slice(2, 5), slice(5, 6), slice(6, 9)
@@ -50,6 +50,7 @@ class MoveLab:
         travel_z: Mapping[str, float],
         skills: SkillParams | None = None,
         motion: MotionConfig | None = None,
+        start: Pose | None = None,
     ) -> None:
         self.cell = Cell(robot, layout=layout, motion=motion)
         self.backend = SimManipulator(self.cell)
@@ -60,9 +61,15 @@ class MoveLab:
         self.carrier = Carrier(slots, layout, travel_z, self.skills, base)
         for block in blocks:
             self.cell.add_block(block.id, block.spec, block.pose)
-        self._states: dict[tuple[str, ...], int] = {("at", HOME): self.cell.save()}
+        self._states: dict[tuple[str, ...], int] = {}
         #: states `_make` could not make, with the failure that prevented them
         self._unreachable: dict[tuple[str, ...], str] = {}
+        # the first moves leave from where the arm plans (at rest there), home by default
+        moved = None if start is None else self.backend.move(_to_start(start, self.skills))
+        if moved is not None and not moved.ok:
+            self._unreachable["at", HOME] = f"the start pose cannot be reached: {moved.failure}"
+        else:
+            self._states["at", HOME] = self.cell.save()
 
     def close(self) -> None:
         self.cell.close()
@@ -153,11 +160,24 @@ class MoveLab:
         return next(s for s in self.slots if self.grasp(block, s) == g)
 
 
+def _to_start(start: Pose, skills: SkillParams) -> Waypoint:
+    """The travel from home to where the arm plans from, ending at rest."""
+    label = "move to where the arm plans from"
+    return Waypoint(Action.MOVE, label, start, skills.travel_speed, motion=Motion.TRAVEL)
+
+
 def scene_key(
-    robot: str, layout: CellLayout, slots, blocks, skills: SkillParams, motion: MotionConfig
+    robot: str,
+    layout: CellLayout,
+    slots,
+    blocks,
+    skills: SkillParams,
+    motion: MotionConfig,
+    start: Pose | None = None,
 ) -> str:
     """A stable name for a scene's cost table: robot, layout, slots, rounded block poses,
-    skill parameters, motion settings and `MEASUREMENT_VERSION`."""
+    skill parameters, motion settings, the start pose (None: home) and
+    `MEASUREMENT_VERSION`."""
     import hashlib
     import json
     from dataclasses import asdict
@@ -175,6 +195,7 @@ def scene_key(
             rounded,
             asdict(skills),
             asdict(motion),
+            None if start is None else [*np.round(start.position, 3).tolist(), round(start.yaw, 2)],
         ],
         sort_keys=True,
         default=str,

@@ -2,7 +2,7 @@
 verdict agrees with the simulator's truth.
 
 Every number comes from `assemblyrl run`'s own episode code (`episode.run_episode`) on the
-default settings (vision, the paper's detector, the fixed planner, the Panda); the parts:
+default settings but the fixed planner (vision, the paper's detector, the Panda); the parts:
 
 - `no_faults`: tower and wall from vision, with the closed loop and without it
   (`--no-inspect`, the paper's open loop) on the same seeds: success, mean timesteps, and
@@ -34,7 +34,8 @@ RATE = 0.2
 
 
 def _request(structure: str, **options) -> RunRequest:
-    return RunRequest(structure=structure, **options)
+    # the fixed planner: the same plan with and without the looks, so the view cost is theirs
+    return RunRequest(structure=structure, planner="fixed", **options)
 
 
 def _episode(job: tuple) -> dict:

@@ -206,7 +206,11 @@ def _add_run(sub) -> None:
         type=Path,
         help="pixel-to-arm model JSON (default: simulator calibration; vision only)",
     )
-    run.add_argument("--planner", default="fixed", help=f"one of: {_names(PLANNERS)}")
+    run.add_argument(
+        "--planner",
+        default="qlearning",
+        help=f"one of: {_names(PLANNERS)} (default: the paper's qlearning)",
+    )
     _add_time_limit(run)
     run.add_argument("--seed", type=int, default=0, help="seed of the first episode (>= 0)")
     run.add_argument("--episodes", type=int, default=1, help="episodes, seeds S, S+1, ...")

@@ -69,7 +69,7 @@ class LiveRequest:
 
     robot_ip: str
     structure: str = "tower"
-    planner: str = "fixed"
+    planner: str = "qlearning"
     time_limit: float | None = None
     calibration: Path | None = None
     speed_scale: float = DEFAULT_SPEED_SCALE

@@ -64,7 +64,7 @@ class RunRequest:
     structure: str = "tower"
     robot: str = "panda"
     state: str = "vision"
-    planner: str = "fixed"
+    planner: str = "qlearning"  # the paper's method, on the learned costs
     time_limit: float | None = None  # the certified planner's budget per plan (s)
     detector: str | None = None  # None: the default detector (vision only)
     calibration: Path | None = None

@@ -312,3 +312,26 @@ def test_a_certified_plan_reports_its_bound(tmp_path):
     assert report["lower_bound_timesteps"] == report["cost_timesteps"]
     assert report["cost_timesteps"] == report["optimal_cost_timesteps"]  # the DP agrees
     assert len(report["order"]) == 4
+
+
+@pytest.mark.sim
+def test_a_plan_on_the_learned_costs_measures_nothing(tmp_path):
+    cache = tmp_path / "cache"
+    env = {**os.environ, "ASSEMBLYRL_CACHE": str(cache)}
+    args = ["plan", "--structure", "wall", "--planner", "certified", "--cost", "learned"]
+    result = subprocess.run(
+        [sys.executable, "-m", "assemblyrl.cli", *args, "--json"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["proven_optimal"] is True and len(report["order"]) == 8
+    assert not list(cache.glob("costs-*.json"))  # no segment was measured in the cost lab
+
+
+def test_a_learned_cost_for_a_planner_that_ignores_costs_is_refused():
+    line = one_error_line(cli("run", "--planner", "fixed", "--cost", "learned"))
+    assert "--cost applies to the cost-aware planners" in line
+    assert "unknown cost model" in one_error_line(cli("plan", "--cost", "guessed"))

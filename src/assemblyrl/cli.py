@@ -156,6 +156,7 @@ SIM_ONLY = {
     "episodes": 1,
     "motion": "optimal",
     "detector": None,
+    "cost": None,
 }
 
 
@@ -212,6 +213,7 @@ def _add_run(sub) -> None:
         help=f"one of: {_names(PLANNERS)} (default: the paper's qlearning)",
     )
     _add_time_limit(run)
+    _add_cost(run)
     run.add_argument("--seed", type=int, default=0, help="seed of the first episode (>= 0)")
     run.add_argument("--episodes", type=int, default=1, help="episodes, seeds S, S+1, ...")
     run.add_argument("--out", type=Path, help="output folder (default: a new runs/<timestamp>/)")
@@ -278,6 +280,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         state=args.state or "vision",
         planner=args.planner,
         time_limit=args.time_limit,
+        cost=args.cost or "measured",
         detector=args.detector,
         calibration=args.calibration,
         seed=args.seed,
@@ -462,6 +465,14 @@ def _calibration_text(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _add_cost(parser) -> None:
+    parser.add_argument(
+        "--cost",
+        help="what cost-aware planners plan on: measured (in the cost lab, per scene) or "
+        "learned (predicted from geometry; no measuring) (default: measured)",
+    )
+
+
 def _add_time_limit(parser) -> None:
     parser.add_argument(
         "--time-limit",
@@ -479,6 +490,7 @@ def _add_plan(sub) -> None:
     plan.add_argument("--seed", type=int, default=0, help="the layout, as `run --seed`")
     plan.add_argument("--planner", default="qlearning", help=f"one of: {_names(PLANNERS)}")
     _add_time_limit(plan)
+    _add_cost(plan)
     plan.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     _add_speed_scale(plan)
     plan.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -489,7 +501,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.sequencing import PlanRequest, plan_report
 
     request = PlanRequest(
-        args.structure, args.seed, args.planner, args.robot, args.speed_scale, args.time_limit
+        args.structure,
+        args.seed,
+        args.planner,
+        args.robot,
+        args.speed_scale,
+        args.time_limit,
+        args.cost or "measured",
     )
     return _report(args, lambda: plan_report(request), _plan_text)
 
@@ -498,9 +516,11 @@ def _plan_text(report: dict) -> str:
     steps = ", ".join(f"{b}->{s}" for b, s in report["order"])
     optimum = report["optimal_cost_timesteps"]
     text = f"{report['planner']}: {steps}\ncost {report['cost_timesteps']:.0f} timesteps"
-    if report.get("lower_bound_timesteps") is not None:
-        proven = "proven optimal" if report["proven_optimal"] else f"gap {100 * report['gap']:.2f}%"
-        text += f", lower bound {report['lower_bound_timesteps']:.1f} ({proven})"
+    if report["proven_optimal"]:
+        text += " (proven optimal)"
+    elif report.get("lower_bound_timesteps") is not None:
+        bound, gap = report["lower_bound_timesteps"], 100 * report["gap"]
+        text += f", lower bound {bound:.1f} (gap {gap:.2f}%)"
     if optimum:
         text += f", optimum {optimum:.0f} ({report['gap_percent']:+.2f}%)"
     failed = report.get("cost_failures") or []

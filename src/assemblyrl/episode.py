@@ -8,29 +8,33 @@ simulator's truth. The pipeline itself never sees the simulator.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from assemblyrl.backends.sim import SimManipulator
-from assemblyrl.errors import ConfigError
-from assemblyrl.executor import travel_heights
+from assemblyrl.errors import ConfigError, PlanningError
+from assemblyrl.executor import Carrier, travel_heights
 from assemblyrl.metrics import EpisodeRecord, FaultRecord, InspectionRecord, Recovery
 from assemblyrl.outputs import cache_dir
 from assemblyrl.perception import Perception, StateSource, VisionSource
 from assemblyrl.pipeline import COST_AWARE, Assembly, Observers, RunConfig, assemble, check_failure
 from assemblyrl.planning.costs import MeasuredCost
+from assemblyrl.planning.learned import LearnedCost, shipped_model
+from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.faults import SYMPTOMS, FaultyManipulator, Injected
-from assemblyrl.sim.lab import MoveLab, scene_key
+from assemblyrl.sim.lab import MoveLab, model_key, scene_key
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.scorer import settle_blocks, slot_ok, verify
 from assemblyrl.sim.truth import TruthSource
 from assemblyrl.sim.world import Cell, sample_layout
-from assemblyrl.skills import grasp_variant
+from assemblyrl.skills import SkillParams, grasp_variant
 from assemblyrl.structures.spec import Structure, validate
 from assemblyrl.tasks import success
 from assemblyrl.types import BlockPose, BlockSpec, Pose
+from assemblyrl.validation import require_choice
 from assemblyrl.workcell import CellLayout
 
 #: state source name -> how an episode makes it from its cell and config
@@ -134,6 +138,50 @@ def scene_costs(
     return MeasuredCost.cached(cache_dir() / f"costs-{config.robot}-{key}.json", lab, grasp)
 
 
+#: the manipulation-cost models `--cost` chooses from
+COSTS = ("measured", "learned")
+
+
+def require_cost(cost: str, robot: str, motion: MotionConfig, planner: str | None = None) -> None:
+    """`cost` names a cost model there is for `robot` and `motion`, and (for `planner`) one
+    the planner plans on: checked before any work.
+
+    Raises:
+        ConfigError: an unknown model, a learned model for a planner that ignores costs, or
+            none fitted for this arm and motion.
+    """
+    require_choice("cost model", cost, COSTS)
+    if cost == "measured":
+        return
+    if planner is not None and planner not in COST_AWARE:
+        raise ConfigError(
+            f"--cost applies to the cost-aware planners ({', '.join(sorted(COST_AWARE))}); "
+            f"{planner!r} ignores costs"
+        )
+    try:
+        shipped_model(robot, model_key(robot, SkillParams(), motion))
+    except PlanningError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+@functools.cache
+def home_tool_pose(robot: str) -> Pose:
+    """Where an arm's tool is at its home joints (where every episode starts)."""
+    with Cell(robot) as cell:
+        return SimManipulator(cell).tool_pose()
+
+
+def cost_model(config: RunConfig, blocks: Sequence[BlockPose], start: Pose | None = None):
+    """The cost model `config.cost` names for a scene, the arm first leaving `start` (None:
+    home): measured in the cost lab (`scene_costs`), or predicted by the learned model."""
+    if config.cost == "measured":
+        return scene_costs(config, blocks, start)
+    key = model_key(config.robot, config.skills, config.motion)
+    carrier = Carrier.of(config.structure, config.layout, config.skills, arm_base(config.robot))
+    start = home_tool_pose(config.robot) if start is None else start
+    return LearnedCost(shipped_model(config.robot, key), carrier, blocks, start)
+
+
 def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> EpisodeRecord:
     """Build the structure once in a fresh simulated cell, from a layout drawn from `seed`.
 
@@ -162,7 +210,7 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
             on_perceived=hooks.on_perceived, on_placed=cell.remove_ghost, on_inspected=judged
         )
         measured = config.planner in COST_AWARE or config.measure_all
-        costs = (lambda blocks, start: scene_costs(config, blocks, start)) if measured else None
+        costs = (lambda blocks, start: cost_model(config, blocks, start)) if measured else None
         start = cell.clock.timesteps
         source = STATE_SOURCES[config.state](cell, config)
         done = assemble(config, backend, source, rng, costs, observers)

@@ -88,6 +88,9 @@ class RunConfig:
     planner: str = "fixed"
     #: the certified planner's budget per plan (s); None: its default
     time_limit: float | None = None
+    #: the manipulation-cost model cost-aware planners plan on: "measured" in the cost lab
+    #: for each scene, or "learned" (predicted from geometry by the shipped model)
+    cost: str = "measured"
     tolerances: Tolerances = field(default_factory=Tolerances)
     skills: SkillParams = field(default_factory=SkillParams)
     layout: CellLayout = field(default_factory=CellLayout)

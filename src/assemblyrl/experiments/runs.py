@@ -16,7 +16,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from assemblyrl.episode import STATE_SOURCES, Hooks, check_layouts, run_episode
+from assemblyrl.episode import STATE_SOURCES, Hooks, check_layouts, require_cost, run_episode
 from assemblyrl.errors import AssemblyError, ConfigError, Interrupted, warn
 from assemblyrl.experiments.calibration import CalibrationSetup, cached_model, vision_config
 from assemblyrl.experiments.run_report import RunResult, print_summary
@@ -66,6 +66,7 @@ class RunRequest:
     state: str = "vision"
     planner: str = "qlearning"  # the paper's method, on the learned costs
     time_limit: float | None = None  # the certified planner's budget per plan (s)
+    cost: str = "measured"  # what cost-aware planners plan on: measured, learned
     detector: str | None = None  # None: the default detector (vision only)
     calibration: Path | None = None
     seed: int = 0
@@ -98,6 +99,7 @@ class RunRequest:
         require_number("--tolerance-deg", self.tolerance_deg, 0.01, 180.0, positive=True)
         require_choice("motion profile", self.motion, PROFILES)
         require_number("--speed-scale", self.speed_scale, MIN_SPEED_SCALE, 1.0)
+        require_cost(self.cost, self.robot, self.motion_config, self.planner)
         if self.state == "truth":
             for option, value in (
                 ("--calibration", self.calibration),
@@ -124,6 +126,11 @@ class RunRequest:
         camera = sorted({"miss", "noise"} & set(self.inject))
         if camera and self.state == "truth":
             warn(f"--inject {','.join(camera)} changes camera frames: no effect with --state truth")
+
+    @property
+    def motion_config(self) -> MotionConfig:
+        """How the arm moves in these episodes."""
+        return MotionConfig(self.motion, self.speed_scale)
 
     @property
     def rate(self) -> float:
@@ -201,9 +208,10 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
         state=request.state,
         planner=request.planner,
         time_limit=request.time_limit,
+        cost=request.cost,
         tolerances=tolerances,
         skills=skills,
-        motion=MotionConfig(request.motion, request.speed_scale),
+        motion=request.motion_config,
         gui=request.gui,
         inspect=request.inspect,
         faults=request.inject,

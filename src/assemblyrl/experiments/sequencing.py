@@ -18,7 +18,14 @@ import numpy as np
 from rich.console import Console
 from rich.progress import Progress
 
-from assemblyrl.episode import check_layouts, layout_blocks, run_episode, scene_costs
+from assemblyrl.episode import (
+    check_layouts,
+    cost_model,
+    layout_blocks,
+    require_cost,
+    run_episode,
+    scene_costs,
+)
 from assemblyrl.errors import ConfigError, Interrupted, PlanningError, warn
 from assemblyrl.outputs import (
     RunDirectory,
@@ -125,11 +132,13 @@ class PlanRequest(_NamesAStructure):
     robot: str = "panda"
     speed_scale: float = 1.0
     time_limit: float | None = None  # the certified planner's budget (s)
+    cost: str = "measured"  # the cost model: measured, learned
 
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
         self._check((self.seed,), self.planner)
         planner_settings(self.planner, self.time_limit)
+        require_cost(self.cost, self.robot, self.motion)
 
 
 def plan_report(request: PlanRequest) -> dict:
@@ -140,13 +149,14 @@ def plan_report(request: PlanRequest) -> dict:
         robot=robot,
         planner=planner,
         time_limit=request.time_limit,
+        cost=request.cost,
         measure_all=True,
         motion=request.motion,
     )
     blocks, rng = scene(structure, seed, config.layout)
     start = time.perf_counter()
     with Console(stderr=True).status("measuring manipulation costs in simulation (cached)"):
-        plan, problem = plan_scene(config, blocks, rng, costs=lambda b, _: scene_costs(config, b))
+        plan, problem = plan_scene(config, blocks, rng, costs=lambda b, _: cost_model(config, b))
         seconds = time.perf_counter() - start
         optimal = _optimal(problem)
     problem.cost.close()

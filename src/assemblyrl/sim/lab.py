@@ -166,6 +166,17 @@ def _to_start(start: Pose, skills: SkillParams) -> Waypoint:
     return Waypoint(Action.MOVE, label, start, skills.travel_speed, motion=Motion.TRAVEL)
 
 
+def model_key(robot: str, skills: SkillParams, motion: MotionConfig) -> str:
+    """What a learned cost model fitted on this lab's measurements is valid for: the lab's
+    `MEASUREMENT_VERSION`, the arm, the skill parameters and the motion settings."""
+    import json
+    from dataclasses import asdict
+
+    return json.dumps(
+        [MEASUREMENT_VERSION, robot, asdict(skills), asdict(motion)], sort_keys=True, default=str
+    )
+
+
 def scene_key(
     robot: str,
     layout: CellLayout,

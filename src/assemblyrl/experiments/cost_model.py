@@ -1,0 +1,179 @@
+"""Fit the learned manipulation-cost model: segments measured in the cost lab across many
+scenes, a linear model per segment kind (`planning.learned`), its error on held-out segments
+and on held-out episodes executed in full simulation.
+
+    python -m assemblyrl.experiments.cost_model [--robot panda] [--seeds 6] [--jobs 2]
+
+writes `planning/models/cost_<robot>.json` (the model the package ships) and prints the
+held-out errors, which the model file keeps too. The measured samples are cached (keyed by the
+cost lab's version, the skills and the motion), so fitting again is instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import statistics
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+
+import numpy as np
+
+from assemblyrl.episode import arm_base, home_tool_pose, layout_blocks, run_episode
+from assemblyrl.executor import Carrier, travel_heights
+from assemblyrl.outputs import atomic_write_json, cache_dir
+from assemblyrl.pipeline import RunConfig, build_problem
+from assemblyrl.planning.costs import MeasuredCost
+from assemblyrl.planning.learned import KINDS, fit_model, model_path, segment_geometry
+from assemblyrl.planning.problem import HOME
+from assemblyrl.sim.clock import MotionConfig
+from assemblyrl.sim.lab import MoveLab, model_key
+from assemblyrl.skills import SkillParams
+from assemblyrl.structures import resolve_structure
+
+#: the scenes the model is fitted on (built-ins that fit the pick area), seeds 0, 1, ...
+TRAIN = ("tower", "wall", "tower:2", "tower:4", "wall:2x3", "wall:2x4", "pyramid:3")
+#: held out: other seeds of those, and a structure never fitted on
+HELD_OUT = ("tower", "wall", "wall:2x5", "pyramid:3")
+HELD_OUT_SEED = 1000
+
+
+def measure_scene(job: tuple[str, str, int]) -> dict[str, list]:
+    """Every segment of one scene, measured in the lab, with its geometry."""
+    robot, name, seed = job
+    structure = resolve_structure(name)
+    config = RunConfig(structure, robot=robot)
+    blocks = layout_blocks(structure, config.layout, np.random.default_rng(seed))
+    travel_z = travel_heights(structure, config.layout, config.skills)
+    lab = MoveLab(robot, config.layout, structure.slots, blocks, travel_z, config.skills)
+    home = lab.backend.tool_pose()
+    measured = MeasuredCost(lambda: lab, lab.grasp)
+    by_id = {b.id: b for b in blocks}
+    found: dict[str, dict[str, tuple]] = {kind: {} for kind in KINDS}
+    problem = build_problem(structure, blocks, measured)
+    for location in (HOME, *problem.slots):
+        for block, slot in sorted(problem.compatible):
+            if slot == location:
+                continue
+            measured(location, block, slot)
+            g = lab.grasp(block, slot)
+            keys = {"reach": f"{location}|{block}|{g}", "pick": f"{block}|{g}"}
+            keys |= {"carry": f"{block}|{slot}", "place": slot}
+            raw = _geometry(lab.carrier, by_id, home, location, block, slot)
+            for kind in KINDS:
+                if keys[kind] in measured.tables[kind]:  # a failed segment is no sample
+                    found[kind][keys[kind]] = (raw[kind], measured.tables[kind][keys[kind]])
+    lab.close()
+    return {kind: list(found[kind].values()) for kind in KINDS}
+
+
+def _geometry(carrier, by_id, home, location, block, slot) -> dict[str, tuple]:
+    """The geometry of one pick-and-place's segments, the arm leaving `location`."""
+    if location == HOME:
+        start = home
+    else:  # the retreat from the slot (any block that fits it leaves it the same way)
+        fits = next(b for b in by_id.values() if b.spec == carrier.slots[location].block)
+        start = carrier.waypoints(fits, location)[-1].pose
+    return segment_geometry(carrier, by_id[block], slot, start, location == HOME)
+
+
+def held_out_episode(job: tuple[str, str, int]) -> dict:
+    """A held-out layout built open-loop from truth by the fixed order: the executed
+    timesteps, and the geometry of each of its steps (to predict them with)."""
+    robot, name, seed = job
+    structure = resolve_structure(name)
+    config = RunConfig(structure, robot=robot, state="truth", planner="fixed", inspect=False)
+    record = run_episode(config, seed)
+    blocks = layout_blocks(structure, config.layout, np.random.default_rng(seed))
+    carrier = Carrier.of(structure, config.layout, config.skills, arm_base(robot))
+    by_id, home = {b.id: b for b in blocks}, home_tool_pose(robot)
+    steps, location = [], HOME
+    for block, slot in record.order:
+        steps.append(_geometry(carrier, by_id, home, location, block, slot))
+        location = slot
+    return {
+        "structure": name,
+        "seed": seed,
+        "success": record.success,
+        "executed": record.timesteps,
+        "steps": steps,
+    }
+
+
+def _pooled(results: list[dict[str, list]]) -> dict[str, list]:
+    return {kind: [s for r in results for s in r[kind]] for kind in KINDS}
+
+
+def segment_errors(model, samples: dict[str, list]) -> dict[str, float]:
+    """Mean and worst absolute error (timesteps) per segment kind."""
+    out = {}
+    for kind in KINDS:
+        errors = [abs(model.predict(kind, raw) - t) for raw, t in samples[kind]]
+        out[f"{kind}_mean_abs"] = round(statistics.fmean(errors), 3)
+        out[f"{kind}_max_abs"] = round(max(errors), 3)
+    return out
+
+
+def episode_errors(model, episodes: list[dict]) -> list[dict]:
+    """Each held-out episode's predicted total against the executed one."""
+    rows = []
+    for e in episodes:
+        predicted = sum(model.predict(kind, step[kind]) for step in e["steps"] for kind in KINDS)
+        error = 100 * abs(predicted - e["executed"]) / e["executed"]
+        row = {"structure": e["structure"], "seed": e["seed"], "executed": e["executed"]}
+        rows.append(row | {"predicted": round(predicted, 2), "error_percent": round(error, 3)})
+    return rows
+
+
+def collect(robot: str, seeds: int, jobs: int) -> dict:
+    """The samples to fit and test on (measured once, cached by what they were measured
+    with)."""
+    key = model_key(robot, SkillParams(), MotionConfig())
+    digest = hashlib.sha256(key.encode()).hexdigest()[:12]
+    path = cache_dir() / f"cost-samples-{robot}-{seeds}-{digest}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    train = [(robot, s, seed) for s in TRAIN for seed in range(seeds)]
+    held = [(robot, s, HELD_OUT_SEED + k) for s in HELD_OUT for k in range(5)]
+    with ProcessPoolExecutor(jobs) as pool:
+        data = {
+            "key": key,
+            "train_scenes": len(train),
+            "train": _pooled(list(pool.map(measure_scene, train))),
+            "held_out": _pooled(list(pool.map(measure_scene, held))),
+            "episodes": list(pool.map(held_out_episode, held)),
+        }
+    atomic_write_json(path, data)
+    return data
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="panda")
+    parser.add_argument("--seeds", type=int, default=6, help="training layouts per structure")
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args(argv)
+    data = collect(args.robot, args.seeds, args.jobs)
+    model = fit_model(args.robot, data["key"], arm_base(args.robot), data["train"])
+    episodes = episode_errors(model, data["episodes"])
+    errors = [e["error_percent"] for e in episodes]
+    held = data["held_out"]
+    fit = {
+        "train_scenes": data["train_scenes"],
+        "train_segments": sum(len(v) for v in data["train"].values()),
+        "held_out_segments": sum(len(v) for v in held.values()),
+        **{f"held_out_{k}": v for k, v in segment_errors(model, held).items()},
+        "held_out_episodes": len(episodes),
+        "held_out_episode_error_percent_mean": round(statistics.fmean(errors), 3),
+        "held_out_episode_error_percent_max": round(max(errors), 3),
+    }
+    model = replace(model, fit=fit)
+    path = model.save(model_path(args.robot))
+    print(json.dumps({"model": str(path), "fit": fit, "episodes": episodes}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -275,24 +275,11 @@ def plot_scale(rows: list[dict], path: str) -> None:
             if not points:
                 continue
             x = [b for b, _ in points]
-            label = f"{planner} ({family})"
-            ax_gap.plot(
-                x,
-                [p["gap_pct"] for _, p in points],
-                marker=marker,
-                color=colour,
-                label=label,
-                linewidth=1,
-            )
+            style = {"marker": marker, "color": colour, "linewidth": 1}
+            gaps = [p["gap_pct"] for _, p in points]
+            ax_gap.plot(x, gaps, label=f"{planner} ({family})", **style)
             if planner == "certified":
-                ax_time.plot(
-                    x,
-                    [p["seconds"] for _, p in points],
-                    marker=marker,
-                    color=colour,
-                    label=family,
-                    linewidth=1,
-                )
+                ax_time.plot(x, [p["seconds"] for _, p in points], label=family, **style)
     ax_time.set(
         xlabel="blocks",
         ylabel="certified planner seconds",

@@ -295,18 +295,23 @@ def test_an_output_file_that_is_the_run_folder_is_refused(tmp_path):
     assert not same.exists()
 
 
-@pytest.mark.sim
-def test_a_certified_plan_reports_its_bound(tmp_path):
-    env = {**os.environ, "ASSEMBLYRL_CACHE": str(tmp_path / "cache")}
-    args = ["plan", "--structure", "tower:2", "--planner", "certified", "--time-limit", "30"]
+def json_plan(cache: Path, *args: str) -> dict:
+    """`assemblyrl plan ARGS --json` with its own cache: the object it prints, alone."""
+    env = {**os.environ, "ASSEMBLYRL_CACHE": str(cache)}
     result = subprocess.run(
-        [sys.executable, "-m", "assemblyrl.cli", *args, "--json"],
+        [sys.executable, "-m", "assemblyrl.cli", "plan", *args, "--json"],
         capture_output=True,
         text=True,
         env=env,
     )
     assert result.returncode == 0, result.stderr
-    report = json.loads(result.stdout)  # nothing but the object on stdout
+    return json.loads(result.stdout)  # nothing but the object on stdout
+
+
+@pytest.mark.sim
+def test_a_certified_plan_reports_its_bound(tmp_path):
+    args = ["--structure", "tower:2", "--planner", "certified", "--time-limit", "30"]
+    report = json_plan(tmp_path / "cache", *args)
     assert report["planner"] == "certified" and report["proven_optimal"] is True
     assert report["gap"] == 0.0
     assert report["lower_bound_timesteps"] == report["cost_timesteps"]
@@ -317,16 +322,7 @@ def test_a_certified_plan_reports_its_bound(tmp_path):
 @pytest.mark.sim
 def test_a_plan_on_the_learned_costs_measures_nothing(tmp_path):
     cache = tmp_path / "cache"
-    env = {**os.environ, "ASSEMBLYRL_CACHE": str(cache)}
-    args = ["plan", "--structure", "wall", "--planner", "certified", "--cost", "learned"]
-    result = subprocess.run(
-        [sys.executable, "-m", "assemblyrl.cli", *args, "--json"],
-        capture_output=True,
-        text=True,
-        env=env,
-    )
-    assert result.returncode == 0, result.stderr
-    report = json.loads(result.stdout)
+    report = json_plan(cache, "--structure", "wall", "--planner", "certified", "--cost", "learned")
     assert report["proven_optimal"] is True and len(report["order"]) == 8
     assert not list(cache.glob("costs-*.json"))  # no segment was measured in the cost lab
 

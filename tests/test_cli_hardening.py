@@ -50,6 +50,7 @@ def one_error_line(result) -> str:
             "--time-limit must be a finite",
         ),
         (["run", "--time-limit", "5"], "--time-limit applies to the certified planner only"),
+        (["run", "--planner", "fixed", "--cost", "measured"], "fixed' ignores costs"),
         (["train", "--seed", "-1"], "--seed"),
         (["train", "--episodes", "0"], "--episodes"),
         (["calibrate", "--seed", "-1"], "--seed"),

@@ -209,8 +209,8 @@ def _add_run(sub) -> None:
     )
     run.add_argument(
         "--planner",
-        default="qlearning",
-        help=f"one of: {_names(PLANNERS)} (default: the paper's qlearning)",
+        help=f"one of: {_names(PLANNERS)} (default: the paper's qlearning on the measured "
+        "costs; kortex: fixed, as there is no cost lab on the arm)",
     )
     _add_time_limit(run)
     _add_cost(run)
@@ -278,9 +278,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         structure=args.structure,
         robot=args.robot or "panda",
         state=args.state or "vision",
-        planner=args.planner,
+        planner=args.planner or "qlearning",
         time_limit=args.time_limit,
-        cost=args.cost or "measured",
+        cost=args.cost,
         detector=args.detector,
         calibration=args.calibration,
         seed=args.seed,
@@ -320,7 +320,7 @@ def _run_on_arm(args: argparse.Namespace) -> int:
     request = LiveRequest(
         robot_ip=args.robot_ip,
         structure=args.structure,
-        planner=args.planner,
+        planner=args.planner or "fixed",
         time_limit=args.time_limit,
         calibration=args.calibration,
         speed_scale=DEFAULT_SPEED_SCALE if args.speed_scale is None else args.speed_scale,
@@ -507,7 +507,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         args.robot,
         args.speed_scale,
         args.time_limit,
-        args.cost or "measured",
+        args.cost,
     )
     return _report(args, lambda: plan_report(request), _plan_text)
 

@@ -142,26 +142,31 @@ def scene_costs(
 COSTS = ("measured", "learned")
 
 
-def require_cost(cost: str, robot: str, motion: MotionConfig, planner: str | None = None) -> None:
-    """`cost` names a cost model there is for `robot` and `motion`, and (for `planner`) one
-    the planner plans on: checked before any work.
+def require_cost(
+    cost: str | None, robot: str, motion: MotionConfig, planner: str | None = None
+) -> str:
+    """The cost model `cost` names (None: "measured"), checked before any work: one there is
+    for `robot` and `motion`, and, when `planner` is given and `cost` was chosen, one that
+    planner plans on.
 
     Raises:
-        ConfigError: an unknown model, a learned model for a planner that ignores costs, or
-            none fitted for this arm and motion.
+        ConfigError: an unknown model, a cost model chosen for a planner that ignores costs,
+            or no learned model fitted for this arm and motion.
     """
+    if cost is None:
+        return "measured"
     require_choice("cost model", cost, COSTS)
-    if cost == "measured":
-        return
     if planner is not None and planner not in COST_AWARE:
         raise ConfigError(
             f"--cost applies to the cost-aware planners ({', '.join(sorted(COST_AWARE))}); "
             f"{planner!r} ignores costs"
         )
-    try:
-        shipped_model(robot, model_key(robot, SkillParams(), motion))
-    except PlanningError as exc:
-        raise ConfigError(str(exc)) from None
+    if cost == "learned":
+        try:
+            shipped_model(robot, model_key(robot, SkillParams(), motion))
+        except PlanningError as exc:
+            raise ConfigError(str(exc)) from None
+    return cost
 
 
 @functools.cache

@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.episode import arm_base, home_tool_pose, layout_blocks, scene_costs
 from assemblyrl.executor import Carrier
 from assemblyrl.pipeline import RunConfig
@@ -22,8 +23,10 @@ from assemblyrl.planning.learned import (
     shipped_model,
 )
 from assemblyrl.sim.lab import model_key
+from assemblyrl.sim.world import Cell
 from assemblyrl.structures import resolve_structure
 from assemblyrl.types import Pose
+from assemblyrl.viewpoints import look_views
 
 
 def scene(name: str = "tower", seed: int = 0):
@@ -70,6 +73,23 @@ def test_a_saved_model_loads_and_a_bad_one_is_named(tmp_path):
         CostModel.load(path)
 
 
+def test_a_model_for_other_features_is_refused(tmp_path):
+    data = json.loads(model_path("panda").read_text())
+    data["coefficients"]["carry"] = data["coefficients"]["carry"][:-1]
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(PlanningError, match="carry has"):
+        CostModel.load(path)
+
+
+def test_one_setting_written_two_ways_is_one_key():
+    from assemblyrl.sim.clock import MotionConfig
+    from assemblyrl.skills import SkillParams
+
+    one = model_key("panda", SkillParams(), MotionConfig(speed_scale=1))
+    assert one == model_key("panda", SkillParams(), MotionConfig(speed_scale=1.0))
+
+
 def test_the_shipped_model_is_refused_for_other_settings():
     from assemblyrl.sim.clock import MotionConfig
     from assemblyrl.skills import SkillParams
@@ -92,6 +112,16 @@ def test_predictions_are_near_the_cost_lab_on_a_scene_it_never_saw(tmp_path, mon
     slots = [s.id for s in config.structure.slots]
     pairs = [(HOME, b.id, slots[0]) for b in blocks] + [(slots[0], b.id, slots[1]) for b in blocks]
     errors = [abs(learned(*p) - measured(*p)) / measured(*p) for p in pairs]
+    measured.close()
+    assert np.mean(errors) < 0.03 and max(errors) < 0.08, errors
+    # from the observation pose, where a vision run plans (the review found the first fits
+    # 50 % off there: they had seen reaches from home only)
+    with Cell("panda") as cell:
+        view = look_views(config.layout, SimManipulator(cell))[0]
+    learned = LearnedCost(model, carrier, blocks, view)
+    measured = scene_costs(config, blocks, view)
+    firsts = [(HOME, b.id, slots[0]) for b in blocks]
+    errors = [abs(learned(*p) - measured(*p)) / measured(*p) for p in firsts]
     measured.close()
     assert np.mean(errors) < 0.03 and max(errors) < 0.08, errors
     assert model.fit["held_out_episode_error_percent_mean"] <= 2.0  # what the fit reported

@@ -21,8 +21,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.episode import arm_base, home_tool_pose, layout_blocks, run_episode
 from assemblyrl.executor import Carrier, travel_heights
+from assemblyrl.experiments.runs import RunRequest, build_config
 from assemblyrl.outputs import atomic_write_json, cache_dir
 from assemblyrl.pipeline import RunConfig, build_problem
 from assemblyrl.planning.costs import MeasuredCost
@@ -30,14 +32,18 @@ from assemblyrl.planning.learned import KINDS, fit_model, model_path, segment_ge
 from assemblyrl.planning.problem import HOME
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.lab import MoveLab, model_key
+from assemblyrl.sim.world import Cell
 from assemblyrl.skills import SkillParams
 from assemblyrl.structures import resolve_structure
+from assemblyrl.viewpoints import look_views
 
 #: the scenes the model is fitted on (built-ins that fit the pick area), seeds 0, 1, ...
 TRAIN = ("tower", "wall", "tower:2", "tower:4", "wall:2x3", "wall:2x4", "pyramid:3")
 #: held out: other seeds of those, and a structure never fitted on
 HELD_OUT = ("tower", "wall", "wall:2x5", "pyramid:3")
 HELD_OUT_SEED = 1000
+#: what a cached sample file holds; bump it when the geometry or the sampling changes
+SAMPLES_VERSION = 2
 
 
 def measure_scene(job: tuple[str, str, int]) -> dict[str, list]:
@@ -65,7 +71,20 @@ def measure_scene(job: tuple[str, str, int]) -> dict[str, list]:
             for kind in KINDS:
                 if keys[kind] in measured.tables[kind]:  # a failed segment is no sample
                     found[kind][keys[kind]] = (raw[kind], measured.tables[kind][keys[kind]])
+    view = look_views(config.layout, lab.backend)[0]
     lab.close()
+    # a vision run plans at the observation pose: the first reaches from there, at rest
+    from_view = MoveLab(
+        robot, config.layout, structure.slots, blocks, travel_z, config.skills, start=view
+    )
+    first = MeasuredCost(lambda: from_view, from_view.grasp)
+    for block, slot in sorted(problem.compatible):
+        first(HOME, block, slot)
+        key = f"{HOME}|{block}|{from_view.grasp(block, slot)}"
+        if key in first.tables["reach"]:
+            raw = segment_geometry(from_view.carrier, by_id[block], slot, view, True)
+            found["reach"]["view|" + key] = (raw["reach"], first.tables["reach"][key])
+    from_view.close()
     return {kind: list(found[kind].values()) for kind in KINDS}
 
 
@@ -79,25 +98,33 @@ def _geometry(carrier, by_id, home, location, block, slot) -> dict[str, tuple]:
     return segment_geometry(carrier, by_id[block], slot, start, location == HOME)
 
 
-def held_out_episode(job: tuple[str, str, int]) -> dict:
-    """A held-out layout built open-loop from truth by the fixed order: the executed
-    timesteps, and the geometry of each of its steps (to predict them with)."""
-    robot, name, seed = job
-    structure = resolve_structure(name)
-    config = RunConfig(structure, robot=robot, state="truth", planner="fixed", inspect=False)
+def held_out_episode(job: tuple[str, str, int, str]) -> dict:
+    """A held-out layout built open-loop by the fixed order, from truth (the arm planning at
+    home) or from vision (at the observation pose, after its look): the executed timesteps
+    of the carries, and the geometry of each (to predict them with)."""
+    robot, name, seed, state = job
+    request = RunRequest(structure=name, robot=robot, state=state, planner="fixed")
+    config = replace(build_config(request), inspect=False)
+    structure = config.structure
     record = run_episode(config, seed)
     blocks = layout_blocks(structure, config.layout, np.random.default_rng(seed))
     carrier = Carrier.of(structure, config.layout, config.skills, arm_base(robot))
     by_id, home = {b.id: b for b in blocks}, home_tool_pose(robot)
+    looks = [s.timesteps for s in record.steps if s.kind == "look"]
+    if state == "vision":
+        with Cell(robot) as cell:
+            home = look_views(config.layout, SimManipulator(cell))[0]
     steps, location = [], HOME
-    for block, slot in record.order:
-        steps.append(_geometry(carrier, by_id, home, location, block, slot))
+    in_slot = {check.slot: check.block for check in record.blocks}  # the simulator's ids
+    for _, slot in record.order:
+        steps.append(_geometry(carrier, by_id, home, location, in_slot[slot], slot))
         location = slot
     return {
         "structure": name,
         "seed": seed,
+        "state": state,
         "success": record.success,
-        "executed": record.timesteps,
+        "executed": record.timesteps - sum(looks),  # no cost model predicts the look
         "steps": steps,
     }
 
@@ -122,7 +149,10 @@ def episode_errors(model, episodes: list[dict]) -> list[dict]:
     for e in episodes:
         predicted = sum(model.predict(kind, step[kind]) for step in e["steps"] for kind in KINDS)
         error = 100 * abs(predicted - e["executed"]) / e["executed"]
-        row = {"structure": e["structure"], "seed": e["seed"], "executed": e["executed"]}
+        if not e["success"]:
+            continue  # a failed episode's time says nothing about the model
+        row = {"structure": e["structure"], "seed": e["seed"], "state": e["state"]}
+        row |= {"executed": e["executed"]}
         rows.append(row | {"predicted": round(predicted, 2), "error_percent": round(error, 3)})
     return rows
 
@@ -131,19 +161,21 @@ def collect(robot: str, seeds: int, jobs: int) -> dict:
     """The samples to fit and test on (measured once, cached by what they were measured
     with)."""
     key = model_key(robot, SkillParams(), MotionConfig())
-    digest = hashlib.sha256(key.encode()).hexdigest()[:12]
+    what = json.dumps([SAMPLES_VERSION, key, TRAIN, HELD_OUT, HELD_OUT_SEED])
+    digest = hashlib.sha256(what.encode()).hexdigest()[:12]
     path = cache_dir() / f"cost-samples-{robot}-{seeds}-{digest}.json"
     if path.exists():
         return json.loads(path.read_text())
     train = [(robot, s, seed) for s in TRAIN for seed in range(seeds)]
     held = [(robot, s, HELD_OUT_SEED + k) for s in HELD_OUT for k in range(5)]
+    runs = [(*job, state) for job in held for state in ("truth", "vision")]
     with ProcessPoolExecutor(jobs) as pool:
         data = {
             "key": key,
             "train_scenes": len(train),
             "train": _pooled(list(pool.map(measure_scene, train))),
             "held_out": _pooled(list(pool.map(measure_scene, held))),
-            "episodes": list(pool.map(held_out_episode, held)),
+            "episodes": list(pool.map(held_out_episode, runs)),
         }
     atomic_write_json(path, data)
     return data
@@ -169,6 +201,11 @@ def main(argv: list[str] | None = None) -> int:
         "held_out_episode_error_percent_mean": round(statistics.fmean(errors), 3),
         "held_out_episode_error_percent_max": round(max(errors), 3),
     }
+    for state in ("truth", "vision"):
+        mine = [e["error_percent"] for e in episodes if e["state"] == state]
+        fit[f"held_out_{state}_episodes"] = len(mine)
+        fit[f"held_out_{state}_error_percent_mean"] = round(statistics.fmean(mine), 3)
+        fit[f"held_out_{state}_error_percent_max"] = round(max(mine), 3)
     model = replace(model, fit=fit)
     path = model.save(model_path(args.robot))
     print(json.dumps({"model": str(path), "fit": fit, "episodes": episodes}, indent=1))

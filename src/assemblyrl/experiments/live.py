@@ -69,7 +69,7 @@ class LiveRequest:
 
     robot_ip: str
     structure: str = "tower"
-    planner: str = "qlearning"
+    planner: str = "fixed"  # no cost lab on the arm: cost-aware planners get the prior
     time_limit: float | None = None
     calibration: Path | None = None
     speed_scale: float = DEFAULT_SPEED_SCALE

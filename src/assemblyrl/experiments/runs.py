@@ -66,7 +66,7 @@ class RunRequest:
     state: str = "vision"
     planner: str = "qlearning"  # the paper's method, on the learned costs
     time_limit: float | None = None  # the certified planner's budget per plan (s)
-    cost: str = "measured"  # what cost-aware planners plan on: measured, learned
+    cost: str | None = None  # what cost-aware planners plan on: measured (None), learned
     detector: str | None = None  # None: the default detector (vision only)
     calibration: Path | None = None
     seed: int = 0
@@ -208,7 +208,7 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
         state=request.state,
         planner=request.planner,
         time_limit=request.time_limit,
-        cost=request.cost,
+        cost=request.cost or "measured",
         tolerances=tolerances,
         skills=skills,
         motion=request.motion_config,

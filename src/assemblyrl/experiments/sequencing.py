@@ -132,7 +132,7 @@ class PlanRequest(_NamesAStructure):
     robot: str = "panda"
     speed_scale: float = 1.0
     time_limit: float | None = None  # the certified planner's budget (s)
-    cost: str = "measured"  # the cost model: measured, learned
+    cost: str | None = None  # the cost model: measured (None), learned
 
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
@@ -149,13 +149,16 @@ def plan_report(request: PlanRequest) -> dict:
         robot=robot,
         planner=planner,
         time_limit=request.time_limit,
-        cost=request.cost,
+        cost=request.cost or "measured",
         measure_all=True,
         motion=request.motion,
     )
     blocks, rng = scene(structure, seed, config.layout)
     start = time.perf_counter()
-    with Console(stderr=True).status("measuring manipulation costs in simulation (cached)"):
+    doing = "measuring manipulation costs in simulation (cached)"
+    if request.cost == "learned":
+        doing = "predicting manipulation costs (learned model)"
+    with Console(stderr=True).status(doing):
         plan, problem = plan_scene(config, blocks, rng, costs=lambda b, _: cost_model(config, b))
         seconds = time.perf_counter() - start
         optimal = _optimal(problem)

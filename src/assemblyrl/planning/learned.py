@@ -196,9 +196,19 @@ class CostModel:
             }
             base = tuple(float(v) for v in data["base"])
             fit = dict(data.get("fit", {}))
+            if sorted(neighbours) != sorted(CORRECTED):
+                raise ValueError(f"it corrects {sorted(neighbours)}, not {list(CORRECTED)}")
+            for kind in KINDS:  # fitted on the features this code computes?
+                wanted = len(features(kind, _PROBE[kind], base))
+                if len(coefficients[kind]) != wanted:
+                    raise ValueError(f"{kind} has {len(coefficients[kind])} weights, not {wanted}")
             return cls(data["robot"], data["key"], base, coefficients, neighbours, fit)
         except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
             raise PlanningError(f"{path}: not a learned cost model ({exc})") from None
+
+
+#: a geometry of each kind, to count the features the code computes
+_PROBE = {"reach": (0.0,) * 9, "pick": (0.0,) * 13, "carry": (0.0,) * 8, "place": (0.0,) * 13}
 
 
 def fit_linear(samples: Sequence[tuple[Sequence[float], float]]) -> tuple[float, ...]:

@@ -172,9 +172,17 @@ def model_key(robot: str, skills: SkillParams, motion: MotionConfig) -> str:
     import json
     from dataclasses import asdict
 
-    return json.dumps(
-        [MEASUREMENT_VERSION, robot, asdict(skills), asdict(motion)], sort_keys=True, default=str
-    )
+    def numbers(value):  # 1 and 1.0 are the same setting
+        if isinstance(value, dict):
+            return {k: numbers(v) for k, v in value.items()}
+        if isinstance(value, list | tuple):
+            return [numbers(v) for v in value]
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return float(value)
+        return value
+
+    settings = [MEASUREMENT_VERSION, robot, asdict(skills), asdict(motion)]
+    return json.dumps(numbers(settings), sort_keys=True, default=str)
 
 
 def scene_key(

@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 from assemblyrl.skills import SkillParams, Waypoint, pick_height, pick_place
 from assemblyrl.structures.geometry import top_z
 from assemblyrl.structures.spec import Structure
-from assemblyrl.types import BlockPose, Slot
+from assemblyrl.types import BlockPose, Pose, Slot
 from assemblyrl.workcell import CellLayout
 
 
@@ -67,6 +67,13 @@ class Carrier:
         """The carrier of a whole structure (travel heights from its order constraints)."""
         travel_z = travel_heights(structure, layout, skills)
         return cls(structure.slots, layout, travel_z, skills, tuple(base))
+
+    def retreat(self, slot_id: str) -> Pose:
+        """Where the tool leaves slot `slot_id` from, whichever block went in (the yaw over
+        a slot depends on the slot alone; a block at the pick area's centre stands in)."""
+        spec = self.slots[slot_id].block
+        any_block = BlockPose("any", Pose(*self.layout.pick_center, spec.size[2] / 2), spec)
+        return self.waypoints(any_block, slot_id)[-1].pose
 
     def waypoints(
         self, block: BlockPose, slot_id: str, grasp_offset: float = 0.0

@@ -17,9 +17,10 @@ from assemblyrl.planning.learned import (
     KINDS,
     CostModel,
     LearnedCost,
+    features,
     fit_linear,
     model_path,
-    segment_features,
+    segment_geometry,
     shipped_model,
 )
 from assemblyrl.sim.lab import model_key
@@ -42,8 +43,8 @@ def test_features_follow_the_geometry():
     near = Pose(blocks[0].pose.x, blocks[0].pose.y, 0.3, 0.0)
     far = Pose(0.3, 0.3, 0.5, 2.0)
     slot = next(iter(carrier.slots))
-    close = segment_features(carrier, blocks[0], slot, near, True)
-    away = segment_features(carrier, blocks[0], slot, far, True)
+    geometries = [segment_geometry(carrier, blocks[0], slot, start, True) for start in (near, far)]
+    close, away = ({k: features(k, raw[k], carrier.base) for k in KINDS} for raw in geometries)
     assert set(close) == set(KINDS)
     assert close["reach"][1] < away["reach"][1]  # the distance travelled
     for kind in ("pick", "carry", "place"):  # only the reach depends on the start

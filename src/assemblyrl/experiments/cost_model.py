@@ -90,11 +90,7 @@ def measure_scene(job: tuple[str, str, int]) -> dict[str, list]:
 
 def _geometry(carrier, by_id, home, location, block, slot) -> dict[str, tuple]:
     """The geometry of one pick-and-place's segments, the arm leaving `location`."""
-    if location == HOME:
-        start = home
-    else:  # the retreat from the slot (any block that fits it leaves it the same way)
-        fits = next(b for b in by_id.values() if b.spec == carrier.slots[location].block)
-        start = carrier.waypoints(fits, location)[-1].pose
+    start = home if location == HOME else carrier.retreat(location)
     return segment_geometry(carrier, by_id[block], slot, start, location == HOME)
 
 

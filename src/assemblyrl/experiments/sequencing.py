@@ -108,20 +108,6 @@ def _optimal(problem) -> float | None:
         return None
 
 
-def _certified_gap(plan) -> float | None:
-    """(cost - proven lower bound) / cost, for a plan that comes with a bound."""
-    if plan.lower_bound is None:
-        return None
-    return round(max(0.0, plan.cost - plan.lower_bound) / plan.cost, 6) if plan.cost > 0 else 0.0
-
-
-def _proven(plan) -> bool | None:
-    """Whether the plan's bound proves it optimal (None: its planner proves nothing)."""
-    if plan.lower_bound is None:
-        return None
-    return plan.lower_bound >= plan.cost  # a proof reports the bound as the cost
-
-
 @dataclass(frozen=True)
 class PlanRequest(_NamesAStructure):
     """The options of `assemblyrl plan`, checked when made (the structure is resolved)."""
@@ -174,8 +160,8 @@ def plan_report(request: PlanRequest) -> dict:
         "cost_timesteps": _rounded(plan.cost),
         "cost_s": plan.cost / 25,
         "lower_bound_timesteps": _rounded(plan.lower_bound),
-        "gap": _certified_gap(plan),
-        "proven_optimal": _proven(plan),
+        "gap": None if plan.gap is None else round(plan.gap, 6),
+        "proven_optimal": plan.proven_optimal,
         "optimal_cost_timesteps": _rounded(optimal),
         "gap_percent": gap,
         "seconds": round(seconds, 3),

@@ -85,9 +85,7 @@ class Certificate:
     @property
     def gap(self) -> float:
         """(plan cost - lower bound) / plan cost: 0 for a proven optimum."""
-        if self.proven_optimal:
-            return 0.0
-        return max(0.0, (self.plan.cost - self.lower_bound) / max(abs(self.plan.cost), 1e-12))
+        return self.plan.gap
 
 
 @dataclass(frozen=True)
@@ -183,10 +181,10 @@ class _Instance:
         self.n, self.m = n, m
         index = {s: i for i, s in enumerate(problem.slots)}
         before = np.zeros((n, n), dtype=bool)  # before[s, q]: q must be filled before s
-        for s in _topological(problem):
-            for q in problem.predecessors[problem.slots[s]]:
-                before[s, index[q]] = True
-                before[s] |= before[index[q]]
+        for s, slot in enumerate(problem.slots):
+            before[s, [index[q] for q in problem.predecessors[slot]]] = True
+        for k in range(n):  # Warshall: what k waits for, whatever waits for k waits for too
+            before |= before[:, [k]] & before[k]
         self.before = before
         fits = np.array(
             [[(b, s) in problem.compatible for s in problem.slots] for b in problem.blocks]
@@ -437,15 +435,3 @@ def _respecting(order: list[int], before: np.ndarray) -> list[int]:
         filled[pick] = True
         done.append(pick)
     return done
-
-
-def _topological(problem: SequencingProblem) -> list[int]:
-    """Slot indices with every slot after its predecessors."""
-    index = {s: i for i, s in enumerate(problem.slots)}
-    order, placed = [], set()
-    while len(order) < len(problem.slots):
-        for s in problem.slots:
-            if s not in placed and problem.predecessors[s] <= placed:
-                placed.add(s)
-                order.append(index[s])
-    return order

@@ -101,14 +101,6 @@ def features(kind: str, raw: Sequence[float], base: Sequence[float]) -> list[flo
     return _line(top, bottom, back, raw[12], base)
 
 
-def segment_features(
-    carrier: Carrier, block: BlockPose, slot: str, start: Pose, at_rest: bool
-) -> dict[str, list[float]]:
-    """The features of each segment of carrying `block` into `slot` (see `features`)."""
-    geometry = segment_geometry(carrier, block, slot, start, at_rest)
-    return {kind: features(kind, geometry[kind], carrier.base) for kind in KINDS}
-
-
 #: the segments whose time the linear model misses in places (a travel that has to brake
 #: before it can go on): their residuals are corrected from the nearest measured ones
 CORRECTED = ("reach", "carry")
@@ -258,18 +250,12 @@ class LearnedCost:
     ) -> None:
         self.model, self.carrier, self.start = model, carrier, start
         self.blocks = {b.id: b for b in blocks}
-        self._any = {}  # slot -> a block that fits it (the retreat does not depend on which)
-        for slot_id, slot in carrier.slots.items():
-            self._any[slot_id] = next((b for b in blocks if b.spec == slot.block), None)
         self._memo: dict[tuple[str, str, str], float] = {}
 
     def _leaving(self, location: str) -> tuple[Pose, bool]:
         if location == HOME:
             return self.start, True
-        block = self._any[location]
-        if block is None:
-            raise PlanningError(f"no loose block fits slot {location!r}")
-        return self.carrier.waypoints(block, location)[-1].pose, False
+        return self.carrier.retreat(location), False
 
     def __call__(self, location: str, block: str, slot: str) -> float:
         key = (location, block, slot)

@@ -65,6 +65,19 @@ class Plan:
     cost: float
     lower_bound: float | None = None
 
+    @property
+    def proven_optimal(self) -> bool | None:
+        """Whether the bound proves the plan optimal (a proof reports the bound as the cost);
+        None from planners that prove nothing."""
+        return None if self.lower_bound is None else self.lower_bound >= self.cost
+
+    @property
+    def gap(self) -> float | None:
+        """(cost - lower bound) / cost; None from planners that prove nothing."""
+        if self.lower_bound is None:
+            return None
+        return max(0.0, self.cost - self.lower_bound) / max(abs(self.cost), 1e-12)
+
 
 @dataclass(frozen=True, eq=False)
 class SequencingProblem:

@@ -15,12 +15,14 @@ import numpy as np
 import pytest
 
 import assemblyrl.pipeline as pipeline
-from assemblyrl.camera import Intrinsics, WristMount
+from assemblyrl.camera import Intrinsics, WristMount, camera_pose
 from assemblyrl.perception import Inspection, Leaned, Perception
 from assemblyrl.pipeline import MAX_ATTEMPTS, Observers, RunConfig, assemble
 from assemblyrl.structures import resolve_structure
 from assemblyrl.types import ActionResult, BlockPose, BlockSpec, Pose
+from assemblyrl.viewpoints import inspection_view
 from assemblyrl.vision.depth import TopEstimate
+from assemblyrl.workcell import CellLayout
 
 SRC = Path(pipeline.__file__).parent
 
@@ -47,6 +49,7 @@ class FakeArm:
     drops: tuple = ()  # the carries (counted from 0) that lose their block
     caught: int = 0  # the first N releases stop at 29 mm, a finger caught on the block
     blocked: int = 0  # the first N descents to a block stop 14 mm short, on something beside it
+    min_reach: float = 0.0  # poses nearer the base than this (m, horizontally) are out of reach
     carries: int = 0
     dt: float = 0.04
     base_position: tuple = (-0.6, 0.0, 0.0)
@@ -114,6 +117,9 @@ class FakeArm:
 
     def joint_state(self) -> np.ndarray:
         return np.zeros(7)
+
+    def reaches(self, pose) -> bool:
+        return math.dist(pose.position[:2], self.base_position[:2]) >= self.min_reach
 
 
 @dataclass
@@ -437,3 +443,71 @@ def test_the_fake_arm_is_a_manipulator():
     from assemblyrl.backends.base import Manipulator
 
     assert isinstance(FakeArm(), Manipulator)
+
+
+@dataclass
+class FakeFeeder:
+    """A `Feeder` that notes each refill and what the arm had done by then."""
+
+    arm: FakeArm
+    failure: str | None = None
+    refills: list = field(default_factory=list)  # (slots, labels of the carries done so far)
+
+    def refill(self, slots):
+        carried = [label for label in self.arm.log if label.startswith("lower block")]
+        self.refills.append((tuple(slots), carried))
+        return self.failure
+
+
+#: a pick area that holds one default block at a time: tower:1's two come in two batches
+ONE_AT_A_TIME = CellLayout(pick_size=(0.13, 0.08))
+
+
+def test_blocks_that_do_not_fit_come_in_batches_with_a_refill_once_the_first_is_built():
+    arm = FakeArm()
+    feeder = FakeFeeder(arm)
+    eyes = FakeEyes([blocks("D1"), blocks("D2")])
+    config = RunConfig(STRUCTURE, state="vision", layout=ONE_AT_A_TIME)
+    done = assemble(config, arm, eyes, np.random.default_rng(0), feeder=feeder)
+    assert done.failure is None and done.batches == 2
+    # the refill brings L1-b's block, once L1-a's is in place, and the robot looks again
+    assert feeder.refills == [(("L1-b",), ["lower block D1 into slot L1-a"])]
+    assert [s.kind for s in done.steps] == ["look", "carry", "inspect", "look", "carry", "inspect"]
+    assert done.order == (("D1", "L1-a"), ("D2/2", "L1-b"))
+
+
+def test_a_refill_that_cannot_be_made_ends_the_episode_with_its_reason():
+    arm = FakeArm()
+    feeder = FakeFeeder(arm, failure="no room")
+    config = RunConfig(STRUCTURE, state="vision", layout=ONE_AT_A_TIME)
+    eyes = FakeEyes([blocks("D1"), blocks("D2")])
+    done = assemble(config, arm, eyes, np.random.default_rng(0), feeder=feeder)
+    assert done.failure == "refilling the pick area: no room"
+    assert done.order == (("D1", "L1-a"),)
+
+
+def test_a_structure_that_needs_batches_needs_a_feeder():
+    config = RunConfig(STRUCTURE, state="vision", layout=ONE_AT_A_TIME)
+    with pytest.raises(ValueError, match="2 batches: no feeder"):
+        assemble(config, FakeArm(), FakeEyes([blocks("D1")]), np.random.default_rng(0))
+
+
+def test_a_slot_view_the_arm_cannot_reach_is_taken_turned_half_a_turn():
+    # the camera sits 70 mm beside the tool: at yaw 0 the tool is on the base's side of the
+    # slot, turned by pi on the far side; an arm that reaches nothing near its base turns
+    near = FakeArm(min_reach=0.0)
+    far = FakeArm(min_reach=0.45)
+    layout = CellLayout()
+    slot = layout.slot_pose(STRUCTURE.slot("L1-a"))
+    plain = inspection_view(STRUCTURE, layout, near, "L1-a", [], 0.0)
+    turned = inspection_view(STRUCTURE, layout, far, "L1-a", [], 0.0)
+    assert plain.yaw == 0.0 and abs(turned.yaw) == pytest.approx(math.pi)
+    base = np.asarray(near.base_position[:2])
+    assert np.linalg.norm(np.asarray(turned.position[:2]) - base) > np.linalg.norm(
+        np.asarray(plain.position[:2]) - base
+    )
+    # both look down at the slot from the same height
+    for view in (plain, turned):
+        eye, _ = camera_pose(view, near.mount)
+        assert eye[:2] == pytest.approx([slot.x, slot.y])
+    assert turned.z == pytest.approx(plain.z)

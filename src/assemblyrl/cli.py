@@ -147,6 +147,7 @@ KORTEX_ONLY = {
 }
 #: options only the simulator takes, and their defaults
 SIM_ONLY = {
+    "pick_area": None,
     "video": None,
     "picture": None,
     "trace": None,
@@ -214,6 +215,7 @@ def _add_run(sub) -> None:
     )
     _add_time_limit(run)
     _add_cost(run)
+    _add_pick_area(run)
     run.add_argument("--seed", type=int, default=0, help="seed of the first episode (>= 0)")
     run.add_argument("--episodes", type=int, default=1, help="episodes, seeds S, S+1, ...")
     run.add_argument("--out", type=Path, help="output folder (default: a new runs/<timestamp>/)")
@@ -298,6 +300,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         inject=args.inject,
         fault_rate=args.fault_rate,
         inspect=not args.no_inspect,
+        pick_area=args.pick_area,
     )
     # without --json the run prints its own table as it ends
     return _report(args, lambda: run_and_report(request, quiet=args.json).to_json(), lambda _: "")
@@ -481,6 +484,16 @@ def _add_time_limit(parser) -> None:
     )
 
 
+def _add_pick_area(parser) -> None:
+    parser.add_argument(
+        "--pick-area",
+        metavar="CX,CY,SX,SY",
+        help="where the loose blocks lie: centre and size in metres, within the arm's reach "
+        "(default: --pick-area=-0.2,-0.2,0.36,0.27: with '=' before a minus); blocks that "
+        "do not fit come in batches, a refill between them",
+    )
+
+
 def _add_plan(sub) -> None:
     from assemblyrl.planning.registry import PLANNERS
     from assemblyrl.sim.robots import ARMS
@@ -491,6 +504,7 @@ def _add_plan(sub) -> None:
     plan.add_argument("--planner", default="qlearning", help=f"one of: {_names(PLANNERS)}")
     _add_time_limit(plan)
     _add_cost(plan)
+    _add_pick_area(plan)
     plan.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     _add_speed_scale(plan)
     plan.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -499,6 +513,7 @@ def _add_plan(sub) -> None:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.sequencing import PlanRequest, plan_report
+    from assemblyrl.workcell import pick_area
 
     request = PlanRequest(
         args.structure,
@@ -508,6 +523,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         args.speed_scale,
         args.time_limit,
         args.cost,
+        None if args.pick_area is None else pick_area(args.pick_area),
     )
     return _report(args, lambda: plan_report(request), _plan_text)
 
@@ -523,6 +539,9 @@ def _plan_text(report: dict) -> str:
         text += f", lower bound {bound:.1f} (gap {gap:.2f}%)"
     if optimum:
         text += f", optimum {optimum:.0f} ({report['gap_percent']:+.2f}%)"
+    if len(report["batches"]) > 1:
+        costs = " + ".join(f"{b['cost_timesteps']:.0f}" for b in report["batches"])
+        text += f"\nin {len(report['batches'])} batches (a refill between): {costs}"
     failed = report.get("cost_failures") or []
     if failed:
         text += f"\n{len(failed)} segment(s) failed in the cost lab; see the warnings above"

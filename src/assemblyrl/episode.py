@@ -17,6 +17,7 @@ import numpy as np
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.errors import ConfigError, PlanningError
 from assemblyrl.executor import Carrier, travel_heights
+from assemblyrl.feeding import feed_batches
 from assemblyrl.metrics import EpisodeRecord, FaultRecord, InspectionRecord, Recovery
 from assemblyrl.outputs import cache_dir
 from assemblyrl.perception import Perception, StateSource, VisionSource
@@ -35,6 +36,7 @@ from assemblyrl.structures.spec import Structure, validate
 from assemblyrl.tasks import success
 from assemblyrl.types import BlockPose, BlockSpec, Pose
 from assemblyrl.validation import require_choice
+from assemblyrl.viewpoints import look_views
 from assemblyrl.workcell import CellLayout
 
 #: state source name -> how an episode makes it from its cell and config
@@ -64,27 +66,89 @@ def block_ids(structure: Structure) -> list[tuple[str, BlockSpec]]:
     return [(f"B{i + 1}", slot.block) for i, slot in enumerate(structure.slots)]
 
 
+def batch_blocks(structure: Structure, slots: Sequence[str]) -> list[tuple[str, BlockSpec]]:
+    """The loose blocks (`block_ids`) of the slots of one batch, in slot order."""
+    wanted = set(slots)
+    return [
+        (b, spec)
+        for (b, spec), slot in zip(block_ids(structure), structure.slots, strict=True)
+        if slot.id in wanted
+    ]
+
+
 def layout_blocks(
-    structure: Structure, layout: CellLayout, rng: np.random.Generator
+    structure: Structure,
+    layout: CellLayout,
+    rng: np.random.Generator,
+    slots: Sequence[str] | None = None,
+    occupied: Sequence[tuple[Pose, BlockSpec]] = (),
 ) -> list[BlockPose]:
-    """The loose blocks of an episode: one per slot, at random poses drawn from `rng`."""
-    specs = block_ids(structure)
-    poses = sample_layout([spec for _, spec in specs], layout, rng)
+    """Loose blocks at random poses drawn from `rng`: those of `slots`, or of the first batch
+    the structure is fed in (`feed_batches`: all its blocks where they fit), clear of the
+    `occupied` blocks."""
+    if slots is None:
+        slots = feed_batches(structure, layout)[0]
+    specs = batch_blocks(structure, slots)
+    poses = sample_layout([spec for _, spec in specs], layout, rng, occupied=occupied)
     return [BlockPose(b, pose, spec) for (b, spec), pose in zip(specs, poses, strict=True)]
+
+
+#: the stream refills draw from, beside the episode's seed
+REFILL_STREAM = 0xFEED
+
+
+class CellFeeder:
+    """The simulator's refill of the pick area: the blocks of a batch laid at random where no
+    block lies (as a person would put them down), from their own stream of the episode's
+    seed.
+
+    Args:
+        cell: the simulated cell.
+        structure: what is built (which blocks a batch brings).
+        seed: the episode's seed.
+    """
+
+    def __init__(self, cell: Cell, structure: Structure, seed: int) -> None:
+        self.cell, self.structure = cell, structure
+        self.rng = np.random.default_rng([seed, REFILL_STREAM])
+
+    def refill(self, slots: Sequence[str]) -> str | None:
+        """Lay the blocks of `slots` in the pick area; why not, if they do not fit."""
+        cell = self.cell
+        (cx, cy), (sx, sy) = cell.layout.pick_center, cell.layout.pick_size
+        lying = []
+        for block, spec in cell.blocks.items():
+            pose = cell.block_state(block)[0]
+            reach = max(spec.size[:2]) / 2  # a block whose outline may reach into the area
+            if abs(pose.x - cx) <= sx / 2 + reach and abs(pose.y - cy) <= sy / 2 + reach:
+                lying.append((pose, spec))
+        try:
+            blocks = layout_blocks(self.structure, cell.layout, self.rng, slots, lying)
+        except ConfigError as exc:
+            return str(exc)
+        for block in blocks:
+            cell.add_block(block.id, block.spec, block.pose)
+        return None
 
 
 def check_layouts(structure: Structure, layout: CellLayout, seeds: Sequence[int]) -> None:
     """Refuse, before any episode, seeds whose loose blocks cannot be laid out.
 
     Each episode draws its layout first from a generator seeded with its seed, so drawing it
-    here (microseconds to milliseconds) tells exactly whether that episode could start.
+    here (microseconds to milliseconds) tells exactly whether that episode could start. The
+    later batches of a structure fed in batches are drawn on an empty pick area (where the
+    episode's refills draw around any block still lying there).
 
     Raises:
         ConfigError: naming the first seed whose blocks do not fit.
     """
+    batches = feed_batches(structure, layout)
     for seed in seeds:
         try:
             layout_blocks(structure, layout, np.random.default_rng(seed))
+            refills = np.random.default_rng([seed, REFILL_STREAM])
+            for batch in batches[1:]:
+                layout_blocks(structure, layout, refills, batch)
         except ConfigError as exc:
             raise ConfigError(f"seed {seed}: {exc}") from None
 
@@ -176,6 +240,13 @@ def home_tool_pose(robot: str) -> Pose:
         return SimManipulator(cell).tool_pose()
 
 
+@functools.cache
+def observation_tool_pose(robot: str, layout: CellLayout) -> Pose:
+    """Where an arm's tool is when it looks at the pick area (its first look view)."""
+    with Cell(robot, layout=layout) as cell:
+        return look_views(layout, SimManipulator(cell))[0]
+
+
 def cost_model(config: RunConfig, blocks: Sequence[BlockPose], start: Pose | None = None):
     """The cost model `config.cost` names for a scene, the arm first leaving `start` (None:
     home): measured in the cost lab (`scene_costs`), or predicted by the learned model."""
@@ -218,7 +289,8 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
         costs = (lambda blocks, start: cost_model(config, blocks, start)) if measured else None
         start = cell.clock.timesteps
         source = STATE_SOURCES[config.state](cell, config)
-        done = assemble(config, backend, source, rng, costs, observers)
+        feeder = CellFeeder(cell, config.structure, seed)
+        done = assemble(config, backend, source, rng, costs, observers, feeder)
         timesteps = cell.clock.timesteps - start
         settle = settle_blocks(cell, config.settle_s)
         checks = verify(cell, config)
@@ -245,6 +317,7 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
             recoveries=done.recoveries,
             faults=fault_records(injected, done.recoveries, inspections, start, built),
             extra_timesteps=done.extra_timesteps,
+            batches=done.batches,
         )
 
 

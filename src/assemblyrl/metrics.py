@@ -131,6 +131,8 @@ class EpisodeRecord:
         predicted_timesteps: the plan's cost on the learned cost model, where one was used.
         cost_failures: moves that failed while the cost model was measured (each charged a
             penalty, not a measured cost), as "segment key: reason".
+        batches: how many batches the loose blocks came in (1: all lay there at the start;
+            more: the pick area was refilled, `assemblyrl.feeding`).
     """
 
     seed: int
@@ -148,6 +150,7 @@ class EpisodeRecord:
     recoveries: tuple[Recovery, ...] = ()
     faults: tuple[FaultRecord, ...] = ()
     extra_timesteps: int = 0
+    batches: int = 1
 
     @property
     def assembly_time_s(self) -> float:
@@ -165,6 +168,7 @@ class EpisodeRecord:
             "predicted_timesteps": self.predicted_timesteps,
             "cost_failures": list(self.cost_failures),
             "extra_timesteps": self.extra_timesteps,
+            "batches": self.batches,
             "faults": [asdict(fault) for fault in self.faults],
             "recoveries": [asdict(recovery) for recovery in self.recoveries],
             "inspections": [asdict(inspection) for inspection in self.inspections],

@@ -14,6 +14,10 @@ recovers and plans again from what it then sees:
 - a block not found where it was placed: look for it again, and plan again;
 - a look that finds too few blocks of some size, or a noisy frame: look again.
 
+A structure whose loose blocks do not all fit the pick area is fed in batches
+(`assemblyrl.feeding`): the loop builds the slots of one batch, has a `Feeder` lay the next
+batch's blocks in the pick area, looks again, and plans the new batch from there.
+
 Each slot gets `MAX_ATTEMPTS` carries and each search `MAX_LOOKS` looks; past them the episode
 fails with the reason. Judging the episode from the simulator's truth is the scorer's job
 (`assemblyrl.sim.scorer`), never this loop's.
@@ -30,6 +34,7 @@ import numpy as np
 
 from assemblyrl.backends.base import Manipulator, first_move, run_waypoints
 from assemblyrl.executor import Carrier, travel_heights  # noqa: F401  (travel_heights: API)
+from assemblyrl.feeding import Feeder, feed_batches
 from assemblyrl.judging import check_failure, judge  # noqa: F401  (check_failure: API)
 from assemblyrl.metrics import Recovery, StepRecord, Verdict
 from assemblyrl.perception import (
@@ -60,7 +65,7 @@ from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle
 from assemblyrl.structures.spec import Structure
 from assemblyrl.tasks import Tolerances
 from assemblyrl.types import BlockPose, BlockSpec, Pose
-from assemblyrl.viewpoints import inspection_view, look_views, recentred
+from assemblyrl.viewpoints import inspection_view, look_views, pick_tiles, recentred
 from assemblyrl.workcell import CellLayout, MotionConfig
 
 SETTLE_SECONDS = 1.0
@@ -69,11 +74,12 @@ MAX_ATTEMPTS = 5  # carries into one slot
 RELEASE_LIFT = 0.003
 #: fingers open this much (m) wider than the block have let go of it
 RELEASE_FREE = 0.002
-MAX_LOOKS = 4  # searches in a row for a full set of blocks (each of up to MAX_VIEWS views)
+#: searches in a row for a full set of blocks (each the look views and up to MAX_CUT_VIEWS more)
+MAX_LOOKS = 4
 #: two sightings this close (m) are one block
 SAME_BLOCK = 0.015
-#: views in one search (the look views first, then views of blocks a frame cut in two)
-MAX_VIEWS = 7
+#: views in one search beyond the look views: views of blocks a frame cut in two
+MAX_CUT_VIEWS = 4
 #: a block cut by a frame's border this close (m) to a block seen whole is that block
 CUT_SEEN = 0.05
 
@@ -129,13 +135,15 @@ class Assembly:
         order: the carries that placed a block, as (block id, slot id), in order.
         steps: every action (looks, carries, inspections) with its timesteps.
         failure: why the robot gave up, or None if it believes the structure is built.
-        predicted: the first plan's cost on the learned model, where one was used.
+        predicted: the first plan's cost on the learned model, where one was used (with
+            batches, the sum of each batch's first plan).
         cost_failures: moves that failed while that model was measured.
         verdicts: the robot's verdict on each placement.
         recoveries: what went wrong and was recovered from (or given up on).
         timesteps: control timesteps of every action.
         extra_timesteps: those spent because of a recovery (failed carries, looks again,
             carries again, their inspections).
+        batches: how many batches of loose blocks were fed (1: all were there at the start).
     """
 
     order: tuple[tuple[str, str], ...]
@@ -147,6 +155,7 @@ class Assembly:
     recoveries: tuple[Recovery, ...]
     timesteps: int
     extra_timesteps: int
+    batches: int = 1
 
 
 def assemble(
@@ -156,6 +165,7 @@ def assemble(
     rng: np.random.Generator,
     costs: CostSource | None = None,
     observers: Observers | None = None,
+    feeder: Feeder | None = None,
 ) -> Assembly:
     """Build `config.structure` with `backend`, seeing through `source` (see the module).
 
@@ -164,12 +174,21 @@ def assemble(
         backend: the arm.
         source: the robot's eyes.
         rng: every random choice of the planners.
-        costs: the learned cost model, for the first plan of cost-aware planners; plans made
-            again after a recovery use the geometric prior (a partly built scene is not one
-            the cost lab measured). None: the prior for every plan.
+        costs: the learned cost model, for the first plan of each batch of cost-aware
+            planners; plans made again after a recovery use the geometric prior (a partly
+            built scene is not one the cost lab measured). None: the prior for every plan.
         observers: optional callbacks.
+        feeder: lays the next batch of loose blocks in the pick area, where the structure's
+            blocks do not all fit it (`feed_batches`).
+
+    Raises:
+        ValueError: the structure needs batches and no feeder is given.
     """
-    return _Assembler(config, backend, source, rng, costs, observers or Observers()).run()
+    batches = feed_batches(config.structure, config.layout)
+    if len(batches) > 1 and feeder is None:
+        raise ValueError(f"{config.structure.name} is fed in {len(batches)} batches: no feeder")
+    assembler = _Assembler(config, backend, source, rng, costs, observers or Observers())
+    return assembler.run(batches, feeder)
 
 
 @dataclass(frozen=True)
@@ -217,17 +236,22 @@ class _Assembler:
         self.looks = 0
         self.predicted: float | None = None
         self.cost_failures: tuple[SegmentFailure, ...] = ()
-        self.plans = 0
+        #: plans made since the last batch was fed (its first plans on the cost model)
+        self.batch_plans = 0
+        #: the slots whose blocks have been fed, in how many batches
+        self.active: set[str] = set()
+        self.fed = 0
         #: where pick descents were blocked (x, y), once for each time
         self.blocked: list[tuple[float, float]] = []
         #: where the arm started (home): the cost lab measures first moves from elsewhere
         self.start = backend.tool_pose()
 
-    def run(self) -> Assembly:
+    def run(self, batches: Sequence[Sequence[str]], feeder: Feeder | None) -> Assembly:
         failure = None
         try:
-            self._look(recovery=False)
             while len(self.filled) < len(self.config.structure.slots):
+                if self.active <= set(self.filled):
+                    self._feed(batches[self.fed], feeder if self.fed else None)
                 try:
                     self._carry_plan()
                 except _Replan:
@@ -244,7 +268,20 @@ class _Assembler:
             tuple(self.recoveries),
             sum(s.timesteps for s in self.steps),
             sum(s.timesteps for s in self.steps if s.recovery),
+            max(self.fed, 1),
         )
+
+    def _feed(self, batch: Sequence[str], feeder: Feeder | None) -> None:
+        """Have `feeder` lay the blocks of `batch` in the pick area (None: they lie there
+        already, at the start), then look for them."""
+        if feeder is not None:
+            failure = feeder.refill(batch)
+            if failure is not None:
+                raise _GiveUp(f"refilling the pick area: {failure}")
+        self.fed += 1
+        self.active |= set(batch)
+        self.batch_plans = 0
+        self._look(recovery=False)
 
     def _release_again(self, block, slot_id, done, waypoints, following) -> None:
         """The fingers stopped short as they opened (a finger pad caught on the block): close
@@ -334,10 +371,10 @@ class _Assembler:
         leaning: list[Leaned] = []
         noisy, problem, unreachable = False, "", []
         views = list(look_views(self.config.layout, self.backend))
-        if not self.config.inspect:
-            views = views[:1]  # the paper's one look
+        if not self.config.inspect:  # the paper's one look (at each part of a large area)
+            views = views[: len(pick_tiles(self.config.layout, self.backend))]
         cuts: list[tuple[float, float]] = []  # where blocks were cut, in the order seen
-        for _ in range(MAX_VIEWS):
+        for _ in range(len(views) + MAX_CUT_VIEWS):
             cuts = [xy for xy in cuts if not _near(xy, [b.pose.position[:2] for b in seen])]
             if views:
                 view = views.pop(0)
@@ -483,7 +520,11 @@ class _Assembler:
 
     def _shortfall(self, seen: Sequence[BlockPose], perception: Perception) -> str:
         """Which empty slots have no loose block of their size, in words ("" if none)."""
-        need = Counter(s.block for s in self.config.structure.slots if s.id not in self.filled)
+        need = Counter(
+            s.block
+            for s in self.config.structure.slots
+            if s.id in self.active and s.id not in self.filled
+        )
         have = Counter(b.spec for b in seen)
         short = [
             f"{n - have[spec]} of size {_size(spec)}" for spec, n in need.items() if have[spec] < n
@@ -502,7 +543,9 @@ class _Assembler:
     def _carry_plan(self) -> None:
         """Plan the empty slots with the loose blocks and carry the plan out (first, a block
         still in an empty slot, out of tolerance, goes back into it: nothing else fits there)."""
-        remaining = [s for s in self.config.structure.ids if s not in self.filled]
+        remaining = [
+            s for s in self.config.structure.ids if s in self.active and s not in self.filled
+        ]
         supports = self.config.structure.supports
         for slot_id in remaining:
             squatter = self._in_slot(slot_id)
@@ -518,20 +561,20 @@ class _Assembler:
                 self._look(recovery=True)
             return
         tool = self.backend.tool_pose()
-        costs = self.costs if self.plans == 0 else None
+        costs = self.costs if self.batch_plans == 0 else None
         moved = not _at_rest_at(tool, self.start)
         plan, problem = plan_scene(
             self.config, self._pickable(remaining), self.rng, tool, costs, remaining, moved
         )
         if (
-            self.plans == 0
+            self.batch_plans == 0
             and costs is not None
             and self.config.planner
             in COST_AWARE | ({self.config.planner} if self.config.measure_all else set())
         ):
-            self.predicted = round(plan.cost, 3)
-            self.cost_failures = tuple(getattr(problem.cost, "failures", ()))
-        self.plans += 1
+            self.predicted = round(plan.cost + (self.predicted or 0.0), 3)
+            self.cost_failures += tuple(getattr(problem.cost, "failures", ()))
+        self.batch_plans += 1
         steps = list(plan.steps)
         for i, (block_id, slot_id) in enumerate(steps):
             after = steps[i + 1] if i + 1 < len(steps) else None

@@ -6,6 +6,7 @@ tool pose, pointing down, that puts the camera where it should be.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -23,14 +24,43 @@ INSPECT_CLEARANCE = 0.025
 
 
 def look_views(layout: CellLayout, backend: Manipulator) -> tuple[Pose, ...]:
-    """Where the robot looks for loose blocks: the observation pose over the pick area, then
-    the same view moved halfway to the build area and over it (where a dropped or knocked
-    block lands), each only if the ones before left blocks unseen."""
+    """Where the robot looks for loose blocks: the observation pose over the pick area (views
+    tiling it, where one does not hold it), then the same view moved halfway to the build
+    area and over it (where a dropped or knocked block lands), each only if the ones before
+    left blocks unseen."""
     mount = backend.mount
     height = layout.camera_height if mount.observe_height is None else mount.observe_height
-    (px, py), (bx, by, _) = layout.pick_center, layout.build_origin
-    centres = ((px, py), ((px + bx) / 2, (py + by) / 2), (bx, by))
+    (bx, by, _) = layout.build_origin
+    tiles = pick_tiles(layout, backend)
+    px, py = layout.pick_center
+    centres = (*tiles, ((px + bx) / 2, (py + by) / 2), (bx, by))
     return tuple(observation_pose(c, height, mount) for c in centres)
+
+
+#: neighbouring views of a pick area too large for one overlap by this much (m): more than a
+#: block's length, so a block one view cuts lies whole in the next
+TILE_OVERLAP = 0.08
+
+
+def pick_tiles(layout: CellLayout, backend: Manipulator) -> tuple[tuple[float, float], ...]:
+    """Where the camera looks down from to see the whole pick area: its centre, where one
+    frame holds it; else a grid of centres whose frames (on the table) overlap by
+    `TILE_OVERLAP`, row by row, each row the other way (a short path)."""
+    mount, camera = backend.mount, backend.intrinsics
+    height = layout.camera_height if mount.observe_height is None else mount.observe_height
+    _, axes = camera_pose(observation_pose(layout.pick_center, height, mount), mount)
+    half_image = np.array([camera.width, camera.height]) * height / (2 * camera.focal_px)
+    # the frame's half extents on the table along world x and y
+    half = np.abs(axes[:2, :2]) @ half_image
+    spans = []
+    for centre, size, reach in zip(layout.pick_center, layout.pick_size, half, strict=True):
+        if size <= 2 * reach:
+            spans.append([centre])
+            continue
+        count = 1 + math.ceil((size - 2 * reach) / (2 * reach - TILE_OVERLAP))
+        spans.append(list(np.linspace(centre - size / 2 + reach, centre + size / 2 - reach, count)))
+    rows = [[(float(x), float(y)) for x in spans[0]] for y in spans[1]]
+    return tuple(xy for i, row in enumerate(rows) for xy in (row if i % 2 == 0 else row[::-1]))
 
 
 def inspection_view(
@@ -42,7 +72,8 @@ def inspection_view(
     yaw: float,
 ) -> Pose:
     """The tool pose whose camera looks straight down at a slot, the tool turned by `yaw` (the
-    yaw it released the block at: the wrist need not turn on the way up).
+    yaw it released the block at: the wrist need not turn on the way up), or half a turn
+    more where the arm cannot reach that pose.
 
     The camera is high enough for its frame to hold the slot's block and `SEARCH_MARGIN`
     around it, and for the tool to clear the highest block top that stands by
@@ -62,7 +93,17 @@ def inspection_view(
         half = half[::-1]
     tangents = np.array([camera.width, camera.height]) / (2 * camera.focal_px)
     see = layout.build_origin[2] + top_z(slot) + float(np.max(half / tangents))
-    return view_pose((target.x, target.y), max(clear, see), yaw, backend.mount)
+    view = view_pose((target.x, target.y), max(clear, see), yaw, backend.mount)
+    if backend.reaches(view):
+        return view
+    # the camera sits beside the tool: turned half a turn (either way: the wrist may turn only
+    # one), the tool is on the slot's other side (near the base the elbow cannot fold far
+    # enough to put it on the near one)
+    for turn in (math.pi, -math.pi):
+        turned = view_pose((target.x, target.y), max(clear, see), yaw + turn, backend.mount)
+        if backend.reaches(turned):
+            return turned
+    return view
 
 
 def recentred(view: Pose, centre: tuple[float, float], mount) -> Pose:

@@ -6,10 +6,15 @@ its arm moves, without PyBullet.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from assemblyrl.errors import ConfigError
-from assemblyrl.types import Pose, Slot, Vec3
+from assemblyrl.structures import geometry
+from assemblyrl.structures.spec import Structure
+from assemblyrl.types import Pose, Reach, Slot, Vec3
 
 #: the slowest speed scale an arm may be run at (a hundredth of its limits)
 MIN_SPEED_SCALE = 0.01
@@ -72,3 +77,72 @@ class MotionConfig:
             raise ConfigError(
                 f"the speed scale must be a number from {MIN_SPEED_SCALE} to 1, got {scale!r}"
             )
+
+
+#: the fingers need this much room (m) between the pick area and the structure's footprint
+BUILD_MARGIN = 0.05
+
+
+def pick_area(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
+    """A pick area written as `CX,CY,SX,SY` (metres: its centre and its size along x and y).
+
+    Raises:
+        ConfigError: not four numbers, or a size that is not positive.
+    """
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        cx, cy, sx, sy = (float(p) for p in parts)
+    except ValueError:
+        raise ConfigError(
+            f"--pick-area must be CX,CY,SX,SY in metres (e.g. -0.2,-0.2,0.36,0.27), got {text!r}"
+        ) from None
+    if not all(math.isfinite(v) for v in (cx, cy, sx, sy)) or sx <= 0 or sy <= 0:
+        raise ConfigError(f"--pick-area needs finite numbers and a positive size, got {text!r}")
+    return (cx, cy), (sx, sy)
+
+
+def check_pick_area(layout: CellLayout, reach: Reach, structure: Structure) -> None:
+    """Refuse a pick area the arm cannot serve: every place a block's centre can lie in it
+    must be within the arm's reach, and the area must keep `BUILD_MARGIN` from the
+    structure's footprint.
+
+    Raises:
+        ConfigError: naming the corner out of reach or the overlap.
+    """
+    (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
+    blocks = {s.block for s in structure.slots}
+    # a block's centre stays half its width (and half the clearance) inside the area
+    inset = min(min(b.size[:2]) for b in blocks) / 2 + layout.clearance / 2
+    longest = max(max(b.size[:2]) for b in blocks) + layout.clearance
+    area = f"the {sx:.2f} x {sy:.2f} m pick area at ({cx:.2f}, {cy:.2f})"
+    if min(sx, sy) < longest:
+        raise ConfigError(f"{area} is narrower than a block ({longest * 1000:.0f} mm with room)")
+    lo = np.array([cx - sx / 2 + inset, cy - sy / 2 + inset])
+    hi = np.array([cx + sx / 2 - inset, cy + sy / 2 - inset])
+    base = np.asarray(reach.base[:2])
+    nearest = np.clip(base, lo, hi)
+    corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
+    farthest = corners[np.argmax(np.linalg.norm(corners - base, axis=1))]
+    ring = f"the arm reaches {reach.min_radius:.2f} to {reach.max_radius:.2f} m from its base"
+    if np.linalg.norm(farthest - base) > reach.max_radius:
+        far = np.linalg.norm(farthest - base)
+        raise ConfigError(
+            f"{area} is out of reach: a block at ({farthest[0]:.2f}, {farthest[1]:.2f}) would "
+            f"be {far:.2f} m from the arm's base; {ring}"
+        )
+    if np.linalg.norm(nearest - base) < reach.min_radius:
+        near = np.linalg.norm(nearest - base)
+        raise ConfigError(
+            f"{area} comes too near the arm: a block at ({nearest[0]:.2f}, {nearest[1]:.2f}) "
+            f"would be {near:.2f} m from its base; {ring}"
+        )
+    corners = np.vstack([geometry.footprint(s) for s in structure.slots])
+    build_lo = corners.min(axis=0) + np.asarray(layout.build_origin[:2]) - BUILD_MARGIN
+    build_hi = corners.max(axis=0) + np.asarray(layout.build_origin[:2]) + BUILD_MARGIN
+    pick_lo, pick_hi = np.array([cx - sx / 2, cy - sy / 2]), np.array([cx + sx / 2, cy + sy / 2])
+    if np.all(pick_lo < build_hi) and np.all(build_lo < pick_hi):
+        raise ConfigError(
+            f"{area} overlaps the build area of {structure.name} (from ({build_lo[0]:.2f}, "
+            f"{build_lo[1]:.2f}) to ({build_hi[0]:.2f}, {build_hi[1]:.2f}) m, with "
+            f"{BUILD_MARGIN * 1000:.0f} mm for the fingers)"
+        )

@@ -199,3 +199,66 @@ def _admin():
     from assemblyrl.backends.kortex import Credentials
 
     return Credentials("admin", "admin")
+
+
+def test_a_person_is_asked_for_each_refill_and_may_stop_there():
+    from assemblyrl.experiments.live import PersonFeeder
+    from assemblyrl.structures import resolve_structure
+
+    asked = []
+    feeder = PersonFeeder(resolve_structure("wall:3x5"), ask=lambda p: asked.append(p) or "")
+    assert feeder.refill(["C2-3", "C2-4", "C3-1"]) is None
+    assert asked == [
+        "lay 3 blocks (3 of 75 x 25 x 15 mm) in the pick area, apart, then press Enter "
+        "(q to stop): "
+    ]
+    stopping = PersonFeeder(resolve_structure("wall:3x5"), ask=lambda p: "q")
+    assert stopping.refill(["C2-3"]) == "stopped at the refill"
+
+
+@pytest.mark.sim
+def test_a_wall_of_14_is_built_on_the_arm_in_two_batches_a_person_refilling(kortex, tmp_path):
+    from assemblyrl.backends.sim import SimManipulator
+    from assemblyrl.episode import CellFeeder, layout_blocks, set_up_cell
+    from assemblyrl.experiments.calibration import CalibrationSetup, cached_model
+    from assemblyrl.experiments.live import LiveRequest, PersonFeeder, run_on_arm, structure_config
+    from assemblyrl.feeding import feed_batches
+    from assemblyrl.sim.scorer import verify
+    from assemblyrl.sim.world import Cell
+    from assemblyrl.vision.calibrate import save_model
+
+    from .sim_arm import SimFrames, SimGen3
+
+    api, _ = kortex
+    calibration = save_model(cached_model(CalibrationSetup(robot="kinova")), tmp_path / "c.json")
+    request = LiveRequest(
+        "127.0.0.1", structure="wall:3x5", calibration=calibration, out=tmp_path / "run"
+    )
+    config = structure_config(request, None)
+    first, second = feed_batches(config.structure, config.layout)
+    with Cell("kinova", layout=config.layout) as cell:
+        rng = np.random.default_rng(0)
+        set_up_cell(cell, config.structure, layout_blocks(config.structure, config.layout, rng))
+        assert len(cell.blocks) == len(first)
+        sim = SimManipulator(cell)
+        from kortex_api import _device
+
+        _device.reset(arm=SimGen3(sim))
+        asked = []
+
+        def person(prompt):  # the test lays the blocks where a person would
+            asked.append(prompt)
+            assert CellFeeder(cell, config.structure, 0).refill(second) is None
+            return ""
+
+        def connect(credentials):
+            frames = SimFrames(sim)
+            return KortexManipulator(
+                "127.0.0.1", credentials, request.workspace, request.speed_scale, frames, api=api
+            )
+
+        feeder = PersonFeeder(config.structure, ask=person)
+        result = run_on_arm(request, "admin", "admin", connect=connect, feeder=feeder)
+        truth = verify(cell, config)
+    assert result.success and result.failure is None and len(result.order) == 14
+    assert len(asked) == 1 and all(check.ok for check in truth)

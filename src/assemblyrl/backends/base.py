@@ -79,6 +79,11 @@ class Manipulator(Protocol):
         """Arm joint angles (rad)."""
         ...
 
+    def reaches(self, pose: Pose) -> bool:
+        """Whether the tool can be sent to `pose` (pointing down), with room to spare: the
+        loop chooses between views of one place with it. Nothing moves."""
+        ...
+
 
 def first_move(waypoints: Sequence[Waypoint]) -> Waypoint | None:
     """The first MOVE of a list (what a previous list's last `through` move blends into)."""

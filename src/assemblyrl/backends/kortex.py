@@ -666,6 +666,10 @@ class KortexManipulator:
         pose, _ = world_pose(measured, self.base_position)
         return pose
 
+    def reaches(self, pose: Pose) -> bool:
+        """Within the workspace box (the arm's own planner finds the joints)."""
+        return self.workspace.refusal(pose.position, self.fingertip_depth) is None
+
     def joint_state(self) -> np.ndarray:
         angles = self._call("read the joints", self.base.GetMeasuredJointAngles)
         return np.radians([float(a.value) for a in angles.joint_angles])

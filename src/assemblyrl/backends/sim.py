@@ -116,6 +116,9 @@ class SimManipulator:
         position, quaternion = self.cell.controller.tool_pose()
         return Pose(*(float(v) for v in position), yaw_of(quaternion))
 
+    def reaches(self, pose: Pose) -> bool:
+        return self.cell.controller.reaches(pose)
+
     def joint_state(self) -> np.ndarray:
         return self.cell.controller.joint_positions()
 

@@ -17,6 +17,7 @@ from assemblyrl.envs.sequencing import SequencingEnv
 from assemblyrl.episode import arm_base, layout_blocks, scene_costs, set_up_cell
 from assemblyrl.errors import ConfigError, warn
 from assemblyrl.executor import Carrier
+from assemblyrl.feeding import feed_batches
 from assemblyrl.pipeline import RunConfig, build_problem
 from assemblyrl.planning.costs import FAILURE_PENALTY, MeasuredCost, SegmentFailure
 from assemblyrl.planning.problem import SequencingProblem
@@ -115,6 +116,12 @@ def make_sequencing_env(
     if isinstance(structure, str):
         structure = resolve_structure(structure)
     config = RunConfig(structure, robot=robot, state="truth")
+    batches = feed_batches(structure, config.layout)
+    if len(batches) > 1:
+        raise ConfigError(
+            f"the {len(structure.slots)} blocks of {structure.name} do not fit the pick area at "
+            f"once (they come in {len(batches)} batches): the environment is one scene"
+        )
     blocks = layout_blocks(structure, config.layout, np.random.default_rng(seed))
     kwargs = {
         "max_steps": max_steps,

@@ -21,7 +21,8 @@ import math
 import os
 import re
 import time
-from collections.abc import Callable
+from collections import Counter
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -38,12 +39,14 @@ from assemblyrl.backends.kortex import (
 )
 from assemblyrl.errors import ArmFault, CalibrationError, ConfigError
 from assemblyrl.executor import Carrier
+from assemblyrl.feeding import Feeder
 from assemblyrl.metrics import Recovery, StepRecord, Verdict
 from assemblyrl.outputs import RunDirectory
 from assemblyrl.perception import VisionConfig, VisionSource
 from assemblyrl.pipeline import Observers, RunConfig, assemble
 from assemblyrl.planning.registry import PLANNERS, planner_settings
 from assemblyrl.skills import SkillParams
+from assemblyrl.structures.spec import Structure
 from assemblyrl.tasks import Tolerances
 from assemblyrl.types import BlockPose, Pose
 from assemblyrl.validation import require_choice, require_number
@@ -217,6 +220,33 @@ def read_state(backend: Manipulator) -> ArmState:
     return ArmState(joints, backend.tool_pose(), round(backend.gripper_width() * 1000, 1))
 
 
+@dataclass(frozen=True)
+class PersonFeeder:
+    """The refill of a real cell: a person is asked to lay the next batch's blocks in the
+    pick area and say when they lie there.
+
+    Attributes:
+        structure: what is built (which blocks a batch brings).
+        ask: shows the request and returns the answer (default: the terminal's `input`);
+            an answer that starts with "q" stops the run.
+    """
+
+    structure: Structure
+    ask: Callable[[str], str] = input
+
+    def refill(self, slots: Sequence[str]) -> str | None:
+        sizes = Counter(self.structure.slot(s).block.size for s in slots)
+        blocks = ", ".join(
+            f"{n} of {' x '.join(f'{side * 1000:.0f}' for side in size)} mm"
+            for size, n in sizes.items()
+        )
+        answer = self.ask(
+            f"lay {len(slots)} blocks ({blocks}) in the pick area, apart, then press Enter "
+            "(q to stop): "
+        )
+        return "stopped at the refill" if answer.strip().lower().startswith("q") else None
+
+
 def run_on_arm(
     request: LiveRequest,
     username: str | None = None,
@@ -224,6 +254,7 @@ def run_on_arm(
     connect: Callable[[Credentials], Manipulator] | None = None,
     camera: FrameSource | None = None,
     on_progress: Callable[[str], None] | None = None,
+    feeder: Feeder | None = None,
 ) -> LiveResult:
     """Run `request` on the arm (see the module docstring).
 
@@ -234,6 +265,8 @@ def run_on_arm(
             `request.robot_ip`; tests give one that talks to the double).
         camera: where frames come from (default: the vision module's streams).
         on_progress: told what the robot is doing.
+        feeder: refills the pick area between batches, where the structure's blocks do not
+            fit it at once (default: a `PersonFeeder` asking at the terminal).
 
     Raises:
         KortexUnavailable, ConfigError, LoginRefused: before the arm moves (exit 2).
@@ -287,7 +320,8 @@ def run_on_arm(
             )
             source = VisionSource(config.vision)
             rng = np.random.default_rng(request.seed)
-            done = assemble(config, backend, source, rng, None, observers)
+            feeder = feeder or PersonFeeder(config.structure)
+            done = assemble(config, backend, source, rng, None, observers, feeder)
             failure = done.failure
     except BaseException as exc:  # the record says why the run ended, whatever it was
         if isinstance(exc, ArmFault):

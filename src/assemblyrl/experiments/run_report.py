@@ -80,12 +80,13 @@ COLUMNS = ("seed", "success", "timesteps", "time (s)", "worst block")
 
 def print_summary(console: Console, result: RunResult, out: Path) -> None:
     """A table of the episodes and the totals: success, times, faults, verdicts. The columns of
-    faults, recoveries and failures show only where a run has one, so the usual table fits a
-    terminal."""
+    batches, faults, recoveries and failures show only where a run has one, so the usual table
+    fits a terminal."""
     title = f"{result.structure} with {result.robot}"
     table = Table(title=f"{title} (state {result.state}, planner {result.planner})")
     records = result.records
     optional = {
+        "batches": any(r.batches > 1 for r in records),
         "faults": any(r.faults for r in records),
         "recoveries": any(r.recoveries for r in records),
         "extra timesteps": any(r.extra_timesteps for r in records),
@@ -102,6 +103,7 @@ def print_summary(console: Console, result: RunResult, out: Path) -> None:
             "timesteps": str(run.timesteps),
             "time (s)": f"{run.assembly_time_s:.2f}",
             "worst block": f"{worst.slot} {worst.position_error_m * 1000:.1f} mm" if worst else "",
+            "batches": str(run.batches),
             "faults": _faults(run),
             "recoveries": _recoveries(run),
             "extra timesteps": str(run.extra_timesteps),

@@ -42,6 +42,7 @@ from assemblyrl.validation import require_choice, require_int, require_number, r
 from assemblyrl.vision import load_model
 from assemblyrl.vision.detect import METHODS
 from assemblyrl.vision.draw import draw_detections
+from assemblyrl.workcell import check_pick_area, pick_area
 
 DEFAULT_DETECTOR = "paper"
 MAX_EPISODES = 100_000
@@ -84,6 +85,7 @@ class RunRequest:
     inject: tuple[str, ...] = ()
     fault_rate: float | None = None  # None: DEFAULT_FAULT_RATE when faults are injected
     inspect: bool = True
+    pick_area: str | None = None  # "CX,CY,SX,SY" (m); None: the default layout's
 
     def __post_init__(self) -> None:
         require_choice("robot", self.robot, ARMS)
@@ -100,6 +102,7 @@ class RunRequest:
         require_choice("motion profile", self.motion, PROFILES)
         require_number("--speed-scale", self.speed_scale, MIN_SPEED_SCALE, 1.0)
         require_cost(self.cost, self.robot, self.motion_config, self.planner)
+        _ = self.layout  # a malformed pick area: refused now
         if self.state == "truth":
             for option, value in (
                 ("--calibration", self.calibration),
@@ -126,6 +129,14 @@ class RunRequest:
         camera = sorted({"miss", "noise"} & set(self.inject))
         if camera and self.state == "truth":
             warn(f"--inject {','.join(camera)} changes camera frames: no effect with --state truth")
+
+    @property
+    def layout(self) -> CellLayout:
+        """The cell's layout: the default one, with the pick area asked for."""
+        if self.pick_area is None:
+            return CellLayout()
+        centre, size = pick_area(self.pick_area)
+        return CellLayout(pick_center=centre, pick_size=size)
 
     @property
     def motion_config(self) -> MotionConfig:
@@ -193,9 +204,11 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
     skills = SkillParams()  # the episodes' skills: validated against the gripper with them
     with naming_the_file(request.structure):
         structure = resolve_structure(request.structure)
-        layout = CellLayout()
+        layout = request.layout
         model = ARMS[request.robot].model()
         validate(structure, model.reach, layout.build_origin, model.hand(), skills)
+        if request.pick_area is not None:
+            check_pick_area(layout, model.reach, structure)
         check_layouts(structure, layout, range(request.seed, request.seed + request.episodes))
     vision = None
     if request.state == "vision":

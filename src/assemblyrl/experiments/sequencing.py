@@ -19,20 +19,24 @@ from rich.console import Console
 from rich.progress import Progress
 
 from assemblyrl.episode import (
+    REFILL_STREAM,
     check_layouts,
     cost_model,
     layout_blocks,
+    observation_tool_pose,
     require_cost,
     run_episode,
     scene_costs,
 )
 from assemblyrl.errors import ConfigError, Interrupted, PlanningError, warn
+from assemblyrl.feeding import feed_batches
 from assemblyrl.outputs import (
     RunDirectory,
     atomic_write_json,
     check_output_file,
 )
 from assemblyrl.pipeline import RunConfig, build_problem, plan_scene
+from assemblyrl.planning import Plan
 from assemblyrl.planning.exact import solve
 from assemblyrl.planning.qlearning import QLearningPlanner
 from assemblyrl.planning.registry import PLANNERS, planner_settings
@@ -42,7 +46,9 @@ from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
 from assemblyrl.sim.world import CellLayout
 from assemblyrl.structures import Structure, resolve_structure, validate
 from assemblyrl.structures.io import naming_the_file
+from assemblyrl.types import BlockPose
 from assemblyrl.validation import require_choice, require_int, require_number, require_seed
+from assemblyrl.workcell import check_pick_area
 
 MAX_LAYOUTS = 10_000
 MAX_TRAIN_EPISODES = 10_000_000
@@ -56,6 +62,8 @@ class _NamesAStructure:
     structure: str | Structure
     robot: str
     speed_scale: float
+    #: the pick area as (centre, size) in metres; None: the default layout's
+    pick_area: tuple[tuple[float, float], tuple[float, float]] | None = None
 
     @property
     def motion(self) -> MotionConfig:
@@ -68,22 +76,52 @@ class _NamesAStructure:
         s = self.structure
         return resolve_structure(s) if isinstance(s, str) else s
 
-    def _check(self, seeds: Sequence[int], planner: str | None = None) -> None:
-        """Names first, then the structure against the robot and the layouts of `seeds`."""
+    @property
+    def layout(self) -> CellLayout:
+        """The cell's layout: the default one, with the pick area asked for."""
+        if self.pick_area is None:
+            return CellLayout()
+        centre, size = self.pick_area
+        return CellLayout(pick_center=centre, pick_size=size)
+
+    def _check(
+        self, seeds: Sequence[int], planner: str | None = None, one_batch: str | None = None
+    ) -> None:
+        """Names first, then the structure against the robot and the layouts of `seeds`; with
+        `one_batch` (the command's name), a structure fed in batches is refused."""
         require_choice("robot", self.robot, ARMS)
         require_number("--speed-scale", self.speed_scale, MIN_SPEED_SCALE, 1.0)
         if planner is not None:
             require_choice("planner", planner, PLANNERS)
         with naming_the_file(self.structure):
             model = ARMS[self.robot].model()
-            validate(self.resolved, model.reach, CellLayout().build_origin, model.hand())
-            check_layouts(self.resolved, CellLayout(), seeds)
+            layout = self.layout
+            validate(self.resolved, model.reach, layout.build_origin, model.hand())
+            if self.pick_area is not None:
+                check_pick_area(layout, model.reach, self.resolved)
+            batches = feed_batches(self.resolved, layout)
+            if one_batch is not None and len(batches) > 1:
+                raise ConfigError(
+                    f"{one_batch} plans one scene, and the {len(self.resolved.slots)} blocks of "
+                    f"{self.resolved.name} come in {len(batches)} batches: use a larger "
+                    "--pick-area, or `assemblyrl run` (which refills the pick area)"
+                )
+            check_layouts(self.resolved, layout, seeds)
 
 
 def scene(structure: Structure, seed: int, layout: CellLayout):
-    """The loose blocks of episode `seed` (as `run` lays them out) and the episode's generator."""
+    """The loose blocks of episode `seed` (as `run` lays them out: its first batch) and the
+    episode's generator."""
     rng = np.random.default_rng(seed)
     return layout_blocks(structure, layout, rng), rng
+
+
+def refills(structure: Structure, seed: int, layout: CellLayout) -> list[list[BlockPose]]:
+    """The loose blocks of each later batch of episode `seed`, as its refills lay them on an
+    empty pick area (a run's refill draws around any block still lying there)."""
+    rng = np.random.default_rng([seed, REFILL_STREAM])
+    batches = feed_batches(structure, layout)[1:]
+    return [layout_blocks(structure, layout, rng, batch) for batch in batches]
 
 
 def _percent_over(
@@ -119,6 +157,7 @@ class PlanRequest(_NamesAStructure):
     speed_scale: float = 1.0
     time_limit: float | None = None  # the certified planner's budget (s)
     cost: str | None = None  # the cost model: measured (None), learned
+    pick_area: tuple[tuple[float, float], tuple[float, float]] | None = None
 
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
@@ -128,7 +167,13 @@ class PlanRequest(_NamesAStructure):
 
 
 def plan_report(request: PlanRequest) -> dict:
-    """`assemblyrl plan`: one planner's plan, its cost and the optimum on the learned model."""
+    """`assemblyrl plan`: one planner's plan, its cost and the optimum on the learned model.
+
+    A structure fed in batches is planned batch by batch, as `run` builds it: the first from
+    home with the blocks laid out at the start, each later one from the observation pose
+    (where the robot looks after a refill) with the blocks its refill lays out. The totals
+    add the batches up; a bound and an optimum are given where every batch has one.
+    """
     structure, seed, planner, robot = request.resolved, request.seed, request.planner, request.robot
     config = RunConfig(
         structure,
@@ -138,34 +183,70 @@ def plan_report(request: PlanRequest) -> dict:
         cost=request.cost or "measured",
         measure_all=True,
         motion=request.motion,
+        layout=request.layout,
     )
-    blocks, rng = scene(structure, seed, config.layout)
-    start = time.perf_counter()
+    first, rng = scene(structure, seed, config.layout)
+    scenes = [first, *refills(structure, seed, config.layout)]
+    batches = feed_batches(structure, config.layout)
+    looking = observation_tool_pose(robot, config.layout) if len(batches) > 1 else None
     doing = "measuring manipulation costs in simulation (cached)"
     if request.cost == "learned":
         doing = "predicting manipulation costs (learned model)"
-    with Console(stderr=True).status(doing):
-        plan, problem = plan_scene(config, blocks, rng, costs=lambda b, _: cost_model(config, b))
-        seconds = time.perf_counter() - start
-        optimal = _optimal(problem)
-    problem.cost.close()
-    gap = _percent_over(plan.cost, optimal)
-    return {
+    parts, failures = [], []
+    with Console(stderr=True).status(doing) as status:
+        for k, (blocks, slots) in enumerate(zip(scenes, batches, strict=True)):
+            if len(batches) > 1:
+                status.update(f"{doing}: batch {k + 1} of {len(batches)}")
+            at = None if k == 0 else looking
+            began = time.perf_counter()
+            plan, problem = plan_scene(
+                config, blocks, rng, at, lambda b, s: cost_model(config, b, s), slots, k > 0
+            )
+            took = time.perf_counter() - began  # the optimum's search is not the plan's time
+            parts.append((slots, plan, took, _optimal(problem)))
+            failures += getattr(problem.cost, "failures", ())
+            problem.cost.close()
+    seconds = sum(took for _, _, took, _ in parts)
+    whole = _joined([plan for _, plan, _, _ in parts])
+    optima = [optimum for *_, optimum in parts]
+    optimal = None if None in optima else sum(optima)
+    report = {
         "structure": structure.name,
         "seed": seed,
         "robot": robot,
         "speed_scale": request.speed_scale,
         "planner": planner,
+        **_plan_json(whole),
+        "optimal_cost_timesteps": _rounded(optimal),
+        "gap_percent": _percent_over(whole.cost, optimal),
+        "seconds": round(seconds, 3),
+        "cost_failures": [asdict(f) for f in failures],
+    }
+    report["batches"] = [
+        {"slots": list(slots), **_plan_json(plan), "seconds": round(took, 3)}
+        for slots, plan, took, _ in parts
+    ]
+    return report
+
+
+def _joined(plans: Sequence[Plan]) -> Plan:
+    """The plans of a structure's batches, one after the other."""
+    bounds = [p.lower_bound for p in plans]
+    return Plan(
+        tuple(step for p in plans for step in p.steps),
+        sum(p.cost for p in plans),
+        None if None in bounds else sum(bounds),
+    )
+
+
+def _plan_json(plan: Plan) -> dict:
+    return {
         "order": [list(step) for step in plan.steps],
         "cost_timesteps": _rounded(plan.cost),
         "cost_s": plan.cost / 25,
         "lower_bound_timesteps": _rounded(plan.lower_bound),
         "gap": None if plan.gap is None else round(plan.gap, 6),
         "proven_optimal": plan.proven_optimal,
-        "optimal_cost_timesteps": _rounded(optimal),
-        "gap_percent": gap,
-        "seconds": round(seconds, 3),
-        "cost_failures": [asdict(f) for f in getattr(problem.cost, "failures", ())],
     }
 
 
@@ -184,7 +265,7 @@ class TrainRequest(_NamesAStructure):
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
         require_int("--episodes", self.episodes, 1, MAX_TRAIN_EPISODES)
-        self._check((self.seed,))
+        self._check((self.seed,), one_batch="train")
         if self.overwrite and self.out is None:
             warn("--overwrite has no effect without --out (the default folder is always new)")
         _ = self.folder  # made now: a folder that cannot be used is refused before any work
@@ -302,7 +383,7 @@ class CompareRequest(_NamesAStructure):
             raise ConfigError(f"--planners names {', '.join(repeated)} more than once")
         for planner in self.planners:
             require_choice("planner", planner, PLANNERS)
-        self._check(self.seeds)
+        self._check(self.seeds, one_batch="compare")
         if self.overwrite and self.out is None:
             warn("--overwrite has no effect without --out")
         if self.out is not None:

@@ -35,6 +35,9 @@ ANGLE_TOLERANCE = math.radians(2.0)  # ... and 2 degrees
 # the command is clamped to the limit, where the joint's stop would hold it anyway, and the
 # move's end check still decides whether the target was reached. Beyond it, the move fails.
 LIMIT_TOLERANCE = 0.01  # rad
+#: a pose counts as reachable (`ArmController.reaches`) with every joint this far (rad) inside
+#: its limits: one at a limit ends a move millimetres short
+REACH_MARGIN = 0.05
 SETTLE_STEPS = 25  # control steps allowed after a path ends to reach its target
 # The motors follow a trajectory with position and velocity targets (velocity feed-forward);
 # PyBullet's default position gain of 0.1 tracks within a milliradian, and stiffer gains
@@ -410,6 +413,16 @@ class ArmController:
         return ratio, sag
 
     # -- checks ------------------------------------------------------------------------------
+
+    def reaches(self, target: Pose, margin: float = REACH_MARGIN) -> bool:
+        """Whether IK puts the tool at `target` (pointing down) with every joint at least
+        `margin` (rad) inside its limits, as a travel there would seed it."""
+        quat = down_quaternion(target.yaw)
+        seed = self.ik.posture(target.position, target.yaw)
+        q, ik_pos, ik_ang = self.ik.solve(target.position, quat, seed)
+        q = np.asarray(q)
+        inside = np.all(q >= self.ik.lower + margin) and np.all(q <= self.ik.upper - margin)
+        return bool(inside) and ik_pos <= POSITION_TOLERANCE and ik_ang <= ANGLE_TOLERANCE
 
     def within_limits(self, q: np.ndarray) -> tuple[np.ndarray, str | None]:
         """`q` clamped into the joints' position limits, and why it cannot be, or None.

@@ -17,6 +17,7 @@ from panda_gym.pybullet import PyBullet
 
 from assemblyrl.camera import observation_pose
 from assemblyrl.errors import ConfigError
+from assemblyrl.feeding import MAX_PICK_DENSITY, footprint
 from assemblyrl.sim.camera import (
     Frame,
     Intrinsics,
@@ -59,22 +60,18 @@ def _separated(a: np.ndarray, b: np.ndarray) -> bool:
     return False
 
 
-#: Random sequential placement rarely packs boxes denser than this (the jamming density of
-#: random sequential adsorption of squares is about 0.55): a layout needing more is refused
-#: at once instead of after thousands of failed draws.
-MAX_PICK_DENSITY = 0.6
-
-
 def sample_layout(
     specs: Sequence[BlockSpec],
     layout: CellLayout,
     rng: np.random.Generator,
     restarts: int = 200,
     tries: int = 200,
+    occupied: Sequence[tuple[Pose, BlockSpec]] = (),
 ) -> list[Pose]:
     """Random non-overlapping block poses with random yaw inside the pick area.
 
-    Blocks keep `layout.clearance` between each other for the fingers. Sequential sampling can
+    Blocks keep `layout.clearance` between each other (and from the `occupied` ones: blocks
+    already lying there, when the area is refilled) for the fingers. Sequential sampling can
     jam, so a layout that does not fit is drawn again from scratch, up to `restarts` times.
 
     Raises:
@@ -82,16 +79,19 @@ def sample_layout(
             the pick area, or no layout was found.
     """
     sx, sy = layout.pick_size
-    need = sum((s.size[0] + layout.clearance) * (s.size[1] + layout.clearance) for s in specs)
+    need = sum(footprint(s, layout.clearance) for s in (*specs, *(s for _, s in occupied)))
     cover = f"with {layout.clearance * 1000:.0f} mm clearance they cover {need:.4f} m², "
+    if occupied:
+        cover = f"with the {len(occupied)} block(s) already there and " + cover
     cover += f"{100 * need / (sx * sy):.0f}% of the {sx:.2f} x {sy:.2f} m pick area"
     if need > MAX_PICK_DENSITY * sx * sy:
         raise ConfigError(
             f"{len(specs)} blocks do not fit: {cover} (at most {MAX_PICK_DENSITY:.0%} can be "
             "laid out at random); use fewer blocks or a larger pick area"
         )
+    taken = [_outline(pose, spec, layout.clearance) for pose, spec in occupied]
     for _ in range(restarts):
-        poses = _try_layout(specs, layout, rng, tries)
+        poses = _try_layout(specs, layout, rng, tries, taken)
         if poses is not None:
             return poses
     raise ConfigError(
@@ -100,8 +100,13 @@ def sample_layout(
     )
 
 
-def _try_layout(specs, layout: CellLayout, rng: np.random.Generator, tries: int):
-    placed: list[np.ndarray] = []
+def _outline(pose: Pose, spec: BlockSpec, clearance: float) -> np.ndarray:
+    half = (spec.size[0] / 2 + clearance / 2, spec.size[1] / 2 + clearance / 2)
+    return _corners(pose.x, pose.y, pose.yaw, half)
+
+
+def _try_layout(specs, layout: CellLayout, rng: np.random.Generator, tries: int, taken):
+    placed: list[np.ndarray] = list(taken)
     poses: list[Pose] = []
     (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
     for spec in specs:

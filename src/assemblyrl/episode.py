@@ -36,7 +36,7 @@ from assemblyrl.structures.spec import Structure, validate
 from assemblyrl.tasks import success
 from assemblyrl.types import BlockPose, BlockSpec, Pose
 from assemblyrl.validation import require_choice
-from assemblyrl.viewpoints import look_views
+from assemblyrl.viewpoints import look_views, pick_tiles
 from assemblyrl.workcell import CellLayout
 
 #: state source name -> how an episode makes it from its cell and config
@@ -83,14 +83,21 @@ def layout_blocks(
     slots: Sequence[str] | None = None,
     occupied: Sequence[tuple[Pose, BlockSpec]] = (),
 ) -> list[BlockPose]:
-    """Loose blocks at random poses drawn from `rng`: those of `slots`, or of the first batch
-    the structure is fed in (`feed_batches`: all its blocks where they fit), clear of the
-    `occupied` blocks."""
-    if slots is None:
-        slots = feed_batches(structure, layout)[0]
-    specs = batch_blocks(structure, slots)
+    """Loose blocks at random poses drawn from `rng`, clear of the `occupied` blocks: one per
+    slot of `slots` (None: of every slot; an episode lays out its first batch, `first_batch`).
+
+    Raises:
+        ConfigError: they do not fit the pick area.
+    """
+    specs = block_ids(structure) if slots is None else batch_blocks(structure, slots)
     poses = sample_layout([spec for _, spec in specs], layout, rng, occupied=occupied)
     return [BlockPose(b, pose, spec) for (b, spec), pose in zip(specs, poses, strict=True)]
+
+
+def first_batch(structure: Structure, layout: CellLayout) -> tuple[str, ...]:
+    """The slots whose blocks lie in the pick area when an episode starts (every slot, where
+    they all fit)."""
+    return feed_batches(structure, layout)[0]
 
 
 #: the stream refills draw from, beside the episode's seed
@@ -145,7 +152,7 @@ def check_layouts(structure: Structure, layout: CellLayout, seeds: Sequence[int]
     batches = feed_batches(structure, layout)
     for seed in seeds:
         try:
-            layout_blocks(structure, layout, np.random.default_rng(seed))
+            layout_blocks(structure, layout, np.random.default_rng(seed), batches[0])
             refills = np.random.default_rng([seed, REFILL_STREAM])
             for batch in batches[1:]:
                 layout_blocks(structure, layout, refills, batch)
@@ -242,9 +249,11 @@ def home_tool_pose(robot: str) -> Pose:
 
 @functools.cache
 def observation_tool_pose(robot: str, layout: CellLayout) -> Pose:
-    """Where an arm's tool is when it looks at the pick area (its first look view)."""
+    """Where an arm's tool is once it has looked at the whole pick area from the observation
+    pose (the last of the views tiling it), where a vision run plans a refilled batch."""
     with Cell(robot, layout=layout) as cell:
-        return look_views(layout, SimManipulator(cell))[0]
+        backend = SimManipulator(cell)
+        return look_views(layout, backend)[len(pick_tiles(layout, backend)) - 1]
 
 
 def cost_model(config: RunConfig, blocks: Sequence[BlockPose], start: Pose | None = None):
@@ -273,7 +282,10 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
         validate(
             config.structure, model.reach, config.layout.build_origin, model.hand(), config.skills
         )
-        set_up_cell(cell, config.structure, layout_blocks(config.structure, config.layout, rng))
+        first = first_batch(config.structure, config.layout)
+        set_up_cell(
+            cell, config.structure, layout_blocks(config.structure, config.layout, rng, first)
+        )
         if hooks.on_cell is not None:
             hooks.on_cell(cell)
         backend = _backend(cell, config, seed)

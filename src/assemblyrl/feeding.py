@@ -13,8 +13,6 @@ Pure arithmetic on the structure and the layout: nothing here moves or sees.
 
 from __future__ import annotations
 
-import itertools
-import math
 from collections.abc import Sequence
 from typing import Protocol
 
@@ -27,8 +25,9 @@ from assemblyrl.workcell import CellLayout
 #: random sequential adsorption of squares is about 0.55): a layout needing more is refused
 #: at once instead of after thousands of failed draws.
 MAX_PICK_DENSITY = 0.6
-#: how densely a batch fills the pick area once a structure needs several: below the jamming
-#: density, so a refill around a stray block still finds room
+#: how densely a batch may fill the pick area: below the jamming density (measured on the
+#: default area: 9 default blocks, 46 %, laid out for 40 seeds of 40; 10 blocks, 51 %, for
+#: 1 of 10 within 20 draws), so every batch can be laid out
 FEED_DENSITY = 0.5
 
 
@@ -57,43 +56,48 @@ def pick_area_m2(layout: CellLayout) -> float:
 def feed_batches(structure: Structure, layout: CellLayout) -> tuple[tuple[str, ...], ...]:
     """The structure's slots in batches whose loose blocks fit the pick area together.
 
-    One batch (every slot, in bottom-up order) when all the blocks fit at `MAX_PICK_DENSITY`;
-    otherwise the fewest batches of at most `FEED_DENSITY` of the area each, of balanced
-    size, each a run of the bottom-up order.
+    One batch (every slot, in bottom-up order) when all the blocks take at most
+    `FEED_DENSITY` of the area; otherwise the fewest batches of at most that each, each a run
+    of the bottom-up order, with the largest batch as small as it can be (so they are
+    balanced).
 
     Raises:
         ConfigError: a single block does not fit the pick area.
     """
     order = structure.bottom_up_order()
     need = {s: footprint(structure.slot(s).block, layout.clearance) for s in order}
-    area = pick_area_m2(layout)
-    if sum(need.values()) <= MAX_PICK_DENSITY * area:
+    capacity = FEED_DENSITY * pick_area_m2(layout)
+    if sum(need.values()) <= capacity:
         return (order,)
-    capacity = FEED_DENSITY * area
     if max(need.values()) > capacity:
         big = max(need, key=need.__getitem__)
         raise ConfigError(
             f"the block of slot {big!r} does not fit the {layout.pick_size[0]:.2f} x "
             f"{layout.pick_size[1]:.2f} m pick area; use a larger one (--pick-area)"
         )
-    total = sum(need.values())
-    for count in range(math.ceil(total / capacity), len(order) + 1):
-        batches = _split(order, need, count)
-        if all(sum(need[s] for s in batch) <= capacity for batch in batches):
-            return batches
-    raise AssertionError("one block per batch always fits")  # pragma: no cover
+    # the fewest batches: fill each as far as it goes; then the smallest largest batch that
+    # still needs no more of them (bisection on it), so the batches come out balanced
+    count = len(_fill(order, need, capacity))
+    low, high = max(need.values()), capacity
+    for _ in range(60):
+        middle = (low + high) / 2
+        if len(_fill(order, need, middle)) <= count:
+            high = middle
+        else:
+            low = middle
+    return _fill(order, need, high)
 
 
-def _split(order: Sequence[str], need: dict[str, float], count: int) -> tuple[tuple[str, ...], ...]:
-    """`order` cut into `count` runs, each cut where the area so far is nearest k/count of
-    the whole."""
-    total = sum(need.values())
-    cuts, so_far, k = [], 0.0, 1
-    for i, slot in enumerate(order[:-1]):
-        before, so_far = so_far, so_far + need[slot]
-        target = k * total / count
-        if k < count and so_far >= target - 1e-12:
-            cuts.append(i + 1 if so_far - target <= target - before else i)
-            k += 1
-    bounds = [0, *sorted(set(c for c in cuts if c > 0)), len(order)]
-    return tuple(tuple(order[a:b]) for a, b in itertools.pairwise(bounds) if b > a)
+def _fill(
+    order: Sequence[str], need: dict[str, float], capacity: float
+) -> tuple[tuple[str, ...], ...]:
+    """`order` cut into runs, each as long as its blocks stay within `capacity` (m²)."""
+    batches: list[list[str]] = [[]]
+    filled = 0.0
+    for slot in order:
+        if batches[-1] and filled + need[slot] > capacity:
+            batches.append([])
+            filled = 0.0
+        batches[-1].append(slot)
+        filled += need[slot]
+    return tuple(tuple(b) for b in batches)

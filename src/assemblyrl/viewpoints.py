@@ -40,18 +40,25 @@ def look_views(layout: CellLayout, backend: Manipulator) -> tuple[Pose, ...]:
 #: neighbouring views of a pick area too large for one overlap by this much (m): more than a
 #: block's length, so a block one view cuts lies whole in the next
 TILE_OVERLAP = 0.08
+#: views of the pick area are laid out for loose blocks whose tops are up to this high (m: a
+#: 5 cm cube), where a frame is smallest
+LOOSE_TOP = 0.05
+
+
+def frame_half_extents(layout: CellLayout, mount, camera, top: float) -> np.ndarray:
+    """Half the size (m, along world x and y) of what the observation view's frame shows of
+    the plane `top` metres above the table."""
+    height = layout.camera_height if mount.observe_height is None else mount.observe_height
+    _, axes = camera_pose(observation_pose(layout.pick_center, height, mount), mount)
+    half_image = np.array([camera.width, camera.height]) * (height - top) / (2 * camera.focal_px)
+    return np.abs(axes[:2, :2]) @ half_image
 
 
 def pick_tiles(layout: CellLayout, backend: Manipulator) -> tuple[tuple[float, float], ...]:
     """Where the camera looks down from to see the whole pick area: its centre, where one
-    frame holds it; else a grid of centres whose frames (on the table) overlap by
-    `TILE_OVERLAP`, row by row, each row the other way (a short path)."""
-    mount, camera = backend.mount, backend.intrinsics
-    height = layout.camera_height if mount.observe_height is None else mount.observe_height
-    _, axes = camera_pose(observation_pose(layout.pick_center, height, mount), mount)
-    half_image = np.array([camera.width, camera.height]) * height / (2 * camera.focal_px)
-    # the frame's half extents on the table along world x and y
-    half = np.abs(axes[:2, :2]) @ half_image
+    frame holds it; else a grid of centres whose frames overlap by `TILE_OVERLAP` (at the
+    height of `LOOSE_TOP`), row by row, each row the other way (a short path)."""
+    half = frame_half_extents(layout, backend.mount, backend.intrinsics, LOOSE_TOP)
     spans = []
     for centre, size, reach in zip(layout.pick_center, layout.pick_size, half, strict=True):
         if size <= 2 * reach:

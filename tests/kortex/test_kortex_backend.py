@@ -274,3 +274,12 @@ def test_speeds_past_the_arms_limits_are_refused(kortex):
     api, _ = kortex
     with pytest.raises(ConfigError, match="--speed-scale"):
         _arm(api, speed_scale=5.0)
+
+
+def test_reaches_is_the_workspace_check_a_move_makes_in_the_base_frame(kortex):
+    api, device = kortex
+    arm = _arm(api)  # nothing is sent: the check needs no session
+    assert arm.reaches(Pose(-0.2, -0.1, 0.2, 0.3))  # 0.4 m in front of the base
+    assert not arm.reaches(Pose(0.3, -0.1, 0.2, 0.3))  # 0.9 m: outside the box
+    assert not arm.reaches(Pose(-0.55, -0.1, 0.2, 0.3))  # over the base
+    assert device.sent == []

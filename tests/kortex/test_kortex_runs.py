@@ -238,7 +238,9 @@ def test_a_wall_of_14_is_built_on_the_arm_in_two_batches_a_person_refilling(kort
     first, second = feed_batches(config.structure, config.layout)
     with Cell("kinova", layout=config.layout) as cell:
         rng = np.random.default_rng(0)
-        set_up_cell(cell, config.structure, layout_blocks(config.structure, config.layout, rng))
+        set_up_cell(
+            cell, config.structure, layout_blocks(config.structure, config.layout, rng, first)
+        )
         assert len(cell.blocks) == len(first)
         sim = SimManipulator(cell)
         from kortex_api import _device
@@ -248,7 +250,8 @@ def test_a_wall_of_14_is_built_on_the_arm_in_two_batches_a_person_refilling(kort
 
         def person(prompt):  # the test lays the blocks where a person would
             asked.append(prompt)
-            assert CellFeeder(cell, config.structure, 0).refill(second) is None
+            if len(asked) == 2:  # the first batch lies there already
+                assert CellFeeder(cell, config.structure, 0).refill(second) is None
             return ""
 
         def connect(credentials):
@@ -261,4 +264,6 @@ def test_a_wall_of_14_is_built_on_the_arm_in_two_batches_a_person_refilling(kort
         result = run_on_arm(request, "admin", "admin", connect=connect, feeder=feeder)
         truth = verify(cell, config)
     assert result.success and result.failure is None and len(result.order) == 14
-    assert len(asked) == 1 and all(check.ok for check in truth)
+    # asked for the first batch before anything moved, then for the second
+    assert [p.split(" blocks")[0] for p in asked] == [f"lay {len(first)}", f"lay {len(second)}"]
+    assert all(check.ok for check in truth)

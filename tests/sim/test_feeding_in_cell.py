@@ -70,7 +70,7 @@ def test_compare_and_train_refuse_a_structure_fed_in_batches():
     for command in ("compare", "train"):
         result = cli(command, "--structure", "wall:3x5")
         assert result.returncode == 2
-        assert "come in 2 batches" in result.stderr and "--pick-area" in result.stderr
+        assert "come in 2 batches: `assemblyrl plan` and `assemblyrl run`" in result.stderr
 
 
 def test_a_larger_pick_area_holds_a_tower_of_12_at_once(tmp_path):

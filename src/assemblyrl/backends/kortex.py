@@ -667,8 +667,10 @@ class KortexManipulator:
         return pose
 
     def reaches(self, pose: Pose) -> bool:
-        """Within the workspace box (the arm's own planner finds the joints)."""
-        return self.workspace.refusal(pose.position, self.fingertip_depth) is None
+        """Within the workspace box, in the base frame as `move` checks it (the arm's own
+        planner finds the joints)."""
+        target = kortex_pose(pose, self.base_position)
+        return self.workspace.refusal(target[:3], self.fingertip_depth) is None
 
     def joint_state(self) -> np.ndarray:
         angles = self._call("read the joints", self.base.GetMeasuredJointAngles)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +30,7 @@ from assemblyrl.sim.world import (
     sample_layout,
 )
 from assemblyrl.types import BlockSpec, Pose
+from assemblyrl.viewpoints import frame_half_extents
 from assemblyrl.vision import DetectParams, detect, fit_and_evaluate, load_model, save_model
 from assemblyrl.vision.calibrate import MODEL_KINDS, CalibrationReport, PixelModel
 from assemblyrl.vision.demonstrations import Demonstrations
@@ -85,8 +86,9 @@ def collect_demonstrations(
         cell.add_block("demo", spec, Pose(*observe.position))
         areas = area_range([spec], observation_height(cell.mount, setup.layout), cell.camera)
         params = DetectParams(method=setup.method, expected_area_px=areas)
+        area = in_view(setup.layout, cell.mount, cell.camera, spec)
         for k in range(setup.samples):
-            (pose,) = sample_layout([spec], setup.layout, rng)
+            (pose,) = sample_layout([spec], area, rng)
             cell.place_block("demo", pose)
             frame = cell.capture_frame()
             result = detect(frame.rgb, params, channels="rgb")
@@ -101,6 +103,27 @@ def collect_demonstrations(
             if on_sample is not None:
                 on_sample(k)
     return Demonstrations(np.asarray(pixels), np.asarray(displacements))
+
+
+#: calibration blocks keep this far (m) inside the frame's edge
+IN_VIEW_MARGIN = 0.01
+
+
+def in_view(layout: CellLayout, mount, camera, spec) -> CellLayout:
+    """`layout` with its pick area cut to what the observation view shows of a block's top
+    (less `IN_VIEW_MARGIN`): a calibration block must lie whole in that one frame. A pick area
+    the frame holds is kept as it is."""
+    half = frame_half_extents(layout, mount, camera, spec.size[2]) - IN_VIEW_MARGIN
+    centre, size = np.asarray(layout.pick_center), np.asarray(layout.pick_size)
+    if np.all(size / 2 <= half):
+        return layout
+    low = np.maximum(centre - size / 2, centre - half)
+    high = np.minimum(centre + size / 2, centre + half)
+    return replace(
+        layout,
+        pick_center=tuple(map(float, (low + high) / 2)),
+        pick_size=tuple(map(float, high - low)),
+    )
 
 
 def demonstration_pixel(detection, depth) -> tuple[float, float]:

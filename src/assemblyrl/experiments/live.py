@@ -39,7 +39,7 @@ from assemblyrl.backends.kortex import (
 )
 from assemblyrl.errors import ArmFault, CalibrationError, ConfigError
 from assemblyrl.executor import Carrier
-from assemblyrl.feeding import Feeder
+from assemblyrl.feeding import Feeder, feed_batches
 from assemblyrl.metrics import Recovery, StepRecord, Verdict
 from assemblyrl.outputs import RunDirectory
 from assemblyrl.perception import VisionConfig, VisionSource
@@ -265,8 +265,9 @@ def run_on_arm(
             `request.robot_ip`; tests give one that talks to the double).
         camera: where frames come from (default: the vision module's streams).
         on_progress: told what the robot is doing.
-        feeder: refills the pick area between batches, where the structure's blocks do not
-            fit it at once (default: a `PersonFeeder` asking at the terminal).
+        feeder: lays the first batch in the pick area and refills it between batches, where
+            the structure's blocks do not fit it at once (default: a `PersonFeeder` asking at
+            the terminal).
 
     Raises:
         KortexUnavailable, ConfigError, LoginRefused: before the arm moves (exit 2).
@@ -321,8 +322,12 @@ def run_on_arm(
             source = VisionSource(config.vision)
             rng = np.random.default_rng(request.seed)
             feeder = feeder or PersonFeeder(config.structure)
-            done = assemble(config, backend, source, rng, None, observers, feeder)
-            failure = done.failure
+            batches = feed_batches(config.structure, config.layout)
+            # the blocks do not fit at once: only the first batch's may lie there at the start
+            failure = feeder.refill(batches[0]) if len(batches) > 1 else None
+            if failure is None:
+                done = assemble(config, backend, source, rng, None, observers, feeder)
+                failure = done.failure
     except BaseException as exc:  # the record says why the run ended, whatever it was
         if isinstance(exc, ArmFault):
             failure = f"arm stopped: {exc}"

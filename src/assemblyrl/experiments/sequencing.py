@@ -22,6 +22,7 @@ from assemblyrl.episode import (
     REFILL_STREAM,
     check_layouts,
     cost_model,
+    first_batch,
     layout_blocks,
     observation_tool_pose,
     require_cost,
@@ -103,8 +104,9 @@ class _NamesAStructure:
             if one_batch is not None and len(batches) > 1:
                 raise ConfigError(
                     f"{one_batch} plans one scene, and the {len(self.resolved.slots)} blocks of "
-                    f"{self.resolved.name} come in {len(batches)} batches: use a larger "
-                    "--pick-area, or `assemblyrl run` (which refills the pick area)"
+                    f"{self.resolved.name} come in {len(batches)} batches: `assemblyrl plan` "
+                    "and `assemblyrl run` take them batch by batch (or at once, in a larger "
+                    "--pick-area)"
                 )
             check_layouts(self.resolved, layout, seeds)
 
@@ -113,7 +115,7 @@ def scene(structure: Structure, seed: int, layout: CellLayout):
     """The loose blocks of episode `seed` (as `run` lays them out: its first batch) and the
     episode's generator."""
     rng = np.random.default_rng(seed)
-    return layout_blocks(structure, layout, rng), rng
+    return layout_blocks(structure, layout, rng, first_batch(structure, layout)), rng
 
 
 def refills(structure: Structure, seed: int, layout: CellLayout) -> list[list[BlockPose]]:
@@ -170,9 +172,10 @@ def plan_report(request: PlanRequest) -> dict:
     """`assemblyrl plan`: one planner's plan, its cost and the optimum on the learned model.
 
     A structure fed in batches is planned batch by batch, as `run` builds it: the first from
-    home with the blocks laid out at the start, each later one from the observation pose
-    (where the robot looks after a refill) with the blocks its refill lays out. The totals
-    add the batches up; a bound and an optimum are given where every batch has one.
+    home with the blocks laid out at the start, each later one with the blocks its refill lays
+    out on an empty pick area, from where a vision run ends its look at them (a run from
+    truth, which does not move to look, plans from where its last inspection left the arm).
+    The totals add the batches up; a bound and an optimum are given where every batch has one.
     """
     structure, seed, planner, robot = request.resolved, request.seed, request.planner, request.robot
     config = RunConfig(

@@ -60,6 +60,10 @@ def _separated(a: np.ndarray, b: np.ndarray) -> bool:
     return False
 
 
+#: how many times more tries a block gets once the usual ones have jammed
+DENSE_TRIES = 25
+
+
 def sample_layout(
     specs: Sequence[BlockSpec],
     layout: CellLayout,
@@ -92,6 +96,12 @@ def sample_layout(
     taken = [_outline(pose, spec, layout.clearance) for pose, spec in occupied]
     for _ in range(restarts):
         poses = _try_layout(specs, layout, rng, tries, taken)
+        if poses is not None:
+            return poses
+    # dense layouts jam sequential sampling's few tries: the same draws, with many more tries
+    # for each block, find the last free spots (a layout found above stays as it was)
+    for _ in range(restarts):
+        poses = _try_layout(specs, layout, rng, DENSE_TRIES * tries, taken)
         if poses is not None:
             return poses
     raise ConfigError(

@@ -213,6 +213,7 @@ def _add_run(sub) -> None:
         "costs; kortex: fixed, as there is no cost lab on the arm)",
     )
     _add_time_limit(run)
+    _add_policy(run)
     _add_cost(run)
     run.add_argument("--seed", type=int, default=0, help="seed of the first episode (>= 0)")
     run.add_argument("--episodes", type=int, default=1, help="episodes, seeds S, S+1, ...")
@@ -280,6 +281,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         state=args.state or "vision",
         planner=args.planner or "qlearning",
         time_limit=args.time_limit,
+        policy=args.policy,
         cost=args.cost,
         detector=args.detector,
         calibration=args.calibration,
@@ -322,6 +324,7 @@ def _run_on_arm(args: argparse.Namespace) -> int:
         structure=args.structure,
         planner=args.planner or "fixed",
         time_limit=args.time_limit,
+        policy=args.policy,
         calibration=args.calibration,
         speed_scale=DEFAULT_SPEED_SCALE if args.speed_scale is None else args.speed_scale,
         workspace=workspace,
@@ -481,6 +484,14 @@ def _add_time_limit(parser) -> None:
     )
 
 
+def _add_policy(parser) -> None:
+    parser.add_argument(
+        "--policy",
+        type=Path,
+        help="policy planner: the trained policy file (default: the one shipped with assemblyrl)",
+    )
+
+
 def _add_plan(sub) -> None:
     from assemblyrl.planning.registry import PLANNERS
     from assemblyrl.sim.robots import ARMS
@@ -490,6 +501,7 @@ def _add_plan(sub) -> None:
     plan.add_argument("--seed", type=int, default=0, help="the layout, as `run --seed`")
     plan.add_argument("--planner", default="qlearning", help=f"one of: {_names(PLANNERS)}")
     _add_time_limit(plan)
+    _add_policy(plan)
     _add_cost(plan)
     plan.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     _add_speed_scale(plan)
@@ -508,6 +520,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         args.speed_scale,
         args.time_limit,
         args.cost,
+        args.policy,
     )
     return _report(args, lambda: plan_report(request), _plan_text)
 
@@ -529,40 +542,88 @@ def _plan_text(report: dict) -> str:
     return text + "\n"
 
 
+#: what `train` trains, and the options of that planner only, with their unset values
+TRAIN_ONLY = {
+    "qlearning": {"structure": None, "episodes": None, "robot": None, "speed_scale": None},
+    "policy": {"timesteps": None, "resume": False},
+}
+
+
 def _add_train(sub) -> None:
     from assemblyrl.sim.robots import ARMS
 
-    train = sub.add_parser("train", help="train Q-learning on the learned cost model")
-    train.add_argument("--structure", default="tower", help="tower, wall, tower:N, wall:LxC, FILE")
+    train = sub.add_parser(
+        "train",
+        help="train Q-learning on the learned cost model, or the neural policy across structures",
+    )
+    train.add_argument(
+        "--planner",
+        default="qlearning",
+        help=f"what to train: {', '.join(TRAIN_ONLY)} (default: qlearning)",
+    )
+    train.add_argument(
+        "--structure", help="qlearning: tower, wall, tower:N, wall:LxC, FILE (default: tower)"
+    )
     train.add_argument("--seed", type=int, default=0, help="the layout, as `run --seed`")
     train.add_argument(
         "--episodes",
         type=int,
-        help="most Q-learning episodes; it stops earlier once the plan is stable (default: 25000)",
+        help="qlearning: most episodes; it stops earlier once the plan is stable (default: 25000)",
     )
-    train.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
+    train.add_argument(
+        "--timesteps", type=int, help="policy: training steps in all (default: 300000)"
+    )
+    train.add_argument(
+        "--resume", action="store_true", help="policy: go on from the checkpoint in --out"
+    )
+    train.add_argument("--robot", help=f"qlearning: one of: {_names(ARMS)} (default: panda)")
     train.add_argument("--out", type=Path, help="output folder (default: a new runs/<timestamp>/)")
     train.add_argument(
         "--overwrite", action="store_true", help="reuse a non-empty --out (its files go)"
     )
-    _add_speed_scale(train)
+    _add_speed_scale(train, None, " (qlearning; default: 1)")
     train.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     train.set_defaults(handler=cmd_train)
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    from assemblyrl.errors import ConfigError
+
+    if args.planner not in TRAIN_ONLY:
+        raise ConfigError(
+            f"train --planner {args.planner!r}: choose one of: {', '.join(TRAIN_ONLY)}"
+        )
+    for other, options in TRAIN_ONLY.items():
+        for name, unset in options.items():
+            if other != args.planner and getattr(args, name) != unset:
+                raise ConfigError(f"{_flag(name)} does not apply to train --planner {args.planner}")
+    if args.planner == "policy":
+        return _train_policy(args)
     from assemblyrl.experiments.sequencing import TrainRequest, train
 
     request = TrainRequest(
-        structure=args.structure,
+        structure=args.structure or "tower",
         seed=args.seed,
-        robot=args.robot,
+        robot=args.robot or "panda",
         out=args.out,
         overwrite=args.overwrite,
-        speed_scale=args.speed_scale,
+        speed_scale=1.0 if args.speed_scale is None else args.speed_scale,
         **({} if args.episodes is None else {"episodes": args.episodes}),
     )
     return _report(args, lambda: train(request), _train_text)
+
+
+def _train_policy(args: argparse.Namespace) -> int:
+    from assemblyrl.experiments.policy import PolicyTrainRequest, train_policy
+
+    request = PolicyTrainRequest(
+        out=args.out,
+        seed=args.seed,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        **({} if args.timesteps is None else {"timesteps": args.timesteps}),
+    )
+    return _report(args, lambda: train_policy(request), _policy_text)
 
 
 def _train_text(report: dict) -> str:
@@ -570,6 +631,16 @@ def _train_text(report: dict) -> str:
         f"{report['episodes']} episodes ({report['stop_reason']}): cost "
         f"{report['cost_timesteps']:.0f}, optimum {report['optimal_cost_timesteps']}; "
         f"Q-table, learning curve and log in {report['out']}"
+    )
+
+
+def _policy_text(report: dict) -> str:
+    gain = report["recent_percent_below_greedy"]
+    shown = "n/a" if gain is None else f"{gain:+.2f}%"
+    return (
+        f"{report['timesteps']} steps, {report['episodes']} episodes, {report['seconds']:.0f} s; "
+        f"last episodes {shown} below greedy's cost; policy {report['policy_file']}, "
+        f"checkpoint, learning curve and report in {report['out']}"
     )
 
 

@@ -25,6 +25,7 @@ import math
 from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -88,6 +89,8 @@ class RunConfig:
     planner: str = "fixed"
     #: the certified planner's budget per plan (s); None: its default
     time_limit: float | None = None
+    #: the policy planner's policy file; None: the shipped one
+    policy: Path | None = None
     #: the manipulation-cost model cost-aware planners plan on: "measured" in the cost lab
     #: for each scene, or "learned" (predicted from geometry by the shipped model)
     cost: str = "measured"

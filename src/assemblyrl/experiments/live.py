@@ -71,6 +71,7 @@ class LiveRequest:
     structure: str = "tower"
     planner: str = "fixed"  # no cost lab on the arm: cost-aware planners get the prior
     time_limit: float | None = None
+    policy: Path | None = None  # the policy planner's file (None: the shipped one)
     calibration: Path | None = None
     speed_scale: float = DEFAULT_SPEED_SCALE
     workspace: Workspace = field(default_factory=Workspace)
@@ -92,7 +93,7 @@ class LiveRequest:
                     f"--robot-ip {self.robot_ip!r} is neither an IP address nor a host name"
                 ) from None
         require_choice("planner", self.planner, PLANNERS)
-        planner_settings(self.planner, self.time_limit)
+        planner_settings(self.planner, self.time_limit, self.policy)
         require_number("--speed-scale", self.speed_scale, 0.01, 1.0)
         require_number("--tolerance-mm", self.tolerance_mm, 0.01, 1000.0, positive=True)
         require_number("--tolerance-deg", self.tolerance_deg, 0.01, 180.0, positive=True)
@@ -168,6 +169,7 @@ def structure_config(request: LiveRequest, vision: VisionConfig | None) -> RunCo
         state="vision",
         planner=request.planner,
         time_limit=request.time_limit,
+        policy=request.policy,
         tolerances=Tolerances(position=request.tolerance_mm / 1000, yaw_deg=request.tolerance_deg),
         skills=skills,
         layout=layout,

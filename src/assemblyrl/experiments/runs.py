@@ -66,6 +66,7 @@ class RunRequest:
     state: str = "vision"
     planner: str = "qlearning"  # the paper's method, on the learned costs
     time_limit: float | None = None  # the certified planner's budget per plan (s)
+    policy: Path | None = None  # the policy planner's file (None: the shipped one)
     cost: str | None = None  # what cost-aware planners plan on: measured (None), learned
     detector: str | None = None  # None: the default detector (vision only)
     calibration: Path | None = None
@@ -89,7 +90,7 @@ class RunRequest:
         require_choice("robot", self.robot, ARMS)
         require_choice("state source", self.state, STATE_SOURCES)
         require_choice("planner", self.planner, PLANNERS)
-        planner_settings(self.planner, self.time_limit)
+        planner_settings(self.planner, self.time_limit, self.policy)
         if self.detector is not None:
             require_choice("detector", self.detector, METHODS)
         require_int("--episodes", self.episodes, 1, MAX_EPISODES)
@@ -208,6 +209,7 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
         state=request.state,
         planner=request.planner,
         time_limit=request.time_limit,
+        policy=request.policy,
         cost=request.cost or "measured",
         tolerances=tolerances,
         skills=skills,

@@ -119,11 +119,12 @@ class PlanRequest(_NamesAStructure):
     speed_scale: float = 1.0
     time_limit: float | None = None  # the certified planner's budget (s)
     cost: str | None = None  # the cost model: measured (None), learned
+    policy: Path | None = None  # the policy planner's file (None: the shipped one)
 
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
         self._check((self.seed,), self.planner)
-        planner_settings(self.planner, self.time_limit)
+        planner_settings(self.planner, self.time_limit, self.policy)
         require_cost(self.cost, self.robot, self.motion)
 
 
@@ -135,6 +136,7 @@ def plan_report(request: PlanRequest) -> dict:
         robot=robot,
         planner=planner,
         time_limit=request.time_limit,
+        policy=request.policy,
         cost=request.cost or "measured",
         measure_all=True,
         motion=request.motion,

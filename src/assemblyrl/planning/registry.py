@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -11,6 +12,7 @@ from assemblyrl.errors import ConfigError
 from assemblyrl.planning.certified import CertifiedPlanner
 from assemblyrl.planning.exact import ExactPlanner
 from assemblyrl.planning.heuristics import FixedPlanner, GreedyPlanner, RandomPlanner
+from assemblyrl.planning.policy import PolicyPlanner, load_policy
 from assemblyrl.planning.problem import Plan, PlanningError, SequencingProblem
 from assemblyrl.planning.qlearning import QLearningPlanner
 from assemblyrl.validation import require_number
@@ -31,6 +33,7 @@ PLANNERS: dict[str, PlannerFactory] = {
     "optimal": ExactPlanner,
     "certified": CertifiedPlanner,
     "qlearning": QLearningPlanner,
+    "policy": PolicyPlanner,
     "greedy": GreedyPlanner,
     "random": RandomPlanner,
     "fixed": FixedPlanner,
@@ -39,21 +42,39 @@ PLANNERS: dict[str, PlannerFactory] = {
 
 #: the planners a time limit (`--time-limit`) applies to
 TIMED = frozenset({"certified"})
+#: the planners a policy file (`--policy`) applies to
+WITH_POLICY = frozenset({"policy"})
 
 
-def planner_settings(name: str, time_limit: float | None) -> dict[str, float]:
-    """The settings the command line gives planner `name`: a time limit only where it applies.
+def planner_settings(
+    name: str, time_limit: float | None, policy: Path | None = None
+) -> dict[str, object]:
+    """The settings the command line gives planner `name`: a time limit and a policy file
+    only where they apply. A policy file is loaded here, so a bad one is refused before any
+    work.
 
     Raises:
-        ConfigError: a time limit for a planner that has none, or not a positive number.
+        ConfigError: a time limit or a policy file for a planner that takes none, or a time
+            limit that is not a positive number.
+        PlanningError: a policy file that is missing or not a policy.
+        MissingDependencyError: the policy planner without torch (the `baselines` extra).
     """
+    settings: dict[str, object] = {}
+    if policy is not None and name not in WITH_POLICY:
+        raise ConfigError(
+            f"--policy applies to the {', '.join(sorted(WITH_POLICY))} planner only, not {name!r}"
+        )
+    if name in WITH_POLICY:
+        load_policy(policy)
+        if policy is not None:
+            settings["policy"] = Path(policy)
     if time_limit is None:
-        return {}
+        return settings
     if name not in TIMED:
         raise ConfigError(
             f"--time-limit applies to the {', '.join(sorted(TIMED))} planner only, not {name!r}"
         )
-    return {"time_limit": require_number("--time-limit", time_limit, 0.1, 86_400.0)}
+    return {**settings, "time_limit": require_number("--time-limit", time_limit, 0.1, 86_400.0)}
 
 
 def make_planner(name: str, **settings: object) -> Planner:

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from assemblyrl.pipeline import RunConfig
 
 #: planners whose plans depend on the cost get the measured model; the others a geometric prior
-COST_AWARE = frozenset({"optimal", "certified", "qlearning", "greedy"})
+COST_AWARE = frozenset({"optimal", "certified", "qlearning", "greedy", "policy"})
 
 #: the learned cost model of a scene's loose blocks, measured with the arm starting at a tool
 #: pose (None: at home, where an episode starts): what `assemble` is given to plan with
@@ -85,7 +85,7 @@ def plan_scene(
     problem = build_problem(config.structure, blocks, cost, remaining)
     try:
         # the problem lists slots bottom-up, which is the `fixed` planner's order
-        settings = planner_settings(config.planner, config.time_limit)
+        settings = planner_settings(config.planner, config.time_limit, config.policy)
         planner = make_planner(config.planner, **settings)
         return planner.plan(problem, rng), problem
     finally:

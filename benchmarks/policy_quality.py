@@ -43,7 +43,7 @@ STRUCTURES = (
     "pyramid:7",
 )
 #: layouts are seeds from here on (training draws its own from the learner's generator)
-FIRST_SEED = 100
+FIRST_SEED = 200
 
 
 def gap(cost: float, reference: float) -> float:

@@ -6,6 +6,7 @@ Planning never imports the simulator; a cost comes in as a `CostFn` callable.
 from assemblyrl.planning.certified import Certificate, CertifiedPlanner, certify
 from assemblyrl.planning.exact import ExactPlanner, ExactSolution, optimal_cost, optimal_plan, solve
 from assemblyrl.planning.heuristics import FixedPlanner, GreedyPlanner, RandomPlanner
+from assemblyrl.planning.policy import PolicyPlanner
 from assemblyrl.planning.problem import (
     HOME,
     CostFn,
@@ -34,6 +35,7 @@ __all__ = [
     "Planner",
     "PlannerFactory",
     "PlanningError",
+    "PolicyPlanner",
     "QLearningPlanner",
     "QLearningResult",
     "QTable",

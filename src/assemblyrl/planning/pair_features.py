@@ -64,7 +64,10 @@ class PairFeatures:
         self.problem = problem
         n_slots, n_blocks = len(problem.slots), len(problem.blocks)
         self.n_slots, self.n_blocks = n_slots, n_blocks
-        fits = np.array(problem._fits, dtype=bool).reshape(n_blocks, n_slots)
+        fits = np.array(
+            [[(b, s) in problem.compatible for s in problem.slots] for b in problem.blocks],
+            dtype=bool,
+        ).reshape(n_blocks, n_slots)
         # table[1 + l, b, s]: cost from slot l (row 0: home); inf where b does not fit s
         table = np.full((n_slots + 1, n_blocks, n_slots), np.inf)
         for loc in range(-1, n_slots):
@@ -75,9 +78,11 @@ class PairFeatures:
         # for the blocks' mean later cost: the table with 0 and a count where no pair fits
         self._finite = np.where(np.isfinite(table[1:]), table[1:], 0.0)
         self._fits = fits.astype(float)
+        # pred[s, p]: slot p must be filled before slot s
         self.pred = np.array(
-            [[m >> p & 1 for p in range(n_slots)] for m in problem._pred_masks], dtype=bool
-        )
+            [[p in problem.predecessors[s] for p in problem.slots] for s in problem.slots],
+            dtype=bool,
+        ).reshape(n_slots, n_slots)
         # transitive dependants: closure of "p is a predecessor of s"
         reach = self.pred.T.copy()
         for k in range(n_slots):

@@ -511,3 +511,16 @@ def test_a_slot_view_the_arm_cannot_reach_is_taken_turned_half_a_turn():
         eye, _ = camera_pose(view, near.mount)
         assert eye[:2] == pytest.approx([slot.x, slot.y])
     assert turned.z == pytest.approx(plain.z)
+
+
+def test_a_pick_area_seen_in_two_views_is_no_shortfall_until_both_are_seen():
+    # the eyes see D1 from the first view of the area and D2 from the second
+    arm = FakeArm()
+    second = [BlockPose("D2", Pose(-0.2, -0.4, 0.0075, 0.3))]
+    eyes = FakeEyes([blocks("D1"), second])
+    layout = CellLayout(pick_center=(-0.2, -0.25), pick_size=(0.36, 0.5))
+    config = RunConfig(STRUCTURE, state="vision", layout=layout)
+    assert len(pipeline.pick_tiles(layout, arm)) == 2
+    done = assemble(config, arm, eyes, np.random.default_rng(0))
+    assert done.failure is None and done.recoveries == ()
+    assert [s.kind for s in done.steps][:3] == ["look", "look", "carry"]

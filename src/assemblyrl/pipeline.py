@@ -374,13 +374,15 @@ class _Assembler:
         leaning: list[Leaned] = []
         noisy, problem, unreachable = False, "", []
         views = list(look_views(self.config.layout, self.backend))
+        tiles = len(pick_tiles(self.config.layout, self.backend))
         if not self.config.inspect:  # the paper's one look (at each part of a large area)
-            views = views[: len(pick_tiles(self.config.layout, self.backend))]
+            views = views[:tiles]
         cuts: list[tuple[float, float]] = []  # where blocks were cut, in the order seen
         for _ in range(len(views) + MAX_CUT_VIEWS):
             cuts = [xy for xy in cuts if not _near(xy, [b.pose.position[:2] for b in seen])]
             if views:
                 view = views.pop(0)
+                tiles -= 1  # the views of the pick area still to come
             elif cuts:
                 view = recentred(view, cuts.pop(0), self.backend.mount)
             else:
@@ -402,7 +404,8 @@ class _Assembler:
                 break
             if self.config.inspect:
                 cuts += [xy for xy in perception.cut if not _near(xy, cuts)]
-            if views or cuts:  # the search goes on: the robot has noticed
+            # the search goes on past the views of the pick area: the robot has noticed
+            if tiles <= 0 and (views or cuts):
                 self._noticed("too few blocks", None, None, problem)
         if problem and unreachable:
             problem += "; " + "; ".join(unreachable)

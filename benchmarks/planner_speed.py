@@ -38,8 +38,6 @@ from pathlib import Path
 
 import numpy as np
 
-from assemblyrl.episode import block_ids
-from assemblyrl.pipeline import build_problem
 from assemblyrl.planning import (
     FixedPlanner,
     GreedyPlanner,
@@ -49,15 +47,9 @@ from assemblyrl.planning import (
     certify,
     solve,
 )
-from assemblyrl.planning.costs import GeometricCost
-from assemblyrl.planning.synthetic import scatter_blocks
-from assemblyrl.sim.world import CellLayout
+from assemblyrl.planning.synthetic import scene_problem
 from assemblyrl.structures import get_builtin
-from assemblyrl.types import BlockPose, Pose
 
-#: The Panda's tool position at its home joint angles in the default cell (what the pipeline
-#: reads from `cell.controller.tool_pose()` before planning), metres.
-HOME_POSITION = (0.0384, 0.0, 0.1974)
 DEFAULT_WALLS = "3x3,4x3,3x4,5x3,4x4,3x5,6x3,3x6"
 GAMMAS = (0.95, 1.0)
 #: Unchanged greedy episodes at the epsilon floor that end a Q-learning run.
@@ -82,25 +74,7 @@ def wall_size(layers: int, bottom: int) -> int:
 
 def wall_problem(layers: int, bottom: int, seed: int) -> SequencingProblem:
     """The built-in `wall:LxC` as the pipeline poses it, blocks scattered by `seed`."""
-    return structure_problem(f"wall:{layers}x{bottom}", seed)
-
-
-def structure_problem(name: str, seed: int) -> SequencingProblem:
-    """A built-in structure as the pipeline poses it, blocks scattered by `seed`."""
-    structure = get_builtin(name)
-    layout = CellLayout()
-    places = {s.id: layout.slot_pose(s).position for s in structure.slots}
-    (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
-    specs = block_ids(structure)
-    picks = scatter_blocks(
-        [b for b, _ in specs],
-        seed,
-        low=(cx - sx / 2, cy - sy / 2),
-        high=(cx + sx / 2, cy + sy / 2),
-        z=structure.slots[0].block.size[2] / 2,
-    )
-    blocks = [BlockPose(b, Pose(*picks[b], 0.0), spec) for b, spec in specs]
-    return build_problem(structure, blocks, GeometricCost(HOME_POSITION, picks, places))
+    return scene_problem(f"wall:{layers}x{bottom}", seed)
 
 
 def bench_exact(problem: SequencingProblem, gamma: float, max_states: int) -> dict:
@@ -230,7 +204,7 @@ def _timed(planner, problem: SequencingProblem) -> tuple[object, float]:
 
 def bench_scale(name: str, family: str, seed: int, max_states: int) -> dict:
     """Every planner on one structure: seconds, cost, and gap to the best lower bound."""
-    problem = structure_problem(name, seed)
+    problem = scene_problem(name, seed)
     n = len(problem.slots)
     row: dict = {"structure": name, "family": family, "blocks": n, "seed": seed}
     limit = 60.0 if n <= 20 else 120.0

@@ -25,9 +25,10 @@ import sys
 import time
 from pathlib import Path
 
-from assemblyrl.experiments.policy import MAX_TRAIN_BLOCKS, scene_problem
+from assemblyrl.experiments.policy import MAX_TRAIN_BLOCKS
 from assemblyrl.planning import CertifiedPlanner, GreedyPlanner
 from assemblyrl.planning.policy import DEFAULT_SAMPLES, PolicyPlanner, load_policy
+from assemblyrl.planning.synthetic import scene_problem
 
 #: built-ins of 20-30 blocks: tower:N has 2N, wall:LxC ceil(L/2)C + floor(L/2)(C-1), pyramid:N
 #: N(N+1)/2

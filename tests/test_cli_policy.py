@@ -69,8 +69,8 @@ def test_train_writes_checkpoint_curve_report_and_resumes(tmp_path):
     assert len(curve) == resumed["episodes"] > report["episodes"]
     again = cli("train", "--planner", "policy", "--timesteps", "256", "--out", str(out))
     one_line_error(again, "already holds files")
-    from assemblyrl.experiments.policy import scene_problem
     from assemblyrl.planning.policy import PolicyPlanner
+    from assemblyrl.planning.synthetic import scene_problem
 
     problem = scene_problem("tower:8", 0)  # 16 blocks: larger than any training structure
     plan = PolicyPlanner(out / "policy.pt", samples=2).plan(problem)

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from assemblyrl.envs.pairs import PairEnv
-from assemblyrl.experiments.policy import MAX_PAIRS, random_problem, scene_problem
+from assemblyrl.experiments.policy import MAX_PAIRS, random_problem
 from assemblyrl.planning import GreedyPlanner, plan_cost
+from assemblyrl.planning.synthetic import scene_problem
 
 
 def test_following_greedy_returns_zero_and_rows_match_the_mask():

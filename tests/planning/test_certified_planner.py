@@ -8,9 +8,7 @@ import numpy as np
 import pytest
 from planning_cases import TableCost, hand_problem, random_problem
 
-from assemblyrl.episode import block_ids
 from assemblyrl.errors import ConfigError
-from assemblyrl.pipeline import build_problem
 from assemblyrl.planning import (
     HOME,
     CertifiedPlanner,
@@ -21,29 +19,8 @@ from assemblyrl.planning import (
     plan_cost,
     solve,
 )
-from assemblyrl.planning.costs import GeometricCost
 from assemblyrl.planning.registry import planner_settings
-from assemblyrl.planning.synthetic import scatter_blocks
-from assemblyrl.sim.world import CellLayout
-from assemblyrl.structures import get_builtin
-from assemblyrl.types import BlockPose, Pose
-
-#: the Panda's home tool position (as benchmarks/planner_speed.py)
-HOME_POSITION = (0.0384, 0.0, 0.1974)
-
-
-def structure_problem(name: str, seed: int) -> SequencingProblem:
-    """A built-in structure as the pipeline poses it, blocks scattered over the pick area,
-    on the geometric cost (whole timesteps: many plans tie, the hard case for a proof)."""
-    structure, layout = get_builtin(name), CellLayout()
-    places = {s.id: layout.slot_pose(s).position for s in structure.slots}
-    (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
-    specs = block_ids(structure)
-    picks = scatter_blocks(
-        [b for b, _ in specs], seed, (cx - sx / 2, cy - sy / 2), (cx + sx / 2, cy + sy / 2)
-    )
-    blocks = [BlockPose(b, Pose(*picks[b], 0.0), spec) for b, spec in specs]
-    return build_problem(structure, blocks, GeometricCost(HOME_POSITION, picks, places))
+from assemblyrl.planning.synthetic import scene_problem
 
 
 def check(problem: SequencingProblem, certificate, optimum: float | None = None) -> None:
@@ -91,7 +68,7 @@ def test_costs_off_the_grid_are_proven_too():
 
 @pytest.mark.parametrize("name", ["tower", "wall", "wall:4x3", "tower:5"])
 def test_builtin_structures_match_the_exact_planner(name):
-    problem = structure_problem(name, seed=1)
+    problem = scene_problem(name, 1)
     certificate = certify(problem, time_limit=30)
     check(problem, certificate, solve(problem).plan.cost)
     assert certificate.proven_optimal
@@ -99,7 +76,7 @@ def test_builtin_structures_match_the_exact_planner(name):
 
 def test_a_wall_the_exact_planner_cannot_solve_is_proven_optimal():
     """wall:3x5 (14 blocks) passes the exact planner's state cap; the proof takes seconds."""
-    problem = structure_problem("wall:3x5", seed=0)
+    problem = scene_problem("wall:3x5", 0)
     with pytest.raises(PlanningError, match="more than 100000 states"):
         solve(problem, max_states=100_000)
     certificate = certify(problem, time_limit=60)
@@ -108,7 +85,7 @@ def test_a_wall_the_exact_planner_cannot_solve_is_proven_optimal():
 
 
 def test_out_of_time_it_returns_its_best_plan_and_a_true_bound():
-    problem = structure_problem("wall:4x6", seed=0)  # 22 blocks: not proven in a second
+    problem = scene_problem("wall:4x6", 0)  # 22 blocks: not proven in a second
     certificate = certify(problem, time_limit=1.0)
     check(problem, certificate)
     assert not certificate.proven_optimal and certificate.gap < 0.01

@@ -6,7 +6,7 @@ import pytest
 pytest.importorskip("torch")
 
 from assemblyrl.errors import ConfigError, PlanningError
-from assemblyrl.experiments.policy import MAX_TRAIN_BLOCKS, scene_problem
+from assemblyrl.experiments.policy import MAX_TRAIN_BLOCKS
 from assemblyrl.planning import GreedyPlanner, plan_cost
 from assemblyrl.planning.pair_features import FEATURES, VALID, PairFeatures
 from assemblyrl.planning.policy import (
@@ -17,6 +17,7 @@ from assemblyrl.planning.policy import (
 )
 from assemblyrl.planning.registry import PLANNERS, make_planner, planner_settings
 from assemblyrl.planning.scene import COST_AWARE
+from assemblyrl.planning.synthetic import scene_problem
 
 
 @pytest.fixture(scope="module")

@@ -22,22 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
-from assemblyrl.episode import block_ids
 from assemblyrl.errors import ConfigError
 from assemblyrl.outputs import RunDirectory, atomic_write_json
 from assemblyrl.planning import policy as policy_io
-from assemblyrl.planning.costs import GeometricCost
 from assemblyrl.planning.pair_features import MAX_PAIRS
 from assemblyrl.planning.problem import SequencingProblem
-from assemblyrl.planning.scene import build_problem
-from assemblyrl.planning.synthetic import scatter_blocks
-from assemblyrl.structures import get_builtin
-from assemblyrl.types import BlockPose, Pose
+from assemblyrl.planning.synthetic import scene_problem
 from assemblyrl.validation import require_int, require_seed
 
-#: The Panda's tool position at its home joint angles in the default cell, metres (as
-#: benchmarks/planner_speed.py): where the arm starts.
-HOME_POSITION = (0.0384, 0.0, 0.1974)
 #: the largest training structure, in blocks
 MAX_TRAIN_BLOCKS = 12
 #: the built-ins training draws from: towers, walls and pyramids of 3 to 12 blocks (not
@@ -62,27 +54,6 @@ PPO_SETTINGS = {
     "ent_coef": 0.01,
     "clip_range": 0.2,
 }
-
-
-def scene_problem(structure: str, rng: np.random.Generator | int) -> SequencingProblem:
-    """A built-in structure as the pipeline poses it, its blocks scattered by `rng` over the
-    default cell's pick area, on the geometric cost from the Panda's home position."""
-    from assemblyrl.sim.world import CellLayout
-
-    built = get_builtin(structure)
-    layout = CellLayout()
-    places = {s.id: layout.slot_pose(s).position for s in built.slots}
-    (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
-    specs = block_ids(built)
-    picks = scatter_blocks(
-        [b for b, _ in specs],
-        rng,
-        low=(cx - sx / 2, cy - sy / 2),
-        high=(cx + sx / 2, cy + sy / 2),
-        z=built.slots[0].block.size[2] / 2,
-    )
-    blocks = [BlockPose(b, Pose(*picks[b], 0.0), spec) for b, spec in specs]
-    return build_problem(built, blocks, GeometricCost(HOME_POSITION, picks, places))
 
 
 def random_problem(rng: np.random.Generator) -> SequencingProblem:

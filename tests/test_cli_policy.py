@@ -75,3 +75,33 @@ def test_train_writes_checkpoint_curve_report_and_resumes(tmp_path):
     problem = scene_problem("tower:8", 0)  # 16 blocks: larger than any training structure
     plan = PolicyPlanner(out / "policy.pt", samples=2).plan(problem)
     assert sorted(s for _, s in plan.steps) == sorted(problem.slots)
+
+
+@pytest.mark.slow
+def test_a_resumed_run_goes_on_with_new_layouts_not_the_first_runs_again(tmp_path, monkeypatch):
+    pytest.importorskip("sb3_contrib")
+    import assemblyrl.experiments.policy as training
+
+    drawn: list = []
+    original = training.random_problem
+
+    def recording(rng):
+        problem = original(rng)
+        # the costs from home of every pair: whole timesteps, so all of them tell layouts apart
+        costs = tuple(problem.cost("home", b, s) for b in problem.blocks for s in problem.slots)
+        drawn.append((problem.slots, costs))
+        return problem
+
+    monkeypatch.setattr(training, "random_problem", recording)
+    out = tmp_path / "run"
+    done = training.train_policy(
+        training.PolicyTrainRequest(timesteps=64, out=out, checkpoint_every=64)
+    )
+    first = list(drawn)
+    drawn.clear()
+    more = done["timesteps"] + 64  # a rollout is longer than 64 steps: go on past the first
+    training.train_policy(
+        training.PolicyTrainRequest(timesteps=more, out=out, resume=True, checkpoint_every=64)
+    )
+    assert drawn and first
+    assert not set(drawn) & set(first)  # not one of the first run's layouts drawn again

@@ -106,3 +106,32 @@ def test_policy_setting_applies_to_the_policy_planner_only(tmp_path):
         planner_settings("policy", None, tmp_path / "nosuch.pt")
     assert planner_settings("policy", None, SHIPPED_POLICY) == {"policy": SHIPPED_POLICY}
     assert planner_settings("policy", None) == {}
+
+
+def test_files_for_other_features_or_shapes_are_refused_in_one_line(tmp_path):
+    import torch
+
+    payload = torch.load(SHIPPED_POLICY, map_location="cpu", weights_only=True)
+    cases = {
+        "version": ({**payload, "version": -1}, "made for other features"),
+        "features": ({**payload, "features": ["cost"]}, "made for other features"),
+        # attention heads that do not divide the width: torch asserts while building it
+        "heads": (
+            {**payload, "config": {**payload["config"], "hidden": 50, "heads": 4}},
+            "damaged weights",
+        ),
+    }
+    for name, (content, message) in cases.items():
+        path = tmp_path / f"{name}.pt"
+        torch.save(content, path)
+        with pytest.raises(PlanningError, match=message):
+            load_policy(path)
+
+
+@pytest.mark.parametrize(("settings", "message"), [
+    ({"samples": 2.7}, "whole number"), ({"samples": -1}, "0 to 1000"),
+    ({"max_pairs": 0}, "max_pairs"),
+])  # fmt: skip
+def test_bad_decoding_settings_are_refused(settings, message):
+    with pytest.raises(PlanningError, match=message):
+        PolicyPlanner(**settings)

@@ -116,9 +116,16 @@ def train_policy(request: PolicyTrainRequest) -> dict:
     env = PairEnv(random_problem, MAX_PAIRS)
     curve: list[list[float]] = []
     if request.resume:
-        model = MaskablePPO.load(out / "checkpoint.zip", env=env, device="cpu")
-        curve = json.loads((out / "curve.json").read_text())["episodes"]
-        env.reset(seed=request.seed + model.num_timesteps)
+        try:
+            model = MaskablePPO.load(out / "checkpoint.zip", env=env, device="cpu")
+            curve = json.loads((out / "curve.json").read_text())["episodes"]
+        except (OSError, ValueError, KeyError, RuntimeError) as exc:
+            raise ConfigError(
+                f"--out {request.out}: cannot resume from it ({type(exc).__name__}: {exc})"
+            ) from None
+        # learn() resets the vector env with the seed it was given: the checkpoint's, which
+        # would replay the first run's layouts; go on with a stream of its own
+        model.env.seed(request.seed + model.num_timesteps)
     else:
         model = MaskablePPO(
             PairActorCritic, env, seed=request.seed, device="cpu", verbose=0, **PPO_SETTINGS

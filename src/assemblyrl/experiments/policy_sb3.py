@@ -144,7 +144,13 @@ def plot_curve(curve: list, path: Path, window: int = 200) -> None:
             mean = np.convolve(gains, np.ones(window) / window, mode="valid")
             ax.plot(steps[window - 1 :], mean, color="tab:blue", label=f"mean of {window}")
             ax.legend(fontsize=8)
-        ax.set_ylim(max(-20, float(np.percentile(gains, 1))), float(np.percentile(gains, 99.5)))
+        low = max(-20, float(np.percentile(gains, 1)))
+        high = float(np.percentile(gains, 99.5))
+        ax.set_ylim(low, high)
+        off = int(np.sum((gains < low) | (gains > high)))
+        if off:  # the scale is for the bulk: say what it leaves out
+            ax.text(0.01, 0.02, f"{off} of {len(gains)} episodes off the scale", fontsize=7,
+                    transform=ax.transAxes)  # fmt: skip
     ax.axhline(0, color="black", linewidth=0.5)
     ax.set(xlabel="training steps", ylabel="% below greedy's cost", title="policy training")
     fig.tight_layout()

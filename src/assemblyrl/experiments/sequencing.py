@@ -388,6 +388,7 @@ class CompareRequest(_NamesAStructure):
             raise ConfigError(f"--planners names {', '.join(repeated)} more than once")
         for planner in self.planners:
             require_choice("planner", planner, PLANNERS)
+            planner_settings(planner, None)  # the policy's file and torch: before any episode
         self._check(self.seeds, one_batch="compare")
         if self.overwrite and self.out is None:
             warn("--overwrite has no effect without --out")

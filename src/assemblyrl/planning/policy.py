@@ -99,8 +99,10 @@ def _load(path: str, mtime_ns: int, size: int):
     try:
         scorer = PairScorer(NetConfig(**payload["config"]))
         scorer.load_state_dict(payload["state_dict"])
-    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
-        raise PlanningError(f"{where} has damaged weights: {' '.join(str(exc).split())}") from None
+    except (KeyError, TypeError, ValueError, RuntimeError, AssertionError) as exc:
+        # torch asserts on shapes it cannot build (attention heads that do not divide)
+        detail = " ".join(str(exc).split()) or type(exc).__name__
+        raise PlanningError(f"{where} has damaged weights: {detail}") from None
     scorer.eval()
     return scorer
 
@@ -121,8 +123,16 @@ class PolicyPlanner:
     max_pairs: int | None = MAX_PAIRS
 
     def __post_init__(self) -> None:
-        if isinstance(self.samples, bool) or not 0 <= int(self.samples) <= 1000:
+        if not isinstance(self.samples, int) or isinstance(self.samples, bool):
+            raise PlanningError(f"samples must be a whole number, not {self.samples!r}")
+        if not 0 <= self.samples <= 1000:
             raise PlanningError(f"samples must be 0 to 1000, not {self.samples!r}")
+        if self.max_pairs is not None and (
+            not isinstance(self.max_pairs, int) or self.max_pairs < 1
+        ):
+            raise PlanningError(
+                f"max_pairs must be a positive whole number, not {self.max_pairs!r}"
+            )
 
     def plan(self, problem: SequencingProblem, rng: np.random.Generator | int = 0) -> Plan:
         """The cheapest of the argmax rollout and the sampled ones; same seed, same plan."""

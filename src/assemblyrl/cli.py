@@ -213,10 +213,7 @@ def _add_run(sub) -> None:
         help=f"one of: {_names(PLANNERS)} (default: the paper's qlearning on the measured "
         "costs; kortex: fixed, as there is no cost lab on the arm)",
     )
-    _add_time_limit(run)
-    _add_policy(run)
-    _add_cost(run)
-    _add_pick_area(run)
+    _add_planning(run)
     run.add_argument("--seed", type=int, default=0, help="seed of the first episode (>= 0)")
     run.add_argument("--episodes", type=int, default=1, help="episodes, seeds S, S+1, ...")
     run.add_argument("--out", type=Path, help="output folder (default: a new runs/<timestamp>/)")
@@ -471,38 +468,34 @@ def _calibration_text(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _add_cost(parser) -> None:
-    parser.add_argument(
-        "--cost",
-        help="what cost-aware planners plan on: measured (in the cost lab, per scene) or "
+#: the planning options `run` and `plan` share: flag -> argparse settings
+PLANNING_OPTIONS = {
+    "--time-limit": {
+        "type": float,
+        "help": "certified planner: seconds per plan; the best plan and bound by then "
+        "(default: 60)",
+    },
+    "--policy": {
+        "type": Path,
+        "help": "policy planner: the trained policy file (default: the one shipped with "
+        "assemblyrl)",
+    },
+    "--cost": {
+        "help": "what cost-aware planners plan on: measured (in the cost lab, per scene) or "
         "learned (predicted from geometry; no measuring) (default: measured)",
-    )
-
-
-def _add_time_limit(parser) -> None:
-    parser.add_argument(
-        "--time-limit",
-        type=float,
-        help="certified planner: seconds per plan; the best plan and bound by then (default: 60)",
-    )
-
-
-def _add_pick_area(parser) -> None:
-    parser.add_argument(
-        "--pick-area",
-        metavar="CX,CY,SX,SY",
-        help="where the loose blocks lie: centre and size in metres, within the arm's reach "
+    },
+    "--pick-area": {
+        "metavar": "CX,CY,SX,SY",
+        "help": "where the loose blocks lie: centre and size in metres, within the arm's reach "
         "(default: --pick-area=-0.2,-0.2,0.36,0.27: with '=' before a minus); blocks that "
         "do not fit come in batches, a refill between them",
-    )
+    },
+}
 
 
-def _add_policy(parser) -> None:
-    parser.add_argument(
-        "--policy",
-        type=Path,
-        help="policy planner: the trained policy file (default: the one shipped with assemblyrl)",
-    )
+def _add_planning(parser) -> None:
+    for flag, settings in PLANNING_OPTIONS.items():
+        parser.add_argument(flag, **settings)
 
 
 def _add_plan(sub) -> None:
@@ -513,10 +506,7 @@ def _add_plan(sub) -> None:
     plan.add_argument("--structure", default="tower", help="tower, wall, tower:N, wall:LxC, FILE")
     plan.add_argument("--seed", type=int, default=0, help="the layout, as `run --seed`")
     plan.add_argument("--planner", default="qlearning", help=f"one of: {_names(PLANNERS)}")
-    _add_time_limit(plan)
-    _add_policy(plan)
-    _add_cost(plan)
-    _add_pick_area(plan)
+    _add_planning(plan)
     plan.add_argument("--robot", default="panda", help=f"one of: {_names(ARMS)}")
     _add_speed_scale(plan)
     plan.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -525,7 +515,6 @@ def _add_plan(sub) -> None:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     from assemblyrl.experiments.sequencing import PlanRequest, plan_report
-    from assemblyrl.workcell import pick_area
 
     request = PlanRequest(
         args.structure,
@@ -536,7 +525,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         args.time_limit,
         args.cost,
         args.policy,
-        None if args.pick_area is None else pick_area(args.pick_area),
+        args.pick_area,
     )
     return _report(args, lambda: plan_report(request), _plan_text)
 

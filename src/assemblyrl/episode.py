@@ -104,6 +104,14 @@ def first_batch(structure: Structure, layout: CellLayout) -> tuple[str, ...]:
 REFILL_STREAM = 0xFEED
 
 
+def refill_layouts(structure: Structure, layout: CellLayout, seed: int) -> list[list[BlockPose]]:
+    """The loose blocks of each later batch of episode `seed`, as its refills lay them on an
+    empty pick area (a run's refill draws around any block still lying there)."""
+    rng = np.random.default_rng([seed, REFILL_STREAM])
+    batches = feed_batches(structure, layout)[1:]
+    return [layout_blocks(structure, layout, rng, batch) for batch in batches]
+
+
 class CellFeeder:
     """The simulator's refill of the pick area: the blocks of a batch laid at random where no
     block lies (as a person would put them down), from their own stream of the episode's
@@ -149,13 +157,11 @@ def check_layouts(structure: Structure, layout: CellLayout, seeds: Sequence[int]
     Raises:
         ConfigError: naming the first seed whose blocks do not fit.
     """
-    batches = feed_batches(structure, layout)
+    first = first_batch(structure, layout)
     for seed in seeds:
         try:
-            layout_blocks(structure, layout, np.random.default_rng(seed), batches[0])
-            refills = np.random.default_rng([seed, REFILL_STREAM])
-            for batch in batches[1:]:
-                layout_blocks(structure, layout, refills, batch)
+            layout_blocks(structure, layout, np.random.default_rng(seed), first)
+            refill_layouts(structure, layout, seed)
         except ConfigError as exc:
             raise ConfigError(f"seed {seed}: {exc}") from None
 

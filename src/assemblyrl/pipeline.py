@@ -533,7 +533,7 @@ class _Assembler:
         )
         have = Counter(b.spec for b in seen)
         short = [
-            f"{n - have[spec]} of size {_size(spec)}" for spec, n in need.items() if have[spec] < n
+            f"{n - have[spec]} of size {spec.size_mm}" for spec, n in need.items() if have[spec] < n
         ]
         if not short:
             return ""
@@ -854,10 +854,6 @@ def _near(xy: tuple[float, float], others) -> bool:
 
 def _seen(block: BlockPose, seen: Sequence[BlockPose]) -> bool:
     return any(same_place(block.pose, other.pose) for other in seen)
-
-
-def _size(spec: BlockSpec) -> str:
-    return " x ".join(f"{side * 1000:.0f}" for side in spec.size) + " mm"
 
 
 def _at_rest_at(a: Pose, b: Pose) -> bool:

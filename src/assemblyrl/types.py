@@ -50,6 +50,11 @@ class BlockSpec:
         return math.pi / 2 if math.isclose(length, width, rel_tol=1e-6) else math.pi
 
     @property
+    def size_mm(self) -> str:
+        """Its size in words, as reports print it: "75 x 25 x 15 mm"."""
+        return " x ".join(f"{side * 1000:.0f}" for side in self.size) + " mm"
+
+    @property
     def half_extents(self) -> Vec3:
         return (self.size[0] / 2, self.size[1] / 2, self.size[2] / 2)
 

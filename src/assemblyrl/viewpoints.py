@@ -100,17 +100,14 @@ def inspection_view(
         half = half[::-1]
     tangents = np.array([camera.width, camera.height]) / (2 * camera.focal_px)
     see = layout.build_origin[2] + top_z(slot) + float(np.max(half / tangents))
-    view = view_pose((target.x, target.y), max(clear, see), yaw, backend.mount)
-    if backend.reaches(view):
-        return view
     # the camera sits beside the tool: turned half a turn (either way: the wrist may turn only
     # one), the tool is on the slot's other side (near the base the elbow cannot fold far
     # enough to put it on the near one)
-    for turn in (math.pi, -math.pi):
-        turned = view_pose((target.x, target.y), max(clear, see), yaw + turn, backend.mount)
-        if backend.reaches(turned):
-            return turned
-    return view
+    views = [
+        view_pose((target.x, target.y), max(clear, see), yaw + turn, backend.mount)
+        for turn in (0.0, math.pi, -math.pi)
+    ]
+    return next((view for view in views if backend.reaches(view)), views[0])
 
 
 def recentred(view: Pose, centre: tuple[float, float], mount) -> Pose:

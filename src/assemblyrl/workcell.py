@@ -101,6 +101,18 @@ def pick_area(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
     return (cx, cy), (sx, sy)
 
 
+def with_pick_area(text: str | None) -> CellLayout:
+    """The default layout with the pick area `text` names (`pick_area`; None: its own).
+
+    Raises:
+        ConfigError: as `pick_area`.
+    """
+    if text is None:
+        return CellLayout()
+    centre, size = pick_area(text)
+    return CellLayout(pick_center=centre, pick_size=size)
+
+
 def check_pick_area(layout: CellLayout, reach: Reach, structure: Structure) -> None:
     """Refuse a pick area the arm cannot serve: every place a block's centre can lie in it
     must be within the arm's reach, and the area must keep `BUILD_MARGIN` from the

@@ -237,11 +237,8 @@ class PersonFeeder:
     ask: Callable[[str], str] = input
 
     def refill(self, slots: Sequence[str]) -> str | None:
-        sizes = Counter(self.structure.slot(s).block.size for s in slots)
-        blocks = ", ".join(
-            f"{n} of {' x '.join(f'{side * 1000:.0f}' for side in size)} mm"
-            for size, n in sizes.items()
-        )
+        sizes = Counter(self.structure.slot(s).block for s in slots)
+        blocks = ", ".join(f"{n} of {spec.size_mm}" for spec, n in sizes.items())
         answer = self.ask(
             f"lay {len(slots)} blocks ({blocks}) in the pick area, apart, then press Enter "
             "(q to stop): "

@@ -42,7 +42,7 @@ from assemblyrl.validation import require_choice, require_int, require_number, r
 from assemblyrl.vision import load_model
 from assemblyrl.vision.detect import METHODS
 from assemblyrl.vision.draw import draw_detections
-from assemblyrl.workcell import check_pick_area, pick_area
+from assemblyrl.workcell import check_pick_area, with_pick_area
 
 DEFAULT_DETECTOR = "paper"
 MAX_EPISODES = 100_000
@@ -134,10 +134,7 @@ class RunRequest:
     @property
     def layout(self) -> CellLayout:
         """The cell's layout: the default one, with the pick area asked for."""
-        if self.pick_area is None:
-            return CellLayout()
-        centre, size = pick_area(self.pick_area)
-        return CellLayout(pick_center=centre, pick_size=size)
+        return with_pick_area(self.pick_area)
 
     @property
     def motion_config(self) -> MotionConfig:

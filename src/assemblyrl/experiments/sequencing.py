@@ -19,12 +19,12 @@ from rich.console import Console
 from rich.progress import Progress
 
 from assemblyrl.episode import (
-    REFILL_STREAM,
     check_layouts,
     cost_model,
     first_batch,
     layout_blocks,
     observation_tool_pose,
+    refill_layouts,
     require_cost,
     run_episode,
     scene_costs,
@@ -47,9 +47,8 @@ from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
 from assemblyrl.sim.world import CellLayout
 from assemblyrl.structures import Structure, resolve_structure, validate
 from assemblyrl.structures.io import naming_the_file
-from assemblyrl.types import BlockPose
 from assemblyrl.validation import require_choice, require_int, require_number, require_seed
-from assemblyrl.workcell import check_pick_area
+from assemblyrl.workcell import check_pick_area, with_pick_area
 
 MAX_LAYOUTS = 10_000
 MAX_TRAIN_EPISODES = 10_000_000
@@ -63,8 +62,8 @@ class _NamesAStructure:
     structure: str | Structure
     robot: str
     speed_scale: float
-    #: the pick area as (centre, size) in metres; None: the default layout's
-    pick_area: tuple[tuple[float, float], tuple[float, float]] | None = None
+    #: the pick area as "CX,CY,SX,SY" (m); None: the default layout's
+    pick_area: str | None = None
 
     @property
     def motion(self) -> MotionConfig:
@@ -80,10 +79,7 @@ class _NamesAStructure:
     @property
     def layout(self) -> CellLayout:
         """The cell's layout: the default one, with the pick area asked for."""
-        if self.pick_area is None:
-            return CellLayout()
-        centre, size = self.pick_area
-        return CellLayout(pick_center=centre, pick_size=size)
+        return with_pick_area(self.pick_area)
 
     def _check(
         self, seeds: Sequence[int], planner: str | None = None, one_batch: str | None = None
@@ -116,14 +112,6 @@ def scene(structure: Structure, seed: int, layout: CellLayout):
     episode's generator."""
     rng = np.random.default_rng(seed)
     return layout_blocks(structure, layout, rng, first_batch(structure, layout)), rng
-
-
-def refills(structure: Structure, seed: int, layout: CellLayout) -> list[list[BlockPose]]:
-    """The loose blocks of each later batch of episode `seed`, as its refills lay them on an
-    empty pick area (a run's refill draws around any block still lying there)."""
-    rng = np.random.default_rng([seed, REFILL_STREAM])
-    batches = feed_batches(structure, layout)[1:]
-    return [layout_blocks(structure, layout, rng, batch) for batch in batches]
 
 
 def _percent_over(
@@ -160,7 +148,7 @@ class PlanRequest(_NamesAStructure):
     time_limit: float | None = None  # the certified planner's budget (s)
     cost: str | None = None  # the cost model: measured (None), learned
     policy: Path | None = None  # the policy planner's file (None: the shipped one)
-    pick_area: tuple[tuple[float, float], tuple[float, float]] | None = None
+    pick_area: str | None = None  # "CX,CY,SX,SY" (m); None: the default layout's
 
     def __post_init__(self) -> None:
         require_seed("--seed", self.seed)
@@ -191,7 +179,7 @@ def plan_report(request: PlanRequest) -> dict:
         layout=request.layout,
     )
     first, rng = scene(structure, seed, config.layout)
-    scenes = [first, *refills(structure, seed, config.layout)]
+    scenes = [first, *refill_layouts(structure, config.layout, seed)]
     batches = feed_batches(structure, config.layout)
     looking = observation_tool_pose(robot, config.layout) if len(batches) > 1 else None
     doing = "measuring manipulation costs in simulation (cached)"

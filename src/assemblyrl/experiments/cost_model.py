@@ -3,10 +3,13 @@ scenes, a linear model per segment kind (`planning.learned`), its error on held-
 and on held-out episodes executed in full simulation.
 
     python -m assemblyrl.experiments.cost_model [--robot panda] [--seeds 6] [--jobs 2]
+    python -m assemblyrl.experiments.cost_model --test 3000 [--out FILE]
 
-writes `planning/models/cost_<robot>.json` (the model the package ships) and prints the
-held-out errors, which the model file keeps too. The measured samples are cached (keyed by the
-cost lab's version, the skills and the motion), so fitting again is instant.
+The first writes `planning/models/cost_<robot>.json` (the model the package ships) and prints
+the held-out errors, which the model file keeps too. The measured samples are cached (keyed by
+the cost lab's version, the skills and the motion), so fitting again is instant. The second
+tests the shipped model once on fresh seeds (`--test S`: seeds S to S+4 of the held-out
+structures, built in full simulation from truth and from vision) and writes what it found.
 """
 
 from __future__ import annotations
@@ -18,17 +21,25 @@ import statistics
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.episode import arm_base, home_tool_pose, layout_blocks, run_episode
+from assemblyrl.errors import ConfigError
 from assemblyrl.executor import Carrier, travel_heights
 from assemblyrl.experiments.runs import RunRequest, build_config
-from assemblyrl.outputs import atomic_write_json, cache_dir
+from assemblyrl.outputs import atomic_write_json, cache_dir, check_output_file
 from assemblyrl.pipeline import RunConfig, build_problem
 from assemblyrl.planning.costs import MeasuredCost
-from assemblyrl.planning.learned import KINDS, fit_model, model_path, segment_geometry
+from assemblyrl.planning.learned import (
+    KINDS,
+    fit_model,
+    model_path,
+    segment_geometry,
+    shipped_model,
+)
 from assemblyrl.planning.problem import HOME
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.lab import MoveLab, model_key
@@ -38,9 +49,14 @@ from assemblyrl.structures import resolve_structure
 from assemblyrl.viewpoints import look_views
 
 #: the scenes the model is fitted on (built-ins that fit the pick area), seeds 0, 1, ...
-TRAIN = ("tower", "wall", "tower:2", "tower:4", "wall:2x3", "wall:2x4", "pyramid:3")
+#: (the single-course walls reach further out along the wall than any held-out slot, so
+#: `wall:2x5` is interpolated, not extrapolated: without them it was predicted 2 % short)
+TRAIN = ("tower", "wall", "tower:2", "tower:4", "wall:2x3", "wall:2x4", "pyramid:3",
+         "wall:1x6", "wall:1x7")  # fmt: skip
 #: held out: other seeds of those, and a structure never fitted on
 HELD_OUT = ("tower", "wall", "wall:2x5", "pyramid:3")
+#: how many seeds of each held-out structure a test (and the held-out set) builds
+HELD_OUT_LAYOUTS = 5
 HELD_OUT_SEED = 1000
 #: what a cached sample file holds; bump it when the geometry or the sampling changes
 SAMPLES_VERSION = 2
@@ -163,7 +179,7 @@ def collect(robot: str, seeds: int, jobs: int) -> dict:
     if path.exists():
         return json.loads(path.read_text())
     train = [(robot, s, seed) for s in TRAIN for seed in range(seeds)]
-    held = [(robot, s, HELD_OUT_SEED + k) for s in HELD_OUT for k in range(5)]
+    held = [(robot, s, HELD_OUT_SEED + k) for s in HELD_OUT for k in range(HELD_OUT_LAYOUTS)]
     runs = [(*job, state) for job in held for state in ("truth", "vision")]
     with ProcessPoolExecutor(jobs) as pool:
         data = {
@@ -177,12 +193,59 @@ def collect(robot: str, seeds: int, jobs: int) -> dict:
     return data
 
 
+def _summary(rows: list[dict]) -> dict[str, float]:
+    errors = [r["error_percent"] for r in rows]
+    return {"mean": round(statistics.fmean(errors), 3), "max": round(max(errors), 3)}
+
+
+def test_fresh(robot: str, first_seed: int, jobs: int) -> dict:
+    """The shipped model, once, on layouts it was never fitted or tuned on: every held-out
+    structure at seeds `first_seed` .. `first_seed + 4`, from truth and from vision."""
+    model = shipped_model(robot, model_key(robot, SkillParams(), MotionConfig()))
+    seeds = range(first_seed, first_seed + HELD_OUT_LAYOUTS)
+    runs = [(robot, s, seed, state) for s in HELD_OUT for seed in seeds
+            for state in ("truth", "vision")]  # fmt: skip
+    with ProcessPoolExecutor(jobs) as pool:
+        episodes = list(pool.map(held_out_episode, runs))
+    rows = episode_errors(model, episodes)
+    if not rows:
+        raise SystemExit("error: no test episode was built; nothing to say of the model")
+    summary = {"seeds": f"{seeds[0]}-{seeds[-1]}", "episodes": len(runs), "built": len(rows)}
+    for state in ("truth", "vision"):
+        summary[state] = _summary([r for r in rows if r["state"] == state])
+    for name in HELD_OUT:
+        mine = [r for r in rows if r["structure"] == name]
+        signed = [r["predicted"] - r["executed"] for r in mine]
+        percent = [100 * d / r["executed"] for d, r in zip(signed, mine, strict=True)]
+        summary[name] = _summary(mine) | {"signed_mean": round(statistics.fmean(percent), 3)}
+    summary["all"] = _summary(rows)
+    return {"summary": summary, "rows": rows}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="panda")
     parser.add_argument("--seeds", type=int, default=6, help="training layouts per structure")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument(
+        "--test",
+        type=int,
+        metavar="SEED",
+        help="test the shipped model on seeds SEED..SEED+4 instead of fitting",
+    )
+    parser.add_argument("--out", type=Path, default=Path("docs/planning/cost_model_test.json"),
+                        help="where --test writes what it found")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.test is not None:
+        try:
+            check_output_file(args.out, "--out", ".json")  # before the simulation, not after
+        except ConfigError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        result = test_fresh(args.robot, args.test, args.jobs)
+        atomic_write_json(args.out, result)
+        print(json.dumps(result["summary"], indent=1))
+        return 0
     data = collect(args.robot, args.seeds, args.jobs)
     model = fit_model(args.robot, data["key"], arm_base(args.robot), data["train"])
     episodes = episode_errors(model, data["episodes"])

@@ -49,6 +49,8 @@ class FakeArm:
     drops: tuple = ()  # the carries (counted from 0) that lose their block
     caught: int = 0  # the first N releases stop at 29 mm, a finger caught on the block
     blocked: int = 0  # the first N descents to a block stop 14 mm short, on something beside it
+    blocked_descents: tuple = ()  # ... or these descents (counted from 0)
+    descents: int = 0
     min_reach: float = 0.0  # poses nearer the base than this (m, horizontally) are out of reach
     carries: int = 0
     dt: float = 0.04
@@ -73,8 +75,11 @@ class FakeArm:
     def move(self, waypoint, following=None) -> ActionResult:
         self.log.append(waypoint.label)
         self.moved.append((waypoint.label, waypoint.pose))
-        if self.blocked and waypoint.label.startswith("descend to block"):
-            self.blocked -= 1
+        descent = waypoint.label.startswith("descend to block")
+        chosen = descent and self.descents in self.blocked_descents
+        self.descents += descent
+        if descent and (self.blocked or chosen):
+            self.blocked -= not chosen
             self.pose = Pose(
                 *waypoint.pose.position[:2], waypoint.pose.z + 0.014, waypoint.pose.yaw
             )
@@ -135,7 +140,10 @@ class FakeEyes:
     leaning: list = field(default_factory=list)  # each look the next list of leaning blocks
     stable_ids = False
     seen: list = field(default_factory=list)
-    then: list = field(default_factory=list)  # the move each inspection was told comes next
+    then: list = field(default_factory=list)  # the move each view was told comes next
+    glances: bool = True  # whether a glance shows the block whole (else the frame cuts it)
+    offset: float = 0.0  # where the last inspection saw its block (m off its slot, along x)
+    glanced: tuple | None = None  # (the arm's log length, the slot) at the last glance
 
     def look(self, backend, view, specs, known=()) -> Perception:
         blocks = self.looks.pop(0) if len(self.looks) > 1 else self.looks[0]
@@ -146,13 +154,22 @@ class FakeEyes:
         return Perception(tuple(blocks), noisy=noisy, timesteps=2, fallen=fallen, leaning=leaning)
 
     def inspect(self, backend, view, target, spec, beside, then=None) -> Inspection:
-        backend.move_count = getattr(backend, "move_count", 0) + 1
-        self.then.append(then)
-        offset = 0.02 if self.misplaced else (self.offsets.pop(0) if self.offsets else 0.0)
-        self.misplaced -= self.misplaced > 0
+        if view is not None:
+            backend.move_count = getattr(backend, "move_count", 0) + 1
+            self.then.append(then)
+        glanced = self.glanced == (len(backend.log), target)  # the arm has not moved since
+        if view is not None and glanced:
+            offset = self.offset  # where the glance just before saw it
+        else:  # a glance (each placement's first inspection), or a look again at the build
+            offset = 0.02 if self.misplaced else (self.offsets.pop(0) if self.offsets else 0.0)
+            self.misplaced -= self.misplaced > 0
+            self.offset = offset
+        self.glanced = (len(backend.log), target) if view is None else None
         pose = Pose(target.x + offset, target.y, target.z, target.yaw)
         self.seen.append(pose)
-        return Inspection(TopEstimate(pose, 0.0, (0.075, 0.025), 500), timesteps=3)
+        cut = view is None and not self.glances
+        estimate = TopEstimate(pose, 0.0, (0.075, 0.025), 500, cut)
+        return Inspection(estimate, timesteps=0 if view is None else 3)
 
 
 STRUCTURE = resolve_structure("tower:1")  # two slots, L1-a then L1-b
@@ -162,12 +179,12 @@ def blocks(*ids) -> list[BlockPose]:
     return [BlockPose(b, Pose(-0.2 + 0.05 * i, -0.2, 0.0075, 0.3)) for i, b in enumerate(ids)]
 
 
-def run(arm=None, eyes=None, **config):
+def run(arm=None, eyes=None, structure=STRUCTURE, **config):
     arm = arm or FakeArm()
     eyes = eyes or FakeEyes([blocks("D1", "D2")])
     verdicts = []
     done = assemble(
-        RunConfig(STRUCTURE, state="vision", **config),
+        RunConfig(structure, state="vision", **config),
         arm,
         eyes,
         np.random.default_rng(0),
@@ -186,13 +203,31 @@ def test_all_goes_well_each_block_is_carried_once_and_judged_in_place():
     assert done.timesteps == sum(s.timesteps for s in done.steps)
 
 
-def test_an_inspection_is_told_the_next_carrys_first_move_so_it_can_look_on_the_way():
+def test_a_glance_that_settles_the_block_costs_no_move():
     eyes = FakeEyes([blocks("D1", "D2")])
-    done, _, _, _ = run(eyes=eyes)
-    assert done.failure is None
+    done, arm, _, verdicts = run(eyes=eyes)
+    assert done.failure is None and [v.ok for v in verdicts] == [True, True]
+    assert eyes.then == [] and getattr(arm, "move_count", 0) == 0
+    assert [s.timesteps for s in done.steps if s.kind == "inspect"] == [0, 0]
+
+
+def test_a_view_follows_a_glance_that_cannot_settle_the_block_on_the_way_to_the_next_carry():
+    eyes = FakeEyes([blocks("D1", "D2")], glances=False)
+    done, _, _, verdicts = run(eyes=eyes)
+    assert done.failure is None and [v.ok for v in verdicts] == [True, True]
     first, last = eyes.then
     # after L1-a comes the travel above D2; after the last slot nothing (the arm stops)
     assert first is not None and first.label == "move above block D2" and last is None
+    # a glance the frame cut is the price of glancing, not a recovery
+    assert done.extra_timesteps == 0 and done.recoveries == ()
+
+
+def test_a_glance_near_the_tolerance_is_checked_from_the_view():
+    # 8 mm off: within the 10 mm tolerance, but not by the glance's 3 mm to spare
+    eyes = FakeEyes([blocks("D1", "D2")], offsets=[0.008, 0.0])
+    done, _, _, verdicts = run(eyes=eyes)
+    assert done.failure is None and len(eyes.then) == 1
+    assert [(v.slot, v.ok) for v in verdicts] == [("L1-a", True), ("L1-b", True)]
 
 
 def test_without_inspection_the_loop_is_the_papers_open_loop():
@@ -524,3 +559,38 @@ def test_a_pick_area_seen_in_two_views_is_no_shortfall_until_both_are_seen():
     done = assemble(config, arm, eyes, np.random.default_rng(0))
     assert done.failure is None and done.recoveries == ()
     assert [s.kind for s in done.steps][:3] == ["look", "look", "carry"]
+
+
+def test_a_leaning_block_the_fingers_cannot_come_down_to_is_left_for_the_next_look():
+    # D2 leans after a drop; the descent to it is blocked once (on something beside it)
+    leaning = Leaned(BlockPose("D2", Pose(-0.2, 0.08, 0.02, 1.5)), math.radians(30))
+    looks = [blocks("D1", "D2"), [], [], [], [], [], [], [], blocks("D2")]
+    arm = FakeArm(drops=(1,), blocked_descents=(2,))  # D1's, D2's, then the one to set aside
+    eyes = FakeEyes(looks, leaning=[[], [leaning], [leaning], [leaning], [leaning]])
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    triggers = [r.trigger for r in done.recoveries]
+    assert triggers[0] == "dropped" and triggers.count("leaning") == 2
+    assert triggers[triggers.index("leaning") + 1] == "blocked"
+    # it rose from the blocked descent, and the next look's leaning block was set aside
+    at = arm.log.index("descend to block D2", arm.log.index("carry block D2 above slot L1-b"))
+    assert arm.log[at + 1] == "rise to look again"
+    assert "carry block D2 aside" in arm.log[at:]
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}
+
+
+def test_a_knocked_block_taken_out_uncovers_the_ones_it_rested_on_for_a_look():
+    # tower:2: L1-a, L1-b, then L2-a on both; the fourth carry (L2-b) drops its block, and
+    # the look again finds L2-a's block knocked 30 mm: the blocks it rested on are looked at
+    structure = resolve_structure("tower:2")
+    loose = [BlockPose(b, Pose(-0.3 + 0.05 * i, -0.2, 0.0075, 0.3)) for i, b in
+             enumerate(("D1", "D2", "D3", "D4"))]  # fmt: skip
+    eyes = FakeEyes([loose, [*loose[3:], BlockPose("K", Pose(-0.1, -0.2, 0.0075, 0.0))]],
+                    offsets=[0.0, 0.0, 0.0, 0.03, 0.0, 0.0])  # fmt: skip
+    done, _, _, verdicts = run(arm=FakeArm(drops=(3,)), eyes=eyes, structure=structure)
+    assert done.failure is None
+    looked = [(v.slot, v.ok) for v in verdicts]
+    assert looked[:3] == [("L1-a", True), ("L1-b", True), ("L2-a", True)]
+    # after the drop: L2-a knocked, then L1-a and L1-b (now uncovered) looked at again
+    assert looked[3:6] == [("L2-a", False), ("L1-a", True), ("L1-b", True)]
+    assert [r.trigger for r in done.recoveries][:2] == ["dropped", "knocked"]

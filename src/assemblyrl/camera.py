@@ -102,6 +102,20 @@ def observation_pose(pick_center: tuple[float, float], height: float, mount: Wri
     return view_pose(pick_center, height, mount.observe_yaw, mount)
 
 
+def frame_outline(
+    intrinsics: Intrinsics, eye: np.ndarray, rotation: np.ndarray, z: float
+) -> np.ndarray:
+    """Where the image's four corners fall on the level plane at height `z`: (4, 2) world
+    x, y, in order round the frame (the camera looking down at it)."""
+    f = intrinsics.focal_px
+    half = np.array([intrinsics.width, intrinsics.height]) / (2 * f)
+    corners = []
+    for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+        ray = rotation @ np.array([sx * half[0], sy * half[1], 1.0])
+        corners.append((np.asarray(eye) + ray * (z - eye[2]) / ray[2])[:2])
+    return np.array(corners)
+
+
 def back_project(
     depth: np.ndarray, intrinsics: Intrinsics, eye: np.ndarray, rotation: np.ndarray
 ) -> np.ndarray:

@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from assemblyrl.backends.base import Manipulator
-from assemblyrl.camera import Frame, back_project, camera_pose
+from assemblyrl.camera import Frame, back_project, camera_pose, frame_outline
 from assemblyrl.skills import Action, Motion, Waypoint
 from assemblyrl.types import ActionResult, BlockPose, BlockSpec, Detection, Pose
 from assemblyrl.vision import DetectionResult, DetectParams, detect, world_yaw
@@ -32,9 +32,11 @@ from assemblyrl.vision.calibrate import PixelModel
 from assemblyrl.vision.depth import (
     TopEstimate,
     covered,
-    find_top,
+    face_points,
+    fit_cut_top,
     leaning_block,
     lying_spec,
+    measure_top,
     nearest_spec,
     split_by_height,
     split_by_shape,
@@ -342,12 +344,10 @@ class VisionSource:
         lying = (
             None if spec is not None else lying_spec(measured, specs, self.config.size_tolerance)
         )
-        if lying is not None:  # on its side: its centre is half its width up
+        if lying is not None:  # on its side: its centre is half its width below the top
             center = self._at_reference(face_detection.center_px, depth, frame)
-            pose = _pose(
-                block_id, center, face_detection.yaw, lying.size[1] / 2, view, model, lying
-            )
-            return Fallen(pose)
+            z = top - lying.size[1] / 2
+            return Fallen(_pose(block_id, center, face_detection.yaw, z, view, model, lying))
         if spec is None:
             x, y = d.center_px
             return (
@@ -376,14 +376,26 @@ class VisionSource:
         beside: Sequence[tuple[Pose, BlockSpec]],
         then: Waypoint | None = None,
     ) -> Inspection:
-        frame, steps, failure = take_frame(backend, view, LOOK_AT_BUILD, then)
+        if view is None:  # a glance from where the arm is (passing the end of its retreat)
+            frame, steps, failure = backend.capture(), 0, None
+        else:
+            frame, steps, failure = take_frame(backend, view, LOOK_AT_BUILD, then)
         if frame is None or failure is not None:
             return Inspection(None, steps, failure)
         if frame.depth is None:
             return Inspection(None, steps, "the camera gives no depth; a build cannot be checked")
+        camera = backend.intrinsics
         eye, rotation = camera_pose(backend.tool_pose(), backend.mount)
-        points = back_project(frame.depth, backend.intrinsics, eye, rotation)
-        return Inspection(find_top(points, target, spec, SEARCH_MARGIN, beside), steps)
+        points = back_project(frame.depth, camera, eye, rotation)
+        found = face_points(points, target, spec, SEARCH_MARGIN, beside)
+        estimate = None if found is None else measure_top(*found, spec)
+        if found is not None and estimate.cut:
+            # the frame shows part of the face: the block's known rectangle that fits it
+            top = target.z + spec.size[2] / 2
+            outline = frame_outline(camera, eye, rotation, top)
+            pixel_area = ((float(eye[2]) - top) / camera.focal_px) ** 2
+            estimate = fit_cut_top(found[0], outline, pixel_area, target, spec) or estimate
+        return Inspection(estimate, steps)
 
 
 #: the detector's reasons for blobs that may be blocks run together
@@ -398,12 +410,24 @@ SEARCH_MARGIN = 0.035
 TABLE_BAND = 0.002
 
 
+#: what is left beside the placed blocks once they are painted out, thinner than this (px),
+#: is painted out too: slivers of their sides and edges, which would run a loose block
+#: touching the build into a blob no block's outline fits
+SLIVER_PX = 7
+
+
 def _painted_out(rgb: np.ndarray, points: np.ndarray, known) -> np.ndarray:
-    """`rgb` with the pixels on `known` blocks (grown by 2 mm) in the table's colour."""
+    """`rgb` with the pixels on `known` blocks (grown by 2 mm), and the slivers left beside
+    them, in the table's colour."""
     mask = covered(points, known, margin=0.002)
     if not mask.any():
         return rgb
     table = np.abs(points[..., 2]) < TABLE_BAND
+    rest = (~table & ~mask & np.isfinite(points[..., 2])).astype(np.uint8)
+    kernel = np.ones((SLIVER_PX, SLIVER_PX), np.uint8)
+    thick = cv2.morphologyEx(rest, cv2.MORPH_OPEN, kernel).astype(bool)
+    beside = cv2.dilate(mask.astype(np.uint8), kernel).astype(bool)
+    mask |= rest.astype(bool) & ~thick & beside
     out = rgb.copy()
     out[mask] = np.median(rgb[table], axis=0) if table.any() else np.median(rgb, axis=(0, 1))
     return out

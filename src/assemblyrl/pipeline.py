@@ -40,6 +40,7 @@ from assemblyrl.judging import check_failure, judge  # noqa: F401  (check_failur
 from assemblyrl.metrics import Recovery, StepRecord, Verdict
 from assemblyrl.perception import (
     LOOK_AT_BUILD,
+    Inspection,
     Leaned,
     Perception,
     StateSource,
@@ -64,7 +65,7 @@ from assemblyrl.skills import (
 )
 from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle
 from assemblyrl.structures.spec import Structure
-from assemblyrl.tasks import Tolerances
+from assemblyrl.tasks import Tolerances, check_block
 from assemblyrl.types import BlockPose, BlockSpec, Pose
 from assemblyrl.viewpoints import inspection_view, look_views, pick_tiles, recentred
 from assemblyrl.workcell import CellLayout, MotionConfig
@@ -464,6 +465,12 @@ class _Assembler:
         )
         done = run_waypoints(self.backend, waypoints)
         self._record(StepRecord(block.id, "", done.timesteps, done.failure, "carry", True))
+        if done.failure is not None and done.failed_at is waypoints[SET_DOWN_DESCENT]:
+            # the open fingers came down on something beside it: leave it, for the next
+            # look to see it, perhaps otherwise
+            self._noticed("blocked", None, block.id, done.failure)
+            self._rise("", block.id)
+            return
         if done.failure is not None and not done.lost_hold:
             raise _GiveUp(done.failure)
         others.append((Pose(*spot, block.spec.size[2] / 2, block.pose.yaw), block.spec))
@@ -480,16 +487,22 @@ class _Assembler:
         clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
         known = [(b.pose, b.spec) for b in self.filled.values()]
         for block in fallen:
+            # a block on its side on top of something (fallen onto the build) is not pushed:
+            # it would fall on
+            on_table = block.pose.z <= min(block.spec.size[:2]) / 2 + ON_TABLE
             free = [
-                side for side in (1, -1) if _room(push_start(block.pose, block.spec, side), known)
+                side
+                for side in (1, -1)
+                if on_table and _room(push_start(block.pose, block.spec, side), known)
             ]
             if not free:
-                self._noticed(
-                    "fallen",
-                    None,
-                    block.id,
-                    f"block {block.id} lies on a side, with no room beside it to push it over",
+                detail = (
+                    f"block {block.id} lies on a side, with no room beside it to push it over"
+                    if on_table
+                    else f"block {block.id} lies on a side on something, "
+                    f"{block.pose.z * 1000:.0f} mm up"
                 )
+                self._noticed("fallen", None, block.id, detail)
                 # gripped across its thickness; its lowest point is half its width down
                 width, thickness = min(block.spec.size[:2]), block.spec.size[2]
                 self._set_aside(block, thickness, width / 2, others)
@@ -660,16 +673,17 @@ class _Assembler:
         view = None
         if self.config.inspect:
             # the tool keeps the yaw it released at: the wrist need not turn to look
-            filled = list(self.filled)
             view = inspection_view(
                 self.config.structure,
                 self.config.layout,
                 self.backend,
                 slot_id,
-                filled,
+                list(self.filled),
                 waypoints[-1].pose.yaw,
             )
-        following = _following(self.carrier, view, after and (self.loose.get(after[0]), after[1]))
+        # the retreat goes on into the next carry, as without looking: the first look at the
+        # block is a glance as the retreat ends; the view is for when that does not settle it
+        following = _following(self.carrier, None, after and (self.loose.get(after[0]), after[1]))
         done = run_waypoints(self.backend, waypoints, following)
         failed = done.failure is not None
         # a carry whose block is placed all the same (a blocked release) was no waste
@@ -710,9 +724,17 @@ class _Assembler:
             then = first_move(self.carrier.waypoints(self.loose[after[0]], after[1]))
         return self._inspect(block, slot_id, view, again, then)
 
-    def _inspect(self, block: BlockPose, slot_id: str, view: Pose | None, again: bool, then=None):
+    def _inspect(self, block: BlockPose, slot_id: str, view: Pose, again: bool, then=None):
+        """Judge a block just placed: from a glance at the end of the retreat (no move), or,
+        where that does not show the block whole and in tolerance, from `view`, which frames
+        it with `SEARCH_MARGIN` around."""
         beside = [(b.pose, b.spec) for b in self.filled.values()]
-        seen, verdict = self._look_at(block, slot_id, view, beside, again, then)
+        seen, verdict = self._look_at(block, slot_id, None, beside, again)
+        if seen.failure is None and not self._settles(seen, verdict, slot_id):
+            # a block seen out of place is a fault's doing (or a false alarm): looking again
+            # is recovery; one the glance could not make out is the price of glancing
+            wrong = seen.estimate is not None and not seen.estimate.cut and not verdict.ok
+            seen, verdict = self._look_at(block, slot_id, view, beside, again or wrong, then)
         self._verdict(verdict)
         if seen.failure is not None:
             raise _GiveUp(seen.failure)
@@ -727,6 +749,22 @@ class _Assembler:
         self._recheck()  # where it went, it may have knocked others
         self._look(recovery=True)
         raise _Replan
+
+    def _settles(self, seen: Inspection, verdict: Verdict, slot_id: str) -> bool:
+        """Whether a glance settles a block: its face made out, within the tolerances by
+        `GLANCE_SLACK` and `GLANCE_TURN` to spare (a glance sees part of the face, and what it
+        makes of it may be off by a little)."""
+        if not verdict.ok or seen.estimate is None or seen.estimate.cut:
+            return False
+        slot = self.config.structure.slot(slot_id)
+        target, tolerances = self.config.layout.slot_pose(slot), self.config.tolerances
+        estimate = seen.estimate
+        check = check_block(
+            slot_id, verdict.block, estimate.pose, estimate.tilt, target, slot.block, tolerances
+        )
+        return check.position_error_m <= tolerances.position - GLANCE_SLACK and (
+            check.yaw_error_deg <= tolerances.yaw_deg - GLANCE_TURN
+        )
 
     def _look_at(self, block: BlockPose, slot_id: str, view, beside, recovery: bool, then=None):
         """Look at `slot_id` from `view` for `block` (on the way to `then`, the move that
@@ -746,13 +784,24 @@ class _Assembler:
 
     def _recheck(self) -> None:
         """Look again at every filled slot nothing rests on (a block that fell may have
-        knocked the build; a covered block's top cannot be seen, and it could not move without
-        moving the blocks on it). A slot whose block is out of tolerance is emptied: its block
-        is loose again, for the next look to find."""
+        knocked the build; a covered block's top cannot be seen), and at every one a knocked
+        block rested on, once that block is out of the plan (a fall that moved a block may
+        have moved the one under it). A slot whose block is out of tolerance is emptied: its
+        block is loose again, for the next look to find."""
         structure = self.config.structure
         yaw = self.backend.tool_pose().yaw
-        covered = {s for t in self.filled for s in structure.supports[t]}
-        for filled_id in [s for s in self.filled if s not in covered]:
+        checked: set[str] = set()
+        while True:  # a knocked block taken out uncovers the ones it rested on: look at those
+            covered = {s for t in self.filled for s in structure.supports[t]}
+            due = [s for s in self.filled if s not in covered and s not in checked]
+            if not due:
+                return
+            checked.update(due)
+            self._recheck_slots(due, yaw)
+
+    def _recheck_slots(self, slots: Sequence[str], yaw: float) -> None:
+        structure = self.config.structure
+        for filled_id in slots:
             placed = self.filled[filled_id]
             others = [s for s in self.filled if s != filled_id]
             view = inspection_view(
@@ -770,6 +819,15 @@ class _Assembler:
                 del self.filled[filled_id]
 
 
+#: a block lying on a side whose centre is this much (m) above half its width rests on
+#: something
+ON_TABLE = 0.005
+#: a glance at a block just placed settles it only within the position and yaw tolerances
+#: by this much (m, degrees) to spare; a block nearer their edge is looked at from its view
+GLANCE_SLACK = 0.003
+GLANCE_TURN = 2.0
+#: the descent to a block `skills.set_down` picks up where it lies
+SET_DOWN_DESCENT = 2
 #: the pick-and-place's descent to the block (`skills.pick_place`)
 DESCENT = 2
 #: a grip moved off a block's centre, after a blocked descent: this fraction of its length

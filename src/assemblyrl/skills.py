@@ -168,6 +168,8 @@ def pick_height(specs: Sequence[BlockSpec], params: SkillParams | None = None) -
 #: how the release of a block into its slot is labelled: "release block B1" (fault injection
 #: tells a placement from a block let go elsewhere by it)
 RELEASE = "release block"
+#: the label of the rise from a slot after the release (a glance at the block ends it)
+RETREAT = "retreat from slot"
 
 
 def pick_place(
@@ -262,7 +264,7 @@ def pick_place(
         Waypoint(grip, f"{RELEASE} {block_id}", width=width + q.release_margin),
         Waypoint(
             move,
-            f"retreat from slot {slot_id}",
+            f"{RETREAT} {slot_id}",
             retreat,
             q.approach_speed,
             motion=line,

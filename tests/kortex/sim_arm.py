@@ -23,12 +23,10 @@ class SimGen3:
     def reach(self, target, speed: float, stopped) -> str | None:
         x, y, z, _, _, theta_z = target
         pose = Pose(x + self.base[0], y + self.base[1], z + self.base[2], math.radians(theta_z))
-        here = self.sim.tool_pose()
-        # Kortex's straight Cartesian moves: near blocks (straight up or down) a line; across
-        # the cell the simulator's free travel
-        beside = math.dist(here.position[:2], pose.position[:2]) > 0.01
-        motion = Motion.TRAVEL if beside else Motion.LINE
-        done = self.sim.move(Waypoint(Action.MOVE, "kortex reach", pose, speed, motion=motion))
+        # a Cartesian reach_pose moves the tool in a straight line, across the cell too: so
+        # does the double (the simulator's free joint-space travel, which it used across the
+        # cell before, can dip from a low start through the build, as the arm would not)
+        done = self.sim.move(Waypoint(Action.MOVE, "kortex reach", pose, speed, motion=Motion.LINE))
         return done.failure
 
     def pose(self):

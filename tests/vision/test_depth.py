@@ -9,11 +9,22 @@ import cv2
 import numpy as np
 import pytest
 
-from assemblyrl.camera import Intrinsics, WristMount, back_project, camera_pose, view_pose
+from assemblyrl.camera import (
+    Intrinsics,
+    WristMount,
+    back_project,
+    camera_pose,
+    frame_outline,
+    view_pose,
+)
 from assemblyrl.types import BlockSpec, Detection, Pose
 from assemblyrl.vision.depth import (
+    covered,
+    face_points,
     find_top,
+    fit_cut_top,
     leaning_block,
+    lying_spec,
     nearest_spec,
     split_by_height,
     split_by_shape,
@@ -232,3 +243,92 @@ def test_no_leaning_block_where_the_face_is_flat_too_steep_or_of_no_block_size()
     assert leaning_block(steep, [JENGA], 0.008) is None
     plank = block_top((-0.2, 0.1, 0.03), 0.4, math.radians(20), BlockSpec((0.15, 0.05, 0.015)))
     assert leaning_block(plank, [JENGA], 0.008) is None
+
+
+def cut_frame(points: np.ndarray, up_to_x: float, step: float = 0.001):
+    """The part of a height map (`box_points`) a frame ending at x = `up_to_x` shows, and the
+    frame's outline on the table (x, y)."""
+    keep = points[0, :, 0] < up_to_x
+    shown = points[:, keep]
+    low, high = shown[..., :2].reshape(-1, 2).min(axis=0), shown[..., :2].reshape(-1, 2).max(axis=0)
+    low, high = low - step / 2, high + step / 2
+    outline = np.array([[low[0], low[1]], [high[0], low[1]], [high[0], high[1]], [low[0], high[1]]])
+    return shown, outline
+
+
+@pytest.mark.parametrize(
+    "dx, dy, turn_deg", [(0.0, 0.0, 0.0), (0.006, -0.004, 6.0), (-0.01, 0.003, -9.0)]
+)
+def test_a_block_the_frame_cuts_is_found_from_the_part_it_shows(dx, dy, turn_deg):
+    target = Pose(0.0, 0.0, 0.0075, 0.0)
+    placed = Pose(dx, dy, 0.0075, math.radians(turn_deg))
+    points, outline = cut_frame(box_points([(placed, JENGA, 0.0)]), up_to_x=0.012)
+    face, cut = face_points(points, target, JENGA, 0.035)
+    assert cut  # the frame's edge runs through the face
+    assert find_top(points, target, JENGA, 0.035).footprint[0] < 0.07  # short of a block
+    seen = fit_cut_top(face, outline, 0.001**2, target, JENGA)
+    assert seen is not None and not seen.cut
+    assert seen.pose.x == pytest.approx(dx, abs=0.0008)
+    assert seen.pose.y == pytest.approx(dy, abs=0.0008)
+    assert math.degrees(seen.pose.yaw) == pytest.approx(turn_deg, abs=0.8)
+    assert seen.pose.z == pytest.approx(0.0075, abs=1e-3) and seen.tilt == pytest.approx(0.0)
+    assert seen.footprint == pytest.approx((0.075, 0.025))
+
+
+def test_a_cut_face_is_not_trusted_without_a_whole_end_or_where_no_rectangle_explains_it():
+    target = Pose(0.0, 0.0, 0.0075, 0.0)
+    # both ends out of the frame: where the block lies along its length is not shown
+    points = box_points([(target, JENGA, 0.0)])
+    middle = points[:, (points[0, :, 0] > -0.02) & (points[0, :, 0] < 0.02)]
+    low, high = (
+        middle[..., :2].reshape(-1, 2).min(axis=0),
+        middle[..., :2].reshape(-1, 2).max(axis=0),
+    )
+    outline = np.array([[low[0], low[1]], [high[0], low[1]], [high[0], high[1]], [low[0], high[1]]])
+    face, cut = face_points(middle, target, JENGA, 0.035)
+    assert cut and fit_cut_top(face, outline, 0.001**2, target, JENGA) is None
+    # a block pushed further than the glance looks (20 mm): for a full view to find
+    pushed = Pose(-0.02, 0.0, 0.0075, 0.0)
+    points, outline = cut_frame(box_points([(pushed, JENGA, 0.0)]), up_to_x=0.0)
+    face, _ = face_points(points, target, JENGA, 0.035)
+    assert fit_cut_top(face, outline, 0.001**2, target, JENGA) is None
+    # a square block where a Jenga block should be: no Jenga rectangle explains its face
+    square = BlockSpec((0.05, 0.05, 0.015))
+    points, outline = cut_frame(box_points([(Pose(0.0, 0.0, 0.0075, 0.0), square, 0.0)]), 0.012)
+    face, _ = face_points(points, Pose(0.0, 0.0, 0.0075, 0.0), JENGA, 0.035)
+    assert fit_cut_top(face, outline, 0.001**2, target, JENGA) is None
+
+
+def test_the_frames_outline_on_a_plane_is_where_its_corner_pixels_look():
+    mount = WristMount()
+    eye, rotation = camera_pose(view_pose((-0.2, 0.1), 0.4, 0.5, mount), mount)
+    outline = frame_outline(K, eye, rotation, 0.015)
+    points = back_project(flat(0.4 - 0.015), K, eye, rotation)
+    # the corner pixels' centres lie half a pixel inside the outline's corners
+    half_pixel = (0.4 - 0.015) / K.focal_px / 2 * math.sqrt(2)
+    for corner, pixel in zip(
+        outline, (points[0, 0], points[0, -1], points[-1, -1], points[-1, 0]), strict=False
+    ):
+        assert math.dist(corner, pixel[:2]) == pytest.approx(half_pixel, rel=0.01)
+
+
+def test_a_block_on_its_side_is_seen_lying_on_the_table_or_on_the_build():
+    assert lying_spec((0.075, 0.015, 0.025), [JENGA], 0.008) == JENGA  # on the table
+    assert lying_spec((0.075, 0.015, 0.055), [JENGA], 0.008) == JENGA  # on two courses
+    assert lying_spec((0.075, 0.015, 0.012), [JENGA], 0.008) is None  # lower than its width
+
+
+def test_slivers_beside_painted_out_blocks_go_with_them_and_loose_blocks_stay():
+    from assemblyrl.perception import _painted_out
+
+    placed = Pose(0.0, 0.0, 0.0075, 0.0)
+    sliver = (Pose(0.0, 0.0145, 0.004, 0.0), BlockSpec((0.075, 0.003, 0.008)), 0.0)
+    loose = Pose(0.0, -0.08, 0.0075, 0.0)
+    points = box_points([(placed, JENGA, 0.0), sliver, (loose, JENGA, 0.0)])
+    rgb = np.where(points[..., 2:] > 0.001, [200, 150, 90], [235, 235, 235]).astype(np.uint8)
+    out = _painted_out(rgb, points, [(placed, JENGA)])
+    table = np.array([235, 235, 235])
+    on = lambda pose, spec: covered(points, [(pose, spec)], margin=0.0)  # noqa: E731
+    assert (out[on(placed, JENGA)] == table).all()
+    assert (out[on(sliver[0], sliver[1])] == table).all()  # 3 mm beside it: gone too
+    assert (out[on(loose, JENGA)] == [200, 150, 90]).all()  # a loose block stays whole

@@ -33,7 +33,7 @@ from assemblyrl.faults import FAULT_KINDS, SYMPTOMS  # noqa: F401  (the kinds: A
 from assemblyrl.perception import LOOK_AT_BUILD
 from assemblyrl.sim.camera import Lighting, project
 from assemblyrl.sim.world import Cell, _corners, _separated
-from assemblyrl.skills import RELEASE, Motion, Waypoint
+from assemblyrl.skills import RELEASE, RETREAT, Motion, Waypoint
 from assemblyrl.types import ActionResult
 
 #: a grip that gives way opens this much wider than the block (m) ...
@@ -199,16 +199,21 @@ class FaultyManipulator(SimManipulator):
             rgb = np.clip(frame.rgb + noise, 0, 255).astype(np.uint8)
             frame = Frame(rgb, frame.depth)
             # a look at the build uses the frame's depth alone, which the noise leaves be
-            of_build = self._last_move == LOOK_AT_BUILD
+            of_build = self._of_build()
             detail = f"frame under another light, noise sigma {NOISE_SIGMA:.0f}"
             self._note(
                 "noise", detail + (" (a look at the build)" if of_build else ""), not of_build
             )
         # a miss is the detector's: it falls on the looks for loose blocks, not on the depth
         # of a look at the build
-        if self._chance("miss") and self._last_move != LOOK_AT_BUILD:
+        if self._chance("miss") and not self._of_build():
             frame = self._paint_out(frame)
         return frame
+
+    def _of_build(self) -> bool:
+        """Whether the frame is a look at the build: from a slot's view, or a glance at the
+        block just placed as the retreat from its slot ends."""
+        return self._last_move == LOOK_AT_BUILD or self._last_move.startswith(RETREAT)
 
     def _paint_out(self, frame: Frame) -> Frame:
         """The frame with one block in view replaced by the table around it."""

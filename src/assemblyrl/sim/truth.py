@@ -56,9 +56,12 @@ class TruthSource:
         beside: Sequence[tuple[Pose, BlockSpec]],
         then: Waypoint | None = None,
     ) -> Inspection:
-        moved, _ = move_to_view(backend, view, LOOK_AT_BUILD, then)
-        if not moved.ok:
-            return Inspection(None, moved.timesteps, moved.failure)
+        steps = 0
+        if view is not None:  # None: a glance from where the arm is
+            moved, _ = move_to_view(backend, view, LOOK_AT_BUILD, then)
+            if not moved.ok:
+                return Inspection(None, moved.timesteps, moved.failure)
+            steps = moved.timesteps
         states = [
             state
             for state in (
@@ -67,7 +70,7 @@ class TruthSource:
             if all(math.dist(state[0].position, p.position) > SAME_BLOCK for p, _ in beside)
         ]
         if not states:
-            return Inspection(None, moved.timesteps)
+            return Inspection(None, steps)
         pose, tilt = min(states, key=lambda state: math.dist(state[0].position, target.position))
         footprint = tuple(sorted(spec.size[:2], reverse=True))
-        return Inspection(TopEstimate(pose, tilt, footprint, 0), moved.timesteps)
+        return Inspection(TopEstimate(pose, tilt, footprint, 0), steps)

@@ -92,14 +92,15 @@ def lying_spec(
     measured: tuple[float, float, float], specs: Sequence[BlockSpec], tolerance: float
 ) -> BlockSpec | None:
     """The block size a face belongs to if the block lies on its side (its long side and its
-    height seen from above, its width standing up), or None."""
+    height seen from above, its width standing up), on the table or on something (a block
+    fallen onto the build), or None."""
     long_side, short_side, top = measured
     for spec in dict.fromkeys(specs):
         length, width, height = spec.size
         if length == width or width <= height:
             continue  # a cube, or a block whose side is no narrower than its face
         fits = abs(long_side - length) <= tolerance and abs(short_side - height) <= tolerance
-        if fits and abs(top - width) <= tolerance:
+        if fits and top >= width - tolerance:
             return spec
     return None
 
@@ -114,12 +115,19 @@ class TopEstimate:
         footprint: the face's (long, short) sides (m); shorter than the block's where part
             of the face is tilted out of the height band or hidden.
         points: how many pixels made the face.
+        cut: whether the face reaches the frame's edge (more of it may lie beyond: its centre
+            and sides are not to be trusted).
     """
 
     pose: Pose
     tilt: float
     footprint: tuple[float, float]
     points: int
+    cut: bool = False
+
+
+#: a face this close (px) to the frame's edge may go on beyond it
+EDGE_PX = 2
 
 
 def find_top(
@@ -141,8 +149,30 @@ def find_top(
         beside: blocks believed to stand near it (pose, size), whose faces are left out.
         min_points: fewer face pixels than this are no face.
     """
-    half_height = spec.size[2] / 2
-    top = target.z + half_height
+    found = face_points(points, target, spec, search_margin, beside, min_points)
+    return None if found is None else measure_top(*found, spec)
+
+
+def measure_top(face: np.ndarray, cut: bool, spec: BlockSpec) -> TopEstimate:
+    """The rectangle and plane of a face's world points (N, 3) (`face_points`)."""
+    (cx, cy), (a, b), angle = cv2.minAreaRect((face[:, :2] * 1000).astype(np.float32))
+    yaw = math.radians(angle) if a >= b else math.radians(angle + 90.0)
+    tilt, z = _plane(face, cx / 1000, cy / 1000)
+    centre = Pose(cx / 1000, cy / 1000, z - spec.size[2] / 2 * math.cos(tilt), yaw)
+    return TopEstimate(centre, tilt, (max(a, b) / 1000, min(a, b) / 1000), len(face), cut)
+
+
+def face_points(
+    points: np.ndarray,
+    target: Pose,
+    spec: BlockSpec,
+    search_margin: float,
+    beside: Sequence[tuple[Pose, BlockSpec]] = (),
+    min_points: int = 30,
+) -> tuple[np.ndarray, bool] | None:
+    """The world points (N, 3) of the face `find_top` measures, and whether the frame's
+    edge cuts it; None if there is no such face."""
+    top = target.z + spec.size[2] / 2
     c, s = math.cos(target.yaw), math.sin(target.yaw)
     dx, dy = points[..., 0] - target.x, points[..., 1] - target.y
     near = (np.abs(c * dx + s * dy) <= spec.size[0] / 2 + search_margin) & (
@@ -159,13 +189,125 @@ def find_top(
     face = points[labels == label]
     if len(face) < min_points:
         return None
-    (cx, cy), (a, b), angle = cv2.minAreaRect((face[:, :2] * 1000).astype(np.float32))
-    yaw = math.radians(angle) if a >= b else math.radians(angle + 90.0)
-    design = np.c_[face[:, 0] - cx / 1000, face[:, 1] - cy / 1000, np.ones(len(face))]
+    left, top_px, width, height = stats[label, :4]
+    rows, cols = mask.shape
+    cut = bool(
+        min(left, top_px) <= EDGE_PX
+        or left + width >= cols - EDGE_PX
+        or top_px + height >= rows - EDGE_PX
+    )
+    return face, cut
+
+
+def _plane(face: np.ndarray, x: float, y: float) -> tuple[float, float]:
+    """The tilt (rad) of the plane fitted to `face`, and its height at (x, y)."""
+    design = np.c_[face[:, 0] - x, face[:, 1] - y, np.ones(len(face))]
     (slope_x, slope_y, z), *_ = np.linalg.lstsq(design, face[:, 2], rcond=None)
-    tilt = math.atan(math.hypot(slope_x, slope_y))
-    centre = Pose(cx / 1000, cy / 1000, float(z) - half_height * math.cos(tilt), yaw)
-    return TopEstimate(centre, tilt, (max(a, b) / 1000, min(a, b) / 1000), len(face))
+    return math.atan(math.hypot(slope_x, slope_y)), float(z)
+
+
+#: `fit_cut_top` looks for the block's centre this far (m) from its slot and its yaw this far
+#: (rad) from the slot's: one further off is for a full view to find
+CUT_SEARCH = 0.016
+CUT_TURN = math.radians(14.0)
+#: ... and trusts its rectangle where it explains the face this well (intersection over union
+#: of the seen face and the rectangle's part in the frame) ...
+CUT_IOU = 0.9
+#: ... and a whole short side lies this far (m) inside the frame (it fixes the block along
+#: its length)
+CUT_END_INSIDE = 0.003
+#: the face's points within this (m) of its median height are its level top
+CUT_BAND = 0.002
+#: at most this many of the face's points are scored (evenly taken)
+CUT_POINTS = 1500
+
+
+def fit_cut_top(
+    face: np.ndarray, frame: np.ndarray, pixel_area: float, target: Pose, spec: BlockSpec
+) -> TopEstimate | None:
+    """The pose of a block whose top face the frame's edge cuts, from the part it shows.
+
+    The block's face is a known rectangle: of those near `target` (within `CUT_SEARCH` and
+    `CUT_TURN`), the one whose part inside the frame best matches the face seen is the
+    block. It is trusted only where it explains the face (`CUT_IOU`) and one of its short
+    sides lies whole inside the frame, which fixes where it is along its length.
+
+    Args:
+        face: world points (N, 3) of the face seen (`face_points`).
+        frame: the frame's outline on the face's plane (4, 2: world x, y, in order).
+        pixel_area: how much of that plane one pixel shows (m^2).
+        target: where the block should be.
+        spec: its size.
+    """
+    # the level face alone: the band `face_points` keeps holds the top of the side facing the
+    # camera too, which would count as face
+    face = face[np.abs(face[:, 2] - np.median(face[:, 2])) < CUT_BAND]
+    if len(face) < 30:
+        return None
+    taken = face[:: max(1, len(face) // CUT_POINTS)]
+    xy = taken[:, :2]
+    visible_area = len(face) * pixel_area  # a level plane's pixels are all the same size
+    half = np.array([max(spec.size[:2]), min(spec.size[:2])]) / 2
+
+    def score(centres: np.ndarray, yaws: np.ndarray) -> np.ndarray:
+        out = np.empty(len(centres))
+        for i, ((x, y), yaw) in enumerate(zip(centres, yaws, strict=True)):
+            corners = _corners(x, y, yaw, half)
+            inside_frame, _ = cv2.intersectConvexConvex(
+                corners.astype(np.float32), frame.astype(np.float32)
+            )
+            c, s = math.cos(yaw), math.sin(yaw)
+            d = xy - (x, y)
+            inside = (np.abs(d @ (c, s)) <= half[0]) & (np.abs(d @ (-s, c)) <= half[1])
+            overlap = float(inside.mean()) * visible_area
+            union = visible_area + float(inside_frame) - overlap
+            out[i] = overlap / union if union > 0 else 0.0
+        return out
+
+    def grid(x, y, yaw, step, turn_step, reach, turn_reach):
+        offsets = np.arange(-reach, reach + 1e-9, step)
+        turns = np.arange(-turn_reach, turn_reach + 1e-9, turn_step)
+        mesh = np.array([(x + a, y + b, yaw + t) for a in offsets for b in offsets for t in turns])
+        return mesh[:, :2], mesh[:, 2]
+
+    centres, yaws = grid(target.x, target.y, target.yaw, 0.004, math.radians(3.5),
+                         CUT_SEARCH, CUT_TURN)  # fmt: skip
+    scores = score(centres, yaws)
+    i = int(np.argmax(scores))
+    centres, yaws = grid(*centres[i], yaws[i], 0.0005, math.radians(0.5), 0.0025,
+                         math.radians(2.0))  # fmt: skip
+    scores = score(centres, yaws)
+    i = int(np.argmax(scores))
+    (x, y), yaw, iou = centres[i], float(yaws[i]), float(scores[i])
+    off = math.hypot(x - target.x, y - target.y)
+    if iou < CUT_IOU or off > CUT_SEARCH or not _end_inside(x, y, yaw, half, frame):
+        return None
+    tilt, z = _plane(face, float(x), float(y))
+    centre = Pose(float(x), float(y), z - spec.size[2] / 2 * math.cos(tilt), yaw)
+    return TopEstimate(centre, tilt, (float(2 * half[0]), float(2 * half[1])), len(face))
+
+
+def _corners(x: float, y: float, yaw: float, half: np.ndarray) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    along, across = np.array([c, s]) * half[0], np.array([-s, c]) * half[1]
+    centre = np.array([x, y])
+    return np.array(
+        [centre + along + across, centre - along + across, centre - along - across,
+         centre + along - across]
+    )  # fmt: skip
+
+
+def _end_inside(x: float, y: float, yaw: float, half: np.ndarray, frame: np.ndarray) -> bool:
+    """Whether one short side of the rectangle lies whole inside the frame, inset a little."""
+    corners = _corners(x, y, yaw, half)
+    contour = frame.astype(np.float32).reshape(-1, 1, 2)
+
+    def inside(point) -> bool:
+        distance = cv2.pointPolygonTest(contour, (float(point[0]), float(point[1])), True)
+        return distance >= CUT_END_INSIDE
+
+    ends = ((corners[0], corners[3]), (corners[1], corners[2]))
+    return any(inside(a) and inside(b) for a, b in ends)
 
 
 def covered(

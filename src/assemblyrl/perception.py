@@ -7,8 +7,10 @@ observation pose first) it takes one frame with the wrist camera, detects the bl
 colour image, keeps each one's top face (the nearest surface in the depth image), tells its
 size from the face and its height, and maps the face's centre through the grasp-point
 regression, corrected for the face's height, to the arm displacement above it. To inspect a
-slot it looks straight down at it and finds the block's top face among the depth image's
-points (`vision.depth.find_top`).
+slot it takes a frame from where the arm is (a glance, as the retreat from the slot ends) or
+from a view straight down at it, finds the block's top face among the depth image's points
+(`vision.depth.face_points`, `measure_top`), and, where the frame's edge cuts the face, fits
+the block's known rectangle to the part it shows (`vision.depth.fit_cut_top`).
 
 The simulator's own state source (`truth`) lives with the simulator (`assemblyrl.sim.truth`);
 this module never imports it.
@@ -155,14 +157,16 @@ class StateSource(Protocol):
     def inspect(
         self,
         backend: Manipulator,
-        view: Pose,
+        view: Pose | None,
         target: Pose,
         spec: BlockSpec,
         beside: Sequence[tuple[Pose, BlockSpec]],
         then: Waypoint | None = None,
     ) -> Inspection:
         """The top face of the block that should stand at `target`, seen from `view` (passed
-        on the way to `then`, the move that comes next, if given)."""
+        on the way to `then`, the move that comes next, if given), or, with `view` None,
+        from where the arm is, without a move (a glance; the Kortex camera's `read` waits
+        for a frame taken after the arm stopped)."""
         ...
 
 
@@ -370,7 +374,7 @@ class VisionSource:
     def inspect(
         self,
         backend: Manipulator,
-        view: Pose,
+        view: Pose | None,
         target: Pose,
         spec: BlockSpec,
         beside: Sequence[tuple[Pose, BlockSpec]],

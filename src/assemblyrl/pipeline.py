@@ -39,13 +39,11 @@ from assemblyrl.feeding import Feeder, feed_batches
 from assemblyrl.judging import check_failure, judge  # noqa: F401  (check_failure: API)
 from assemblyrl.metrics import Recovery, StepRecord, Verdict
 from assemblyrl.perception import (
-    LOOK_AT_BUILD,
     Inspection,
     Leaned,
     Perception,
     StateSource,
     VisionConfig,
-    view_move,
 )
 from assemblyrl.planning.costs import SegmentFailure
 from assemblyrl.planning.scene import (  # noqa: F401  (build_problem, CostSource: API)
@@ -683,7 +681,7 @@ class _Assembler:
             )
         # the retreat goes on into the next carry, as without looking: the first look at the
         # block is a glance as the retreat ends; the view is for when that does not settle it
-        following = _following(self.carrier, None, after and (self.loose.get(after[0]), after[1]))
+        following = _following(self.carrier, after and (self.loose.get(after[0]), after[1]))
         done = run_waypoints(self.backend, waypoints, following)
         failed = done.failure is not None
         # a carry whose block is placed all the same (a blocked release) was no waste
@@ -844,11 +842,9 @@ def _blocked_release(waypoint: Waypoint | None) -> bool:
     )
 
 
-def _following(carrier: Carrier, view: Pose | None, after) -> object:
-    """The move the retreat from a slot blends into: the inspection's view, else the next
-    carry's first move, else none (the arm stops)."""
-    if view is not None:
-        return view_move(view, LOOK_AT_BUILD)
+def _following(carrier: Carrier, after) -> Waypoint | None:
+    """The move the retreat from a slot blends into: the next carry's first move (the glance
+    at the block is taken as the retreat ends), else none (the arm stops)."""
     if after and after[0] is not None:
         return first_move(carrier.waypoints(*after))
     return None

@@ -332,3 +332,45 @@ def test_slivers_beside_painted_out_blocks_go_with_them_and_loose_blocks_stay():
     assert (out[on(placed, JENGA)] == table).all()
     assert (out[on(sliver[0], sliver[1])] == table).all()  # 3 mm beside it: gone too
     assert (out[on(loose, JENGA)] == [200, 150, 90]).all()  # a loose block stays whole
+
+
+def glance_points(placed: Pose, spec: BlockSpec, tool: Pose, mount: WristMount):
+    """What the wrist camera shows from `tool` (a ray cast per pixel onto a block's top face
+    or the table; its sides are left out), its eye and rotation."""
+    eye, rotation = camera_pose(tool, mount)
+    f = K.focal_px
+    u = (np.arange(K.width) + 0.5 - K.width / 2) / f
+    v = (np.arange(K.height) + 0.5 - K.height / 2) / f
+    grid = np.stack([*np.meshgrid(u, v), np.ones((K.height, K.width))], -1)
+    rays = np.einsum("ij,hwj->hwi", rotation, grid)
+    top = placed.z + spec.size[2] / 2
+    on_top = eye + rays * ((top - eye[2]) / rays[..., 2])[..., None]
+    on_table = eye + rays * ((0.0 - eye[2]) / rays[..., 2])[..., None]
+    c, s_ = math.cos(placed.yaw), math.sin(placed.yaw)
+    dx, dy = on_top[..., 0] - placed.x, on_top[..., 1] - placed.y
+    inside = (np.abs(c * dx + s_ * dy) <= spec.size[0] / 2) & (
+        np.abs(-s_ * dx + c * dy) <= spec.size[1] / 2
+    )
+    return np.where(inside[..., None], on_top, on_table), eye, rotation
+
+
+def test_a_glance_from_the_retreat_measures_the_block_it_half_shows():
+    # the camera 7 cm beside the tool, the tool 13.5 mm over the block's top, as a retreat
+    # leaves it: the frame shows half the block; positions and turns up to and past the
+    # tolerances are measured to within a millimetre and a degree
+    mount = WristMount(offset=(0.07, 0.0, -0.09))
+    target = Pose(-0.2, 0.15, 0.0075, 0.0)
+    tool = Pose(target.x, target.y, 0.015 + 0.0135, 0.0)
+    rng = np.random.default_rng(4)
+    for _ in range(8):
+        dx, dy = rng.uniform(-0.012, 0.012, 2)
+        turn = math.radians(rng.choice([-1, 1]) * rng.uniform(6.0, 12.0))
+        placed = Pose(target.x + dx, target.y + dy, target.z, turn)
+        points, eye, rotation = glance_points(placed, JENGA, tool, mount)
+        face, cut = face_points(points, target, JENGA, 0.035)
+        assert cut
+        outline = frame_outline(K, eye, rotation, 0.015)
+        seen = fit_cut_top(face, outline, ((eye[2] - 0.015) / K.focal_px) ** 2, target, JENGA)
+        assert seen is not None
+        assert math.dist(seen.pose.position[:2], placed.position[:2]) < 0.001
+        assert abs(math.degrees(math.remainder(seen.pose.yaw - turn, math.pi))) < 1.0

@@ -159,10 +159,10 @@ def episode_errors(model, episodes: list[dict]) -> list[dict]:
     """Each held-out episode's predicted total against the executed one."""
     rows = []
     for e in episodes:
-        predicted = sum(model.predict(kind, step[kind]) for step in e["steps"] for kind in KINDS)
-        error = 100 * abs(predicted - e["executed"]) / e["executed"]
         if not e["success"]:
             continue  # a failed episode's time says nothing about the model
+        predicted = sum(model.predict(kind, step[kind]) for step in e["steps"] for kind in KINDS)
+        error = 100 * abs(predicted - e["executed"]) / e["executed"]
         row = {"structure": e["structure"], "seed": e["seed"], "state": e["state"]}
         row |= {"executed": e["executed"]}
         rows.append(row | {"predicted": round(predicted, 2), "error_percent": round(error, 3)})
@@ -193,9 +193,28 @@ def collect(robot: str, seeds: int, jobs: int) -> dict:
     return data
 
 
-def _summary(rows: list[dict]) -> dict[str, float]:
+def _summary(rows: list[dict]) -> dict[str, float | int | None]:
+    """Mean and worst error of `rows` (None where none was built)."""
     errors = [r["error_percent"] for r in rows]
-    return {"mean": round(statistics.fmean(errors), 3), "max": round(max(errors), 3)}
+    if not errors:
+        return {"built": 0, "mean": None, "max": None}
+    return {
+        "built": len(errors),
+        "mean": round(statistics.fmean(errors), 3),
+        "max": round(max(errors), 3),
+    }
+
+
+def _check_fresh(first_seed: int, train_seeds: int) -> None:
+    """Refuse test seeds the model was fitted on or whose held-out errors chose it."""
+    seeds = set(range(first_seed, first_seed + HELD_OUT_LAYOUTS))
+    used = set(range(train_seeds)) | set(range(HELD_OUT_SEED, HELD_OUT_SEED + HELD_OUT_LAYOUTS))
+    if seeds & used:
+        raise ConfigError(
+            f"--test {first_seed} takes seeds {min(seeds)}-{max(seeds)}, which the fit used "
+            f"(training 0-{train_seeds - 1}, held out {HELD_OUT_SEED}-"
+            f"{HELD_OUT_SEED + HELD_OUT_LAYOUTS - 1}); choose fresh ones, e.g. --test 3000"
+        )
 
 
 def test_fresh(robot: str, first_seed: int, jobs: int) -> dict:
@@ -215,9 +234,9 @@ def test_fresh(robot: str, first_seed: int, jobs: int) -> dict:
         summary[state] = _summary([r for r in rows if r["state"] == state])
     for name in HELD_OUT:
         mine = [r for r in rows if r["structure"] == name]
-        signed = [r["predicted"] - r["executed"] for r in mine]
-        percent = [100 * d / r["executed"] for d, r in zip(signed, mine, strict=True)]
-        summary[name] = _summary(mine) | {"signed_mean": round(statistics.fmean(percent), 3)}
+        percent = [100 * (r["predicted"] - r["executed"]) / r["executed"] for r in mine]
+        signed = round(statistics.fmean(percent), 3) if percent else None
+        summary[name] = _summary(mine) | {"signed_mean": signed}
     summary["all"] = _summary(rows)
     return {"summary": summary, "rows": rows}
 
@@ -239,6 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.test is not None:
         try:
             check_output_file(args.out, "--out", ".json")  # before the simulation, not after
+            _check_fresh(args.test, args.seeds)
         except ConfigError as error:
             print(f"error: {error}", file=sys.stderr)
             return 2

@@ -50,7 +50,7 @@ class TruthSource:
     def inspect(
         self,
         backend: Manipulator,
-        view: Pose,
+        view: Pose | None,
         target: Pose,
         spec: BlockSpec,
         beside: Sequence[tuple[Pose, BlockSpec]],

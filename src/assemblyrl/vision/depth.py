@@ -7,8 +7,10 @@ few millimetres of the nearest depth there, and measures the rectangle they make
 
 `find_top` is the check of a placed block: among the world points of a depth image (see
 `assemblyrl.camera.back_project`), those at the height where the block's top face should be,
-near its slot and outside the faces of blocks known to stand beside it, make the face; a
-rectangle fitted to it gives the block's centre and yaw, and a plane fitted to it its tilt.
+near its slot and outside the faces of blocks known to stand beside it, make the face
+(`face_points`); a rectangle fitted to it gives the block's centre and yaw, and a plane fitted
+to it its tilt (`measure_top`). Where the frame's edge cuts the face (a glance from beside the
+slot), `fit_cut_top` finds the block's known rectangle that best explains the part shown.
 Pure numpy and OpenCV; this package never imports the simulator.
 """
 
@@ -212,14 +214,18 @@ CUT_SEARCH = 0.016
 CUT_TURN = math.radians(14.0)
 #: ... and trusts its rectangle where it explains the face this well (intersection over union
 #: of the seen face and the rectangle's part in the frame) ...
-CUT_IOU = 0.9
+CUT_IOU = 0.97
 #: ... and a whole short side lies this far (m) inside the frame (it fixes the block along
 #: its length)
 CUT_END_INSIDE = 0.003
 #: the face's points within this (m) of its median height are its level top
 CUT_BAND = 0.002
-#: at most this many of the face's points are scored (evenly taken)
+#: at most this many of the face's points are scored (taken at random, seeded)
 CUT_POINTS = 1500
+#: the fit is refined from this many of the best coarse rectangles, its window moved on at
+#: most this many times while the best lies on its edge
+CUT_STARTS = 3
+CUT_MOVES = 4
 
 
 def fit_cut_top(
@@ -244,46 +250,66 @@ def fit_cut_top(
     face = face[np.abs(face[:, 2] - np.median(face[:, 2])) < CUT_BAND]
     if len(face) < 30:
         return None
-    taken = face[:: max(1, len(face) // CUT_POINTS)]
+    # an even sample at random (a stride through the rows would take whole columns only)
+    rng = np.random.default_rng(0)
+    taken = face[rng.choice(len(face), min(len(face), CUT_POINTS), replace=False)]
     xy = taken[:, :2]
     visible_area = len(face) * pixel_area  # a level plane's pixels are all the same size
     half = np.array([max(spec.size[:2]), min(spec.size[:2])]) / 2
+    frame32 = frame.astype(np.float32)
 
-    def score(centres: np.ndarray, yaws: np.ndarray) -> np.ndarray:
-        out = np.empty(len(centres))
-        for i, ((x, y), yaw) in enumerate(zip(centres, yaws, strict=True)):
-            corners = _corners(x, y, yaw, half)
-            inside_frame, _ = cv2.intersectConvexConvex(
-                corners.astype(np.float32), frame.astype(np.float32)
-            )
-            c, s = math.cos(yaw), math.sin(yaw)
-            d = xy - (x, y)
-            inside = (np.abs(d @ (c, s)) <= half[0]) & (np.abs(d @ (-s, c)) <= half[1])
-            overlap = float(inside.mean()) * visible_area
-            union = visible_area + float(inside_frame) - overlap
-            out[i] = overlap / union if union > 0 else 0.0
-        return out
+    def score(candidates: np.ndarray) -> np.ndarray:
+        """Intersection over union of the face and each (x, y, yaw) rectangle's part in the
+        frame."""
+        x, y, yaw = candidates.T
+        c, s = np.cos(yaw), np.sin(yaw)
+        dx = xy[:, 0][:, None] - x[None, :]
+        dy = xy[:, 1][:, None] - y[None, :]
+        inside = (np.abs(c * dx + s * dy) <= half[0]) & (np.abs(-s * dx + c * dy) <= half[1])
+        in_frame = np.array(
+            [
+                cv2.intersectConvexConvex(_corners(*k, half).astype(np.float32), frame32)[0]
+                for k in candidates
+            ]
+        )
+        overlap = np.minimum(inside.mean(axis=0) * visible_area, np.minimum(visible_area, in_frame))
+        union = visible_area + in_frame - overlap
+        return np.where(union > 0, overlap / np.maximum(union, 1e-12), 0.0)
 
-    def grid(x, y, yaw, step, turn_step, reach, turn_reach):
+    def grid(x, y, yaw, step, turn_step, reach, turn_reach) -> np.ndarray:
         offsets = np.arange(-reach, reach + 1e-9, step)
         turns = np.arange(-turn_reach, turn_reach + 1e-9, turn_step)
-        mesh = np.array([(x + a, y + b, yaw + t) for a in offsets for b in offsets for t in turns])
-        return mesh[:, :2], mesh[:, 2]
+        return np.array([(x + a, y + b, yaw + t) for a in offsets for b in offsets for t in turns])
 
-    centres, yaws = grid(target.x, target.y, target.yaw, 0.004, math.radians(3.5),
-                         CUT_SEARCH, CUT_TURN)  # fmt: skip
-    scores = score(centres, yaws)
-    i = int(np.argmax(scores))
-    centres, yaws = grid(*centres[i], yaws[i], 0.0005, math.radians(0.5), 0.0025,
-                         math.radians(2.0))  # fmt: skip
-    scores = score(centres, yaws)
-    i = int(np.argmax(scores))
-    (x, y), yaw, iou = centres[i], float(yaws[i]), float(scores[i])
+    coarse = grid(target.x, target.y, target.yaw, 0.004, math.radians(3.5), CUT_SEARCH, CUT_TURN)
+    scores = score(coarse)
+    best, best_score = None, -1.0
+    # refined from the best few coarse ones, the window moved on while the best lies on its
+    # edge (a coarse grid can be the wrong side of a ridge)
+    for start in coarse[np.argsort(scores)[::-1][:CUT_STARTS]]:
+        here = start
+        for _ in range(CUT_MOVES):
+            fine = grid(*here, 0.0005, math.radians(0.5), 0.002, math.radians(1.5))
+            fine_scores = score(fine)
+            i = int(np.argmax(fine_scores))
+            on_edge = not (
+                np.all(np.abs(fine[i, :2] - here[:2]) < 0.002 - 1e-6)
+                and abs(fine[i, 2] - here[2]) < math.radians(1.5) - 1e-6
+            )
+            here = fine[i]
+            if fine_scores[i] > best_score:
+                best, best_score = fine[i], float(fine_scores[i])
+            if not on_edge:
+                break
+    x, y, yaw = (float(v) for v in best)
     off = math.hypot(x - target.x, y - target.y)
-    if iou < CUT_IOU or off > CUT_SEARCH or not _end_inside(x, y, yaw, half, frame):
+    turn = abs(math.remainder(yaw - target.yaw, math.pi))
+    if best_score < CUT_IOU or off > CUT_SEARCH or turn > CUT_TURN:
         return None
-    tilt, z = _plane(face, float(x), float(y))
-    centre = Pose(float(x), float(y), z - spec.size[2] / 2 * math.cos(tilt), yaw)
+    if not _end_inside(x, y, yaw, half, frame):
+        return None
+    tilt, z = _plane(face, x, y)
+    centre = Pose(x, y, z - spec.size[2] / 2 * math.cos(tilt), yaw)
     return TopEstimate(centre, tilt, (float(2 * half[0]), float(2 * half[1])), len(face))
 
 

@@ -594,3 +594,18 @@ def test_a_knocked_block_taken_out_uncovers_the_ones_it_rested_on_for_a_look():
     # after the drop: L2-a knocked, then L1-a and L1-b (now uncovered) looked at again
     assert looked[3:6] == [("L2-a", False), ("L1-a", True), ("L1-b", True)]
     assert [r.trigger for r in done.recoveries][:2] == ["dropped", "knocked"]
+
+
+def test_with_the_closed_loop_the_retreat_rises_clear_of_the_build_before_the_next_travel():
+    from assemblyrl.viewpoints import INSPECT_CLEARANCE
+
+    def retreats(arm):
+        return [pose.z for label, pose in arm.moved if label.startswith("retreat from slot")]
+
+    closed, open_ = FakeArm(), FakeArm()
+    run(arm=closed)
+    run(arm=open_, inspect=False)
+    # tower:1's blocks are 15 mm tall: the glance is taken, and the travel leaves, 25 mm
+    # above their tops; the paper's open loop keeps its own retreat, lower
+    assert retreats(closed) == pytest.approx([0.015 + INSPECT_CLEARANCE] * 2)
+    assert all(z < 0.015 + INSPECT_CLEARANCE for z in retreats(open_))

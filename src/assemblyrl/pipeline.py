@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -61,11 +61,17 @@ from assemblyrl.skills import (
     set_down,
     tip_over,
 )
-from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle
+from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle, top_z
 from assemblyrl.structures.spec import Structure
 from assemblyrl.tasks import Tolerances, check_block
 from assemblyrl.types import BlockPose, BlockSpec, Pose
-from assemblyrl.viewpoints import inspection_view, look_views, pick_tiles, recentred
+from assemblyrl.viewpoints import (
+    INSPECT_CLEARANCE,
+    inspection_view,
+    look_views,
+    pick_tiles,
+    recentred,
+)
 from assemblyrl.workcell import CellLayout, MotionConfig
 
 SETTLE_SECONDS = 1.0
@@ -670,6 +676,7 @@ class _Assembler:
         waypoints = self.carrier.waypoints(block, slot_id, self._grasp_offset(block))
         view = None
         if self.config.inspect:
+            waypoints[-1] = self._clearing_retreat(waypoints[-1], slot_id)
             # the tool keeps the yaw it released at: the wrist need not turn to look
             view = inspection_view(
                 self.config.structure,
@@ -721,6 +728,20 @@ class _Assembler:
         if after and self.loose.get(after[0]) is not None:
             then = first_move(self.carrier.waypoints(self.loose[after[0]], after[1]))
         return self._inspect(block, slot_id, view, again, then)
+
+    def _clearing_retreat(self, retreat: Waypoint, slot_id: str) -> Waypoint:
+        """The retreat from a slot, straight up until the tool clears every block top that
+        stands by `INSPECT_CLEARANCE` (the height the slot's view would have): the glance is
+        taken there, and the free travel to the next block leaves from there (from lower, a
+        joint-space travel can cut down through the courses below; the view's rise used to
+        keep it clear)."""
+        structure = self.config.structure
+        tops = [top_z(structure.slot(s)) for s in (*self.filled, slot_id)]
+        clear = self.config.layout.build_origin[2] + max(tops) + INSPECT_CLEARANCE
+        pose = retreat.pose
+        if pose.z >= clear:
+            return retreat
+        return replace(retreat, pose=Pose(pose.x, pose.y, clear, pose.yaw))
 
     def _inspect(self, block: BlockPose, slot_id: str, view: Pose, again: bool, then=None):
         """Judge a block just placed: from a glance at the end of the retreat (no move), or,

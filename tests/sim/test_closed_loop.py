@@ -63,12 +63,12 @@ def test_without_faults_each_block_is_looked_at_once_and_judged_as_the_truth(tow
         ("L1-a", True, True),
         ("L1-b", True, True),
     ]
-    # each block is judged from a glance as its retreat ends: the arm goes on as it would
-    # without looking, and the looks cost no time
+    # each block is judged from a glance as its retreat ends, without a move of its own: the
+    # looks cost only the retreat's rise clear of the build (a few timesteps a block)
     assert [s.timesteps for s in record.steps if s.kind == "inspect"] == [0, 0]
     open_loop = run_episode(replace(tower1, inspect=False), seed=1)
     assert open_loop.success and open_loop.inspections == ()
-    assert open_loop.timesteps == record.timesteps
+    assert open_loop.timesteps <= record.timesteps <= open_loop.timesteps + 2 * 4
 
 
 def test_a_block_leaning_on_a_stack_is_seen_leaning_and_set_down_flat(tower1):

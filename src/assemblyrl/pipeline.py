@@ -3,9 +3,10 @@
 The loop talks to the robot through the `Manipulator` protocol and to its eyes through a
 `StateSource`, nothing else: it imports nothing from the simulator, so the same loop drives the
 simulated cell and a real arm. It looks at the pick area, plans, and carries the blocks in the
-plan's order; after each placement it looks at the block it placed (`StateSource.inspect`) and
-judges it against its slot with the scorer's own tolerances. When something goes wrong it
-recovers and plans again from what it then sees:
+plan's order; after each placement it looks at the block it placed (`StateSource.inspect`: a
+glance as the retreat ends, the slot's own view where that does not settle it) and judges it
+against its slot with the scorer's own tolerances. When something goes wrong it recovers and
+plans again from what it then sees:
 
 - a grasp that closes on nothing, or a block that slips out on the way: look again (the pick
   area, then the area between it and the build) and plan again;

@@ -62,12 +62,12 @@ from assemblyrl.skills import (
     set_down,
     tip_over,
 )
-from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle, top_z
+from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle
 from assemblyrl.structures.spec import Structure
 from assemblyrl.tasks import Tolerances, check_block
 from assemblyrl.types import BlockPose, BlockSpec, Pose
 from assemblyrl.viewpoints import (
-    INSPECT_CLEARANCE,
+    clearing_height,
     inspection_view,
     look_views,
     pick_tiles,
@@ -495,10 +495,9 @@ class _Assembler:
             # a block on its side on top of something (fallen onto the build) is not pushed:
             # it would fall on
             on_table = block.pose.z <= min(block.spec.size[:2]) / 2 + ON_TABLE
+            sides = (1, -1) if on_table else ()
             free = [
-                side
-                for side in (1, -1)
-                if on_table and _room(push_start(block.pose, block.spec, side), known)
+                side for side in sides if _room(push_start(block.pose, block.spec, side), known)
             ]
             if not free:
                 detail = (
@@ -675,18 +674,8 @@ class _Assembler:
         """One carry and its inspection: None if the block is in its slot, or the block as
         now seen, to carry again."""
         waypoints = self.carrier.waypoints(block, slot_id, self._grasp_offset(block))
-        view = None
         if self.config.inspect:
             waypoints[-1] = self._clearing_retreat(waypoints[-1], slot_id)
-            # the tool keeps the yaw it released at: the wrist need not turn to look
-            view = inspection_view(
-                self.config.structure,
-                self.config.layout,
-                self.backend,
-                slot_id,
-                list(self.filled),
-                waypoints[-1].pose.yaw,
-            )
         # the retreat goes on into the next carry, as without looking: the first look at the
         # block is a glance as the retreat ends; the view is for when that does not settle it
         following = _following(self.carrier, after and (self.loose.get(after[0]), after[1]))
@@ -728,7 +717,8 @@ class _Assembler:
         then = None
         if after and self.loose.get(after[0]) is not None:
             then = first_move(self.carrier.waypoints(self.loose[after[0]], after[1]))
-        return self._inspect(block, slot_id, view, again, then)
+        # the tool keeps the yaw it released at: the wrist need not turn to look
+        return self._inspect(block, slot_id, waypoints[-1].pose.yaw, again, then)
 
     def _clearing_retreat(self, retreat: Waypoint, slot_id: str) -> Waypoint:
         """The retreat from a slot, straight up until the tool clears every block top that
@@ -736,24 +726,30 @@ class _Assembler:
         taken there, and the free travel to the next block leaves from there (from lower, a
         joint-space travel can cut down through the courses below; the view's rise used to
         keep it clear)."""
-        structure = self.config.structure
-        tops = [top_z(structure.slot(s)) for s in (*self.filled, slot_id)]
-        clear = self.config.layout.build_origin[2] + max(tops) + INSPECT_CLEARANCE
+        slots = (*self.filled, slot_id)
+        clear = clearing_height(self.config.structure, self.config.layout, slots)
         pose = retreat.pose
         if pose.z >= clear:
             return retreat
         return replace(retreat, pose=Pose(pose.x, pose.y, clear, pose.yaw))
 
-    def _inspect(self, block: BlockPose, slot_id: str, view: Pose, again: bool, then=None):
+    def _slot_view(self, slot_id: str, yaw: float) -> Pose:
+        """The view straight down at a slot (`inspection_view`), the tool turned by `yaw`."""
+        others = [s for s in self.filled if s != slot_id]
+        layout = self.config.layout
+        return inspection_view(self.config.structure, layout, self.backend, slot_id, others, yaw)
+
+    def _inspect(self, block: BlockPose, slot_id: str, yaw: float, again: bool, then=None):
         """Judge a block just placed: from a glance at the end of the retreat (no move), or,
-        where that does not show the block whole and in tolerance, from `view`, which frames
-        it with `SEARCH_MARGIN` around."""
+        where that does not show the block whole and in tolerance, from the slot's view (the
+        tool at `yaw`), which frames it with `SEARCH_MARGIN` around."""
         beside = [(b.pose, b.spec) for b in self.filled.values()]
         seen, verdict = self._look_at(block, slot_id, None, beside, again)
         if seen.failure is None and not self._settles(seen, verdict, slot_id):
             # a block seen out of place is a fault's doing (or a false alarm): looking again
             # is recovery; one the glance could not make out is the price of glancing
             wrong = seen.estimate is not None and not seen.estimate.cut and not verdict.ok
+            view = self._slot_view(slot_id, yaw)
             seen, verdict = self._look_at(block, slot_id, view, beside, again or wrong, then)
         self._verdict(verdict)
         if seen.failure is not None:
@@ -808,11 +804,11 @@ class _Assembler:
         block rested on, once that block is out of the plan (a fall that moved a block may
         have moved the one under it). A slot whose block is out of tolerance is emptied: its
         block is loose again, for the next look to find."""
-        structure = self.config.structure
+        supports = self.config.structure.supports
         yaw = self.backend.tool_pose().yaw
         checked: set[str] = set()
         while True:  # a knocked block taken out uncovers the ones it rested on: look at those
-            covered = {s for t in self.filled for s in structure.supports[t]}
+            covered = {s for t in self.filled for s in supports[t]}
             due = [s for s in self.filled if s not in covered and s not in checked]
             if not due:
                 return
@@ -820,14 +816,10 @@ class _Assembler:
             self._recheck_slots(due, yaw)
 
     def _recheck_slots(self, slots: Sequence[str], yaw: float) -> None:
-        structure = self.config.structure
         for filled_id in slots:
             placed = self.filled[filled_id]
-            others = [s for s in self.filled if s != filled_id]
-            view = inspection_view(
-                structure, self.config.layout, self.backend, filled_id, others, yaw
-            )
-            beside = [(self.filled[s].pose, self.filled[s].spec) for s in others]
+            view = self._slot_view(filled_id, yaw)
+            beside = [(b.pose, b.spec) for s, b in self.filled.items() if s != filled_id]
             seen, verdict = self._look_at(placed, filled_id, view, beside, True)
             if seen.failure is not None:
                 raise _GiveUp(seen.failure)

@@ -70,6 +70,15 @@ def pick_tiles(layout: CellLayout, backend: Manipulator) -> tuple[tuple[float, f
     return tuple(xy for i, row in enumerate(rows) for xy in (row if i % 2 == 0 else row[::-1]))
 
 
+def clearing_height(structure: Structure, layout: CellLayout, slots: Sequence[str]) -> float:
+    """The tool height (m) that clears the tops of the blocks in `slots` by
+    `INSPECT_CLEARANCE`: where a slot's view looks from, at the lowest, and where the retreat
+    from a slot rises to in the closed loop."""
+    return (
+        layout.build_origin[2] + max(top_z(structure.slot(s)) for s in slots) + (INSPECT_CLEARANCE)
+    )
+
+
 def inspection_view(
     structure: Structure,
     layout: CellLayout,
@@ -89,9 +98,8 @@ def inspection_view(
     camera = backend.intrinsics
     slot = structure.slot(slot_id)
     target = layout.slot_pose(slot)
-    tops = [top_z(structure.slot(s)) for s in (*filled, slot_id)]
     tool_to_camera = float(-(down_rotation(yaw) @ np.asarray(backend.mount.offset))[2])
-    clear = layout.build_origin[2] + max(tops) + INSPECT_CLEARANCE - tool_to_camera
+    clear = clearing_height(structure, layout, (*filled, slot_id)) - tool_to_camera
     # the block's length lies along the tool's x axis: which image axis is that?
     _, axes = camera_pose(Pose(0.0, 0.0, 0.0, yaw), backend.mount)
     along_x = abs(float(axes[:, 0] @ down_rotation(yaw)[:, 0])) >= 0.5

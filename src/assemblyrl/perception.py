@@ -235,11 +235,15 @@ class VisionSource:
         result = detect(rgb, self.config.params, channels="rgb")
         detections = list(result.detections)
         leaning: list[Leaned] = []
+        faces = [(max(s.size[:2]), min(s.size[:2]), s.size[2]) for s in specs]
+        # and those of blocks on a side: as long, as wide as thick, as high as wide
+        faces += [(max(s.size[:2]), s.size[2], min(s.size[:2])) for s in specs]
         if frame.depth is not None:  # depth tells apart blocks of two heights touching
             # a block's top is one block height up, or two where it rests on another
             own = {spec.size[2] for spec in specs}
-            heights = sorted(own | {a + b for a in own for b in own})
-            faces = [(max(s.size[:2]), min(s.size[:2]), s.size[2]) for s in specs]
+            # ... or its width, where it lies on a side
+            sides = {min(spec.size[:2]) for spec in specs}
+            heights = sorted(own | sides | {a + b for a in own for b in own})
             for outline, rejection in zip(result.rejected_outlines, result.rejected, strict=True):
                 if rejection.reason.startswith(MERGED):
                     # one leaning on another: the tilted face is that block; the rest is seen
@@ -248,17 +252,28 @@ class VisionSource:
                     if seen is not None:
                         leaning.append(seen)
                         continue
+                    # blocks of two heights told apart by depth, and blocks of one height
+                    # that touch by their shape
+                    focal = backend.intrinsics.focal_px
                     split = split_by_height(
-                        outline, frame.depth, float(eye[2]), heights, self.config.params.min_area_px
+                        outline,
+                        frame.depth,
+                        float(eye[2]),
+                        heights,
+                        self.config.params.min_area_px,
+                        faces,
+                        focal,
                     )
-                    # blocks of one height that touch: told apart by their shape
                     detections += split or split_by_shape(
-                        outline, frame.depth, float(eye[2]), faces, backend.intrinsics.focal_px
+                        outline, frame.depth, float(eye[2]), faces, focal
                     )
         blocks, unmatched, fallen = [], [], []
-        for i, detection in enumerate(detections):
+        i = 0
+        while i < len(detections):
+            detection = detections[i]
+            i += 1
             block = self._block(
-                detection_id(i),
+                detection_id(i - 1),
                 detection,
                 frame,
                 float(eye[2]),
@@ -268,11 +283,21 @@ class VisionSource:
             )
             if isinstance(block, str):
                 outline = np.asarray(detection.corners_px)
-                seen = self._leaning(detection_id(i), outline, points, known, specs)
-                if seen is None:
-                    unmatched.append(block)
-                else:
+                seen = self._leaning(detection_id(i - 1), outline, points, known, specs)
+                # a face of no block's size may be blocks of one size touching end to end
+                parts = (
+                    []
+                    if seen is not None or frame.depth is None
+                    else split_by_shape(
+                        outline, frame.depth, float(eye[2]), faces, backend.intrinsics.focal_px
+                    )
+                )
+                if seen is not None:
                     leaning.append(seen)
+                elif parts:
+                    detections += parts  # judged in turn, after the others
+                else:
+                    unmatched.append(block)
             elif isinstance(block, Fallen):
                 fallen.append(block.block)
             else:

@@ -175,6 +175,55 @@ def test_blocks_of_one_height_that_touch_are_told_apart_by_their_shape():
         assert np.asarray(centres) == pytest.approx(np.asarray(truth), abs=2.0)
 
 
+def test_five_blocks_of_one_height_touching_are_all_told_apart():
+    # a heap of knocked blocks lying flat: as many rectangles as the blob's area holds
+    scale = K.focal_px / (0.4 - 0.015)
+    length, width = 0.075 * scale, 0.025 * scale
+    depth = flat()
+    placement = [((250 + i * length, 200), 0) for i in range(3)]  # three end to end
+    placement += [((250 + length / 2, 200 + width), 0), ((250 + 3 * length / 2, 200 + width), 0)]
+    corners = [_face(depth, c, a, length, width) for c, a in placement]
+    blob = (depth < 0.39).astype(np.uint8)
+    contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    assert len(contours) == 1
+    outline = contours[0].reshape(-1, 2)
+    found = split_by_shape(outline, depth, 0.4, [(0.075, 0.025, 0.015)], K.focal_px)
+    assert len(found) == 5
+    centres = sorted(tuple(d.center_px) for d in found)
+    truth = sorted(tuple(c.mean(axis=0)) for c in corners)
+    assert np.asarray(centres) == pytest.approx(np.asarray(truth), abs=2.0)
+    # split by height (all at one height), the one face that is no rectangle is split by shape
+    faces = [(0.075, 0.025, 0.015)]
+    by_height = split_by_height(outline, depth, 0.4, [0.015, 0.03], 100, faces, K.focal_px)
+    split = sorted(tuple(d.center_px) for d in by_height)
+    assert np.asarray(split) == pytest.approx(np.asarray(centres), abs=0.5)
+
+
+def test_a_face_of_one_blocks_size_with_a_bite_out_of_it_is_that_block():
+    # a block on its side (75 x 15 mm face, 25 mm up) whose face a painted-out neighbour bit
+    scale = K.focal_px / (0.4 - 0.025)
+    depth = flat()
+    corners = _face(depth, (300, 200), 0, 0.075 * scale, 0.015 * scale, top=0.4 - 0.025)
+    depth[196:211, 275:310] = 0.4  # the bite, from its edge: a quarter of the face
+    outline = corners.tolist()
+    side = [(0.075, 0.015, 0.025)]
+    (found,) = split_by_height(outline, depth, 0.4, [0.015, 0.025], 100, side, K.focal_px)
+    assert found.center_px == pytest.approx((300, 200), abs=1.0)
+    assert sorted(found.size_px) == pytest.approx(sorted((0.075 * scale, 0.015 * scale)), abs=2)
+    # without the block sizes it is not a rectangle: not taken for one
+    assert split_by_height(outline, depth, 0.4, [0.015, 0.025], 100) == []
+
+
+def test_a_sliver_of_a_taller_neighbour_is_not_taken_for_the_top_face():
+    depth = flat()
+    corners = _face(depth, (300, 200), 0, 120, 40)  # the block, 15 mm up
+    depth[178:181, 270:330] = 0.4 - 0.03  # a taller block's edge, inside the grown outline
+    detection = Detection((300, 200), tuple(map(tuple, corners)), 0.0, 4800, (120, 40))
+    face, face_depth = top_face(detection, depth)
+    assert face_depth == pytest.approx(0.4 - 0.015)
+    assert sorted(face.size_px) == pytest.approx([40, 120], abs=2)
+
+
 def test_a_blob_no_set_of_block_faces_explains_is_not_split():
     scale = K.focal_px / (0.4 - 0.015)
     depth = flat()

@@ -31,6 +31,8 @@ FACE_DEPTH = 0.004
 #: the outline is grown by this many pixels before looking for the face (its edge pixels mix
 #: the block and the table)
 OUTLINE_GROWTH_PX = 2
+#: the top face holds at least this share of the pixels inside the grown outline
+TOP_SHARE = 0.2
 
 
 def top_face(detection: Detection, depth: np.ndarray) -> tuple[Detection, float] | None:
@@ -46,8 +48,13 @@ def top_face(detection: Detection, depth: np.ndarray) -> tuple[Detection, float]
     inside = cv2.dilate(mask, kernel).astype(bool)
     if inside.sum() < 10:
         return None
-    top = float(np.percentile(depth[inside], 2))
-    face = (inside & (depth <= top + FACE_DEPTH)).astype(np.uint8)
+    # the shallowest band `FACE_DEPTH` deep that holds `TOP_SHARE` of the pixels: a sliver of
+    # a taller neighbour inside the grown outline is not the face, nor is a stray pixel
+    values = np.sort(depth[inside])
+    share = np.searchsorted(values, values + FACE_DEPTH, side="right") - np.arange(values.size)
+    first = int(np.argmax(share >= TOP_SHARE * values.size))
+    top = float(values[first])
+    face = (inside & (depth >= top) & (depth <= top + FACE_DEPTH)).astype(np.uint8)
     contours, _ = cv2.findContours(face, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
         return None
@@ -365,10 +372,14 @@ def split_by_height(
     camera_z: float,
     heights: Sequence[float],
     min_area_px: float,
+    faces: Sequence[tuple[float, float, float]] = (),
+    focal_px: float = 0.0,
 ) -> list[Detection]:
     """Blocks of different heights that the colour image merged into one blob, told apart
     by the depth image: within the blob, the pixels whose height above the table is one
-    block height's (within `FACE_DEPTH`) make that block's top face.
+    block height's (within `FACE_DEPTH`) make that block's top face. Where those pixels are
+    not one rectangle (blocks of one height touching), they are told apart by the blocks'
+    known `faces` as `split_by_shape` does, if given.
 
     Args:
         outline: the merged blob's outline (pixels).
@@ -376,6 +387,8 @@ def split_by_height(
         camera_z: the camera's height above the table (m), looking straight down.
         heights: the block heights that may be there (m).
         min_area_px: smaller faces are left out.
+        faces: the block faces that may be there: (length, width, height) in metres.
+        focal_px: the camera's focal length in pixels (with `faces`).
     """
     mask = np.zeros(depth.shape, np.uint8)
     cv2.fillPoly(mask, [np.round(np.asarray(outline)).astype(np.int32)], 1)
@@ -391,10 +404,49 @@ def split_by_height(
             polygon = cv2.approxPolyDP(contour, 0.04 * cv2.arcLength(contour, True), True)
             geom = CORNER_RULES["min_area_rect"](contour, polygon, None)
             _, (side_a, side_b), _ = cv2.minAreaRect(contour)
-            if area < 0.85 * side_a * side_b:  # not a rectangle: still two blocks of one height
+            if area >= 0.85 * side_a * side_b or (
+                area >= PARTIAL_FILL * side_a * side_b
+                and _one_face((side_a, side_b), faces, focal_px / (camera_z - h))
+            ):  # a rectangle, or one block's face with a bite out of it (hidden or painted):
+                # its minimum-area rectangle is the face
+                found.append(Detection(geom.center, geom.corners, geom.yaw, area, geom.size))
                 continue
-            found.append(Detection(geom.center, geom.corners, geom.yaw, area, geom.size))
+            # not a rectangle: blocks of one height touching, told apart by their shape
+            part = np.zeros(face.shape, np.uint8)
+            cv2.drawContours(part, [contour], -1, 1, -1)
+            part = part.astype(bool) & face.astype(bool)
+            scale = focal_px / (camera_z - h) if focal_px > 0 else 0.0
+            for length, width, _ in dict.fromkeys(faces):
+                half = np.array([length, width]) * scale / 2
+                split = _fit_rectangles(part, half, _most(part, half))
+                if split:
+                    found += split
+                    break
     return found
+
+
+#: a face at one height whose minimum-area rectangle is one block's face (within
+#: `FACE_SIZE_TOLERANCE`) is that block where the face fills this much of the rectangle
+PARTIAL_FILL = 0.7
+FACE_SIZE_TOLERANCE = 0.12
+
+
+def _one_face(sides_px, faces, scale: float) -> bool:
+    """Whether a rectangle of `sides_px` (pixels, at `scale` pixels per metre) is the size of
+    one of `faces`' (length, width) within `FACE_SIZE_TOLERANCE`."""
+    if scale <= 0:
+        return False
+    long_side, short_side = sorted(sides_px, reverse=True)
+    return any(
+        abs(long_side / (length * scale) - 1) <= FACE_SIZE_TOLERANCE
+        and abs(short_side / (width * scale) - 1) <= FACE_SIZE_TOLERANCE
+        for length, width, _ in faces
+    )
+
+
+def _most(face: np.ndarray, half: np.ndarray) -> int:
+    """How many blocks of half sides `half` (pixels) a face's pixels could hold, and one."""
+    return int(face.sum() / (4 * half[0] * half[1])) + 1
 
 
 #: `split_by_shape` accepts a block's rectangle where the blob covers this much of it ...
@@ -405,6 +457,7 @@ SPLIT_ANGLE_STEP = 4  # degrees between the angles tried first
 SPLIT_ANGLES = np.radians(np.arange(0.0, 180.0, SPLIT_ANGLE_STEP))
 SPLIT_GRID_PX = 4  # candidate centres on this grid first
 SPLIT_RING_PX = 3  # the band around a rectangle that should hold none of the blob
+SPLIT_MOVES = 4  # the fine search moves on this often while its best lies on its edge
 
 
 def split_by_shape(
@@ -413,7 +466,7 @@ def split_by_shape(
     camera_z: float,
     faces: Sequence[tuple[float, float, float]],
     focal_px: float,
-    most: int = 4,
+    most: int | None = None,
 ) -> list[Detection]:
     """Blocks of one height that touch, merged into one blob in colour and in depth, told
     apart by their known shape: the rectangle of a block's face that the blob's top pixels
@@ -427,7 +480,7 @@ def split_by_shape(
         camera_z: the camera's height above the table (m).
         faces: the block faces that may be there: (length, width, height) in metres.
         focal_px: the camera's focal length in pixels.
-        most: at most this many blocks in one blob.
+        most: at most this many blocks in one blob (None: as many as its area holds, and one).
     """
     mask = np.zeros(depth.shape, np.uint8)
     cv2.fillPoly(mask, [np.round(np.asarray(outline)).astype(np.int32)], 1)
@@ -436,7 +489,7 @@ def split_by_shape(
         face = mask.astype(bool) & (np.abs(height - h) < FACE_DEPTH)
         scale = focal_px / (camera_z - h)  # pixels per metre at the face's depth
         half = np.array([length, width]) * scale / 2
-        found = _fit_rectangles(face, half, most)
+        found = _fit_rectangles(face, half, _most(face, half) if most is None else most)
         if found:
             return found
     return []
@@ -460,9 +513,17 @@ def _fit_rectangles(face: np.ndarray, half: np.ndarray, most: int) -> list[Detec
         sparse = (xs % 2 == 0) & (ys % 2 == 0)
         _, centre, angle, _ = _best(points[sparse], 4.0, centres, SPLIT_ANGLES, half)
         steps = np.arange(-SPLIT_GRID_PX, SPLIT_GRID_PX + 1, dtype=float)
-        near = np.array([(centre[0] + dx, centre[1] + dy) for dx in steps for dy in steps])
-        turns = angle + np.radians(np.arange(-SPLIT_ANGLE_STEP, SPLIT_ANGLE_STEP + 1))
-        _, centre, angle, count = _best(points, 1.0, near, turns, half)
+        turns = np.radians(np.arange(-SPLIT_ANGLE_STEP, SPLIT_ANGLE_STEP + 1))
+        for _ in range(SPLIT_MOVES):  # moved on while the best lies on the window's edge
+            near = np.array([(centre[0] + dx, centre[1] + dy) for dx in steps for dy in steps])
+            _, best, turned, count = _best(points, 1.0, near, angle + turns, half)
+            edge = (
+                np.max(np.abs(best - centre)) >= SPLIT_GRID_PX
+                or abs(turned - angle) >= math.radians(SPLIT_ANGLE_STEP) - 1e-9
+            )
+            centre, angle = best, turned
+            if not edge:
+                break
         if count < SPLIT_COVERAGE * rect_area:
             return []
         box = (

@@ -19,6 +19,7 @@ from assemblyrl.camera import Intrinsics, WristMount, camera_pose
 from assemblyrl.perception import Inspection, Leaned, Perception
 from assemblyrl.pipeline import MAX_ATTEMPTS, Observers, RunConfig, assemble
 from assemblyrl.structures import resolve_structure
+from assemblyrl.structures.spec import Hand
 from assemblyrl.types import ActionResult, BlockPose, BlockSpec, Pose
 from assemblyrl.viewpoints import inspection_view
 from assemblyrl.vision.depth import TopEstimate
@@ -48,6 +49,7 @@ class FakeArm:
     empty_grasps: int = 0  # the first N grasps close on nothing
     drops: tuple = ()  # the carries (counted from 0) that lose their block
     caught: int = 0  # the first N releases stop at 29 mm, a finger caught on the block
+    caught_letting_go: int = 0  # ... and the first N blocks set aside, let go low
     blocked: int = 0  # the first N descents to a block stop 14 mm short, on something beside it
     blocked_descents: tuple = ()  # ... or these descents (counted from 0)
     descents: int = 0
@@ -58,6 +60,8 @@ class FakeArm:
     intrinsics: Intrinsics = field(default_factory=Intrinsics)
     mount: WristMount = field(default_factory=WristMount)
     fingertip_depth: float = 0.0083
+    # the Panda's fingers
+    hand: Hand = field(default_factory=lambda: Hand(0.08, 0.3, 0.0083, 0.0011, 0.0162, 0.32, 0.022))
     pose: Pose = field(default_factory=lambda: Pose(-0.3, 0.0, 0.3, 0.0))
     width: float = 0.035
     log: list = field(default_factory=list)
@@ -100,8 +104,11 @@ class FakeArm:
                 self.empty_grasps -= 1
                 return ActionResult(label, 1, f"{label}: nothing was held", width=0.0)
             return ActionResult(label, 1, width=self.width)
-        if self.caught and label.startswith("release"):  # a finger pad catches on the block
-            self.caught -= 1
+        caught = label.startswith("release") and self.caught
+        caught_aside = label.startswith("let go") and self.caught_letting_go
+        if caught or caught_aside:  # a finger pad catches on the block
+            self.caught -= bool(caught)
+            self.caught_letting_go -= bool(caught_aside)
             self.width = 0.029
             failure = f"{label}: the fingers stopped at 29.0 mm of {width * 1000:.1f} mm asked for"
             return ActionResult(label, 1, failure, width=self.width)
@@ -375,17 +382,102 @@ def logged_moves(arm: FakeArm) -> list:
     return poses
 
 
-def test_a_block_on_its_side_beside_a_placed_one_is_pushed_from_the_side_away_from_it():
-    # D2 is dropped and lands on a side against L1-a's block (y = 0.125, along x)
+def test_a_block_on_its_side_beside_a_placed_one_is_not_pushed_over_onto_it():
+    # D2 is dropped and lands on a side 10 mm from L1-a's block (y = 0.125, along x): there is
+    # no room for the fingers between them, and pushed from the other side it would tip onto
+    # that block (it lands 20 mm across); nor for a finger to grip it across its thickness:
+    # it is slid along, clear of that block
     lying = BlockPose("D2", Pose(-0.2, 0.095, 0.0125, 0.0))
     looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
     eyes = FakeEyes(looks, fallen=[[], [lying], [lying], [lying]])
     arm = FakeArm(drops=(1,))
-    poses = logged_moves(arm)
     done, *_ = run(arm=arm, eyes=eyes)
     assert done.failure is None
-    down = [w.pose for w in poses if w.label == "come down beside block D2"]
-    assert len(down) == 1 and down[0].y < lying.pose.y  # the side away from the placed block
+    assert "come down beside block D2" not in arm.log and "slide block D2 along" in arm.log
+    assert "no room beside it" in next(r.detail for r in done.recoveries if r.trigger == "fallen")
+
+
+def test_a_block_on_its_side_against_a_placed_one_is_slid_along_it_clear_then_pushed_over():
+    # D2 lies on its side 3 mm from L1-a's block, along it: no room for a finger between them
+    # to push it over or grip it across its thickness; it is slid along its length until its
+    # end is 30 mm past that block, and the next look, seeing it there, pushes it over
+    lying = BlockPose("D2", Pose(-0.21, 0.1025, 0.0125, 0.0))
+    slid = BlockPose("D2", Pose(-0.21 - 0.095, 0.1025, 0.0125, 0.0))
+    # a search looks from the three look views: D2 is seen on its side from each
+    looks = [blocks("D1", "D2"), *[[]] * 6, blocks("D2")]
+    eyes = FakeEyes(looks, fallen=[[], *[[lying]] * 3, *[[slid]] * 3])
+    arm = FakeArm(drops=(1,))
+    sent = logged_moves(arm)
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    slides = [w.pose for w in sent if w.label == "slide block D2 along"]
+    assert len(slides) == 1 and "push block D2 over" in arm.log
+    assert arm.log.index("slide block D2 along") < arm.log.index("push block D2 over")
+    # along x the shorter way, -x: L1-a's block spans x -0.2375..-0.1625, D2 -0.2475..-0.1725
+    detail = next(r.detail for r in done.recoveries if "slid" in r.detail)
+    assert "slid 95 mm along" in detail  # its trailing end 30 mm past x -0.2375
+    # the fingers come down 10 mm beyond its +x end, overhang it away from the placed block
+    # only, and push it 95 mm on
+    (down,) = [w.pose for w in sent if w.label == "come down beyond block D2"]
+    assert down.x - 0.0375 > lying.pose.x and down.y < lying.pose.y
+    assert down.x - slides[0].x == pytest.approx(0.01 + 0.095) and slides[0].y == down.y
+
+
+def test_a_flat_block_the_fingers_cannot_come_down_beside_is_slid_clear_before_its_carry():
+    # D2, dropped, lies flat 2.5 mm from L1-a's block, along it: the fingers closing across
+    # it would come down on that block wherever they grip it; it is slid clear, looked for
+    # again and carried from there
+    near = BlockPose("D2", Pose(-0.21, 0.0975, 0.0075, 0.0))
+    slid = BlockPose("D2", Pose(-0.305, 0.0975, 0.0075, 0.0))
+    looks = [blocks("D1", "D2"), [near], [slid]]  # a search stops at the view that sees it
+    arm = FakeArm(drops=(1,))
+    done, *_ = run(arm=arm, eyes=FakeEyes(looks))
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["dropped", "cramped"]
+    assert "flat, slid 95 mm along" in done.recoveries[1].detail
+    slide = arm.log.index("slide block D2/2 along")
+    assert arm.log.index("descend to block D2/3") > slide  # the block seen after the slide
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}
+
+
+def test_a_slide_needs_a_standing_block_beside_and_room_for_the_fingers_behind():
+    spec = BlockSpec()
+    hand = FakeArm().hand
+    beside = [(Pose(-0.2, 0.125, 0.0075, 0.0), spec)]
+    lying = BlockPose("D2", Pose(-0.21, 0.1025, 0.0125, 0.0))
+    direction, distance, away = pipeline._slide_plan(lying, beside, beside, hand)
+    assert direction == -1 and distance == pytest.approx(0.095)
+    assert away == pytest.approx((0.0, -1.0))
+    alone = BlockPose("D2", Pose(-0.21, 0.05, 0.0125, 0.0))  # nothing within 30 mm
+    assert pipeline._slide_plan(alone, beside, beside, hand) is None
+    # a standing block where the fingers would come down behind it, that way: the other way
+    behind = [*beside, (Pose(-0.21 + 0.075, 0.1025, 0.0075, 0.0), spec)]
+    assert pipeline._slide_plan(lying, behind, behind, hand)[0] == 1
+
+
+def test_a_finger_caught_letting_go_of_a_block_set_aside_rises_and_looks_again():
+    leaning = Leaned(BlockPose("D2", Pose(-0.2, 0.08, 0.02, 1.5)), math.radians(30))
+    looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
+    arm = FakeArm(drops=(1,), caught_letting_go=1)
+    done, *_ = run(arm=arm, eyes=FakeEyes(looks, leaning=[[], [leaning], [leaning], [leaning]]))
+    assert done.failure is None
+    assert "release blocked" in [r.trigger for r in done.recoveries]
+    let_go = arm.log.index("let go of block D2")
+    assert arm.log[let_go + 1] == "rise to look again"
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}
+
+
+def test_a_block_on_its_side_is_pushed_over_only_where_it_lands_clear():
+    placed = [(Pose(-0.2, 0.125, 0.0075, 0.0), BlockSpec())]
+    far = BlockPose("D2", Pose(-0.2, 0.03, 0.0125, 0.0))  # 95 mm from the placed block
+    # 62 mm: the fingers fit on either side, but pushed toward the placed block it would land
+    # 17 mm from it (its centre 20 mm over, its near side half its 25 mm width from that)
+    near = BlockPose("D2", Pose(-0.2, 0.063, 0.0125, 0.0))
+    assert pipeline._push_room(far, 1, placed) and pipeline._push_room(far, -1, placed)
+    sides = [side for side in (1, -1) if pipeline._push_room(near, side, placed)]
+    assert len(sides) == 1
+    landed = pipeline.tipped_pose(near.pose, near.spec, sides[0])
+    assert landed.y < near.pose.y  # the push that tips it away from the placed block
 
 
 def test_a_leaning_block_is_set_down_flat_where_there_is_room_and_looked_for_again():
@@ -409,8 +501,9 @@ def test_a_leaning_block_is_set_down_flat_where_there_is_room_and_looked_for_aga
 
 
 def test_a_block_on_its_side_with_no_room_to_push_it_is_set_down_where_there_is(monkeypatch):
-    # D2 lies on a side between two placed blocks' footprints: no side is free to push from
-    lying = BlockPose("D2", Pose(-0.2, 0.15, 0.0125, 0.0))
+    # D2 lies on a side where no side is free to push from (the room check says so), with
+    # room for the fingers to grip it across its thickness
+    lying = BlockPose("D2", Pose(-0.2, 0.0, 0.0125, 0.0))
     looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
     eyes = FakeEyes(looks, fallen=[[], [lying], [lying], [lying]])
     arm = FakeArm(drops=(1,))
@@ -609,3 +702,31 @@ def test_with_the_closed_loop_the_retreat_rises_clear_of_the_build_before_the_ne
     # above their tops; the paper's open loop keeps its own retreat, lower
     assert retreats(closed) == pytest.approx([0.015 + INSPECT_CLEARANCE] * 2)
     assert all(z < 0.015 + INSPECT_CLEARANCE for z in retreats(open_))
+
+
+def test_the_empty_fingers_come_to_a_block_beside_the_build_from_above_what_stands():
+    # D4 lies 65 mm from the tower's middle: the travel to it ends where the fingertips clear
+    # the tops of the blocks already standing near it, then the descent is a straight line;
+    # the travels to the blocks in the pick area end at the plain 30 mm approach
+    loose = [*blocks("D1", "D2", "D3"), BlockPose("D4", Pose(-0.2, 0.06, 0.0075, 0.0))]
+    arm = FakeArm()
+    sent = logged_moves(arm)
+    done, *_ = run(arm=arm, eyes=FakeEyes([loose]), structure=resolve_structure("tower:2"))
+    assert done.failure is None
+    above = {w.label[-2:]: w.pose.z for w in sent if w.label.startswith("move above block")}
+    assert [above[b] for b in ("D1", "D2", "D3")] == pytest.approx([0.03] * 3)
+    order = [block for block, _ in done.order]
+    standing = [s for b, s in done.order[: order.index("D4")]]
+    tops = [0.015 if s.startswith("L1") else 0.03 for s in standing]
+    assert above["D4"] == pytest.approx(max(tops) + arm.fingertip_depth + 0.005)
+    assert above["D4"] > 0.03
+
+
+def test_blocks_the_open_fingers_cannot_come_down_beside_wait_while_others_fill_the_slots():
+    # D1 and D2 lie side by side 7 mm apart: the fingers closing across either would come
+    # down on the other; D3 and D4, clear, fill the two slots
+    side = [BlockPose(b, Pose(-0.1, y, 0.0075, 0.0)) for b, y in (("D1", -0.2), ("D2", -0.168))]
+    clear = [BlockPose(b, Pose(-0.3, y, 0.0075, 0.0)) for b, y in (("D3", -0.25), ("D4", -0.15))]
+    done, *_ = run(eyes=FakeEyes([side + clear]))
+    assert done.failure is None and done.recoveries == ()
+    assert sorted(block for block, _ in done.order) == ["D3", "D4"]

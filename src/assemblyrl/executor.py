@@ -76,10 +76,11 @@ class Carrier:
         return self.waypoints(any_block, slot_id)[-1].pose
 
     def waypoints(
-        self, block: BlockPose, slot_id: str, grasp_offset: float = 0.0
+        self, block: BlockPose, slot_id: str, grasp_offset: float = 0.0, reach_z: float = 0.0
     ) -> list[Waypoint]:
         """The pick-and-place of `block` (where it is believed to be) into slot `slot_id`,
-        gripped `grasp_offset` along its long axis from its centre."""
+        gripped `grasp_offset` along its long axis from its centre, the empty fingers coming
+        to it no lower than `reach_z` (see `skills.pick_place`)."""
         target = self.layout.slot_pose(self.slots[slot_id])
         return pick_place(
             block.id,
@@ -92,4 +93,5 @@ class Carrier:
             self.base,
             self.pick_z,
             grasp_offset,
+            reach_z,
         )

@@ -15,6 +15,12 @@ plans again from what it then sees:
 - a block not found where it was placed: look for it again, and plan again;
 - a look that finds too few blocks of some size, or a noisy frame: look again.
 
+Blocks lie wherever faults leave them, beside the build too, so each pick is made clear of the
+blocks the loop knows of (`assemblyrl.clearance`): the empty fingers' travel ends high enough
+over the block that their tips pass over what stands near the way, and the block is gripped
+where the open fingers come down clear of its neighbours (one with no such grip waits while
+others fill the slots). A block on its side is pushed over only where it lands clear.
+
 A structure whose loose blocks do not all fit the pick area is fed in batches
 (`assemblyrl.feeding`): the loop builds the slots of one batch, has a `Feeder` lay the next
 batch's blocks in the pick area, looks again, and plans the new batch from there.
@@ -35,6 +41,13 @@ from pathlib import Path
 import numpy as np
 
 from assemblyrl.backends.base import Manipulator, first_move, run_waypoints
+from assemblyrl.clearance import (
+    corners,
+    fingers_clear,
+    footprint_gap,
+    gap,
+    reach_height,
+)
 from assemblyrl.executor import Carrier, travel_heights  # noqa: F401  (travel_heights: API)
 from assemblyrl.feeding import Feeder, feed_batches
 from assemblyrl.judging import check_failure, judge  # noqa: F401  (check_failure: API)
@@ -55,15 +68,20 @@ from assemblyrl.planning.scene import (  # noqa: F401  (build_problem, CostSourc
 )
 from assemblyrl.skills import (
     RELEASE,
+    SLIDE_CLEARANCE,
+    SLIDE_HEIGHT,
     Action,
     SkillParams,
     Waypoint,
     push_start,
     set_down,
+    slide_along,
+    slide_shape,
     tip_over,
+    tipped_pose,
 )
 from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle
-from assemblyrl.structures.spec import Structure
+from assemblyrl.structures.spec import Hand, Structure
 from assemblyrl.tasks import Tolerances, check_block
 from assemblyrl.types import BlockPose, BlockSpec, Pose
 from assemblyrl.viewpoints import (
@@ -83,8 +101,11 @@ RELEASE_LIFT = 0.003
 RELEASE_FREE = 0.002
 #: searches in a row for a full set of blocks (each the look views and up to MAX_CUT_VIEWS more)
 MAX_LOOKS = 4
-#: two sightings this close (m) are one block
+#: two sightings this close (m) in plan are one block, ...
 SAME_BLOCK = 0.015
+#: ... if their centres' heights differ by less than this (m): a block resting on another is
+#: a block height (15 mm or more) above it
+SAME_LEVEL = 0.005
 #: views in one search beyond the look views: views of blocks a frame cut in two
 MAX_CUT_VIEWS = 4
 #: a block cut by a frame's border this close (m) to a block seen whole is that block
@@ -476,6 +497,12 @@ class _Assembler:
             self._noticed("blocked", None, block.id, done.failure)
             self._rise("", block.id)
             return
+        if done.failure is not None and done.failed_at is waypoints[SET_DOWN_RELEASE]:
+            # a finger caught on it as they opened, low over the table: rise from it; the
+            # next look sees where it is
+            self._noticed("release blocked", None, block.id, done.failure)
+            self._rise("", block.id)
+            return
         if done.failure is not None and not done.lost_hold:
             raise _GiveUp(done.failure)
         others.append((Pose(*spot, block.spec.size[2] / 2, block.pose.yaw), block.spec))
@@ -487,8 +514,9 @@ class _Assembler:
 
     def _push_over(self, fallen: Sequence[BlockPose], others: list[tuple[Pose, BlockSpec]]) -> None:
         """Push each block seen lying on a side over onto a broad face (`skills.tip_over`),
-        from a side where the fingers come down clear of the blocks known to stand; with no
-        such side, set it down on its side where there is room."""
+        from a side where the fingers come down clear of the blocks known to stand and it
+        lands clear of every block known (`_push_room`: pushed toward the build, it would
+        knock it); with no such side, set it down on its side where there is room."""
         clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
         known = [(b.pose, b.spec) for b in self.filled.values()]
         for block in fallen:
@@ -496,9 +524,8 @@ class _Assembler:
             # it would fall on
             on_table = block.pose.z <= min(block.spec.size[:2]) / 2 + ON_TABLE
             sides = (1, -1) if on_table else ()
-            free = [
-                side for side in sides if _room(push_start(block.pose, block.spec, side), known)
-            ]
+            loose = [o for o in others if o not in known and not same_place(o[0], block.pose)]
+            free = [side for side in sides if _push_room(block, side, known, loose)]
             if not free:
                 detail = (
                     f"block {block.id} lies on a side, with no room beside it to push it over"
@@ -507,6 +534,8 @@ class _Assembler:
                     f"{block.pose.z * 1000:.0f} mm up"
                 )
                 self._noticed("fallen", None, block.id, detail)
+                if on_table and self._slide_clear(block, known, others):
+                    continue  # the next look sees it in the open, to push over
                 # gripped across its thickness; its lowest point is half its width down
                 width, thickness = min(block.spec.size[:2]), block.spec.size[2]
                 self._set_aside(block, thickness, width / 2, others)
@@ -520,6 +549,55 @@ class _Assembler:
             self._record(StepRecord(block.id, "", done.timesteps, done.failure, "carry", True))
             if done.failure is not None:
                 raise _GiveUp(done.failure)
+
+    def _slid_clear(self, block: BlockPose, slot_id: str) -> bool:
+        """Slide a flat block the open fingers cannot come down to, clear of the standing
+        blocks it lies against, where there is a way (`_slide_plan`); whether it was slid."""
+        if self._graspable(block, [slot_id]):
+            return False
+        standing = [(b.pose, b.spec) for b in self.filled.values()]
+        plan = _slide_plan(block, standing, self._obstacles(block), self.backend.hand, False)
+        if plan is None:
+            return False
+        return self._slide(block, plan, on_side=False)
+
+    def _slide(self, block: BlockPose, plan, on_side: bool) -> bool:
+        """Carry out a `_slide_plan`, if the arm reaches every pose of it; whether it did."""
+        direction, distance, away = plan
+        clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
+        hand = self.backend.hand
+        waypoints = slide_along(
+            block.id, block.pose, block.spec, direction, distance, away, hand, clear, on_side
+        )
+        if not all(self.backend.reaches(w.pose) for w in waypoints if w.pose is not None):
+            return False
+        where = "on its side" if on_side else "flat"
+        detail = (
+            f"block {block.id}, {where}, slid {distance * 1000:.0f} mm along, clear of the build"
+        )
+        self._noticed("cramped", None, block.id, detail)
+        done = run_waypoints(self.backend, waypoints)
+        self._record(StepRecord(block.id, "", done.timesteps, done.failure, "carry", True))
+        if done.failure is not None and done.failed_at is waypoints[SLIDE_DESCENT]:
+            # the closed fingers came down on something: up, and the next look tells
+            self._noticed("blocked", None, block.id, done.failure)
+            self._rise("", block.id)
+        elif done.failure is not None:
+            raise _GiveUp(done.failure)
+        return True
+
+    def _slide_clear(self, block: BlockPose, standing, others) -> bool:
+        """Slide a block on its side along its length until it is clear of the standing blocks
+        it lies against, where the open fingers cannot come down beside it to set it aside
+        and there is a way (`_slide_plan`); whether it was slid."""
+        skills, hand = self.config.skills, self.backend.hand
+        grasp_z = block.pose.z + skills.grasp_above_center  # as `_set_aside` grips it
+        grasp = Pose(*block.pose.position[:2], grasp_z, block.pose.yaw)
+        opening = block.spec.size[2] + skills.pregrasp_margin  # across its thickness
+        if fingers_clear(grasp, opening, hand, standing):
+            return False  # it can be gripped where it lies
+        plan = _slide_plan(block, standing, others, hand)
+        return plan is not None and self._slide(block, plan, on_side=True)
 
     def _look_once(self, view: Pose, recovery: bool) -> Perception:
         self.looks += 1
@@ -609,21 +687,29 @@ class _Assembler:
         return sum(math.dist(xy, here) < SAME_BLOCK for xy in self.blocked)
 
     def _pickable(self, remaining: Sequence[str]) -> list[BlockPose]:
-        """The loose blocks to plan with: those no descent was blocked at, if they are enough
-        for the empty slots (picking them may free the others), else all."""
+        """The loose blocks to plan with: those no descent was blocked at and the open fingers
+        can come down to clear of the blocks beside them, if they are enough for the empty
+        slots (picking them may free the others); else those no descent was blocked at, if
+        enough; else all."""
         loose = list(self.loose.values())
-        free = [b for b in loose if not self._blocked_at(b)]
         need = Counter(self.config.structure.slot(s).block for s in remaining)
-        have = Counter(b.spec for b in free)
-        return free if all(have[spec] >= n for spec, n in need.items()) else loose
+        unblocked = [b for b in loose if not self._blocked_at(b)]
+        clear = [b for b in unblocked if self._graspable(b, remaining)]
+        for choice in (clear, unblocked):
+            have = Counter(b.spec for b in choice)
+            if all(have[spec] >= n for spec, n in need.items()):
+                return choice
+        return loose
 
-    def _grasp_offset(self, block: BlockPose) -> float:
-        """Where along its long axis to grip a block a descent was blocked at: a quarter of
-        its length from the centre, away from the nearest block known beside it (the other
-        way on each try after); at its centre otherwise."""
+    def _grasp_offsets(self, block: BlockPose) -> list[float]:
+        """Where along its long axis to grip `block`, in the order to try: at its centre, then
+        a quarter of its length from the centre either way; where a descent was blocked at it,
+        first a quarter away from the nearest block known beside it (the other way on each
+        try after)."""
+        quarter = GRASP_SHIFT * max(block.spec.size[:2])
         tries = self._blocked_at(block)
         if not tries:
-            return 0.0
+            return [0.0, quarter, -quarter]
         axis = np.array([math.cos(block.pose.yaw), math.sin(block.pose.yaw)])
         here = np.asarray(block.pose.position[:2])
         others = [b.pose.position[:2] for b in (*self.filled.values(), *self.loose.values())]
@@ -634,7 +720,47 @@ class _Assembler:
             side = -1.0 if float((np.asarray(nearest) - here) @ axis) > 0 else 1.0
         if tries % 2 == 0:
             side = -side
-        return side * GRASP_SHIFT * max(block.spec.size[:2])
+        return [side * quarter, -side * quarter, 0.0]
+
+    def _obstacles(self, block: BlockPose, also=()) -> list[tuple[Pose, BlockSpec]]:
+        """The blocks known besides `block`: those placed, the other loose ones and `also`."""
+        known = (*self.filled.values(), *self.loose.values())
+        return [(b.pose, b.spec) for b in known if b.id != block.id] + list(also)
+
+    def _waypoints(self, block: BlockPose, slot_id: str, start: Pose, also=()) -> list[Waypoint]:
+        """The carry of `block` into `slot_id` with the tool at `start`: gripped at the first
+        of `_grasp_offsets` where the open fingers come down clear of the blocks known beside
+        it (`clearance.fingers_clear`; the first if none is), and reached no lower than
+        clears the blocks known near the way there (`clearance.reach_height`); `also`: blocks
+        about to be there, ``(pose, spec)``."""
+        others = self._obstacles(block, also)
+        offsets = self._grasp_offsets(block)
+        offset = next(
+            (o for o in offsets if self._fingers_clear(block, slot_id, o, others)), offsets[0]
+        )
+        pick = self.carrier.waypoints(block, slot_id, offset)[DESCENT].pose
+        reach = reach_height(start, pick, others, self.backend.fingertip_depth)
+        waypoints = self.carrier.waypoints(block, slot_id, offset, reach)
+        if reach > 0.0 and not self.backend.reaches(waypoints[1].pose):
+            # the arm cannot be sent there (far out, the arm cannot rise as high): the plain
+            # approach, as before there was anything in the way
+            return self.carrier.waypoints(block, slot_id, offset)
+        return waypoints
+
+    def _fingers_clear(self, block: BlockPose, slot_id: str, offset: float, others) -> bool:
+        waypoints = self.carrier.waypoints(block, slot_id, offset)
+        grasp, opening = waypoints[DESCENT].pose, waypoints[0].width
+        return fingers_clear(grasp, opening, self.backend.hand, others)
+
+    def _graspable(self, block: BlockPose, slots: Sequence[str]) -> bool:
+        """Whether the open fingers can come down to `block` clear of the blocks known beside
+        it, gripping it at any of `_grasp_offsets`, for a slot of its size among `slots` (the
+        grip's line is the block's, whichever slot)."""
+        slot = next((s for s in slots if self.config.structure.slot(s).block == block.spec), None)
+        if slot is None:
+            return True
+        others = self._obstacles(block)
+        return any(self._fingers_clear(block, slot, o, others) for o in self._grasp_offsets(block))
 
     def _in_slot(self, slot_id: str) -> BlockPose | None:
         """A loose block lying partly in an empty slot's place, on its layer (a knocked one,
@@ -673,12 +799,16 @@ class _Assembler:
     def _carry(self, block, slot_id, after, again: bool) -> BlockPose | None:
         """One carry and its inspection: None if the block is in its slot, or the block as
         now seen, to carry again."""
-        waypoints = self.carrier.waypoints(block, slot_id, self._grasp_offset(block))
+        if self.config.inspect and self._slid_clear(block, slot_id):
+            self._look(recovery=True)  # where it is now, and the others
+            raise _Replan
+        waypoints = self._waypoints(block, slot_id, self.backend.tool_pose())
         if self.config.inspect:
             waypoints[-1] = self._clearing_retreat(waypoints[-1], slot_id)
         # the retreat goes on into the next carry, as without looking: the first look at the
         # block is a glance as the retreat ends; the view is for when that does not settle it
-        following = _following(self.carrier, after and (self.loose.get(after[0]), after[1]))
+        placed = (self.config.layout.slot_pose(self.config.structure.slot(slot_id)), block.spec)
+        following = self._following(after, waypoints[-1].pose, placed)
         done = run_waypoints(self.backend, waypoints, following)
         failed = done.failure is not None
         # a carry whose block is placed all the same (a blocked release) was no waste
@@ -714,11 +844,19 @@ class _Assembler:
         if not self.config.inspect:
             self.filled[slot_id] = block
             return None
-        then = None
-        if after and self.loose.get(after[0]) is not None:
-            then = first_move(self.carrier.waypoints(self.loose[after[0]], after[1]))
+        then = self._following(after, waypoints[-1].pose, placed)
         # the tool keeps the yaw it released at: the wrist need not turn to look
         return self._inspect(block, slot_id, waypoints[-1].pose.yaw, again, then)
+
+    def _following(self, after, retreat: Pose, placed) -> Waypoint | None:
+        """The move the retreat (to `retreat`) from a slot blends into: the first move of the
+        next carry, `after` (the glance at the block is taken as the retreat ends), if its
+        block is still loose, with the block just `placed` (pose, spec) in its slot; else
+        none (the arm stops)."""
+        block = self.loose.get(after[0]) if after else None
+        if block is None:
+            return None
+        return first_move(self._waypoints(block, after[1], retreat, [placed]))
 
     def _clearing_retreat(self, retreat: Waypoint, slot_id: str) -> Waypoint:
         """The retreat from a slot, straight up until the tool clears every block top that
@@ -743,7 +881,8 @@ class _Assembler:
         """Judge a block just placed: from a glance at the end of the retreat (no move), or,
         where that does not show the block whole and in tolerance, from the slot's view (the
         tool at `yaw`), which frames it with `SEARCH_MARGIN` around."""
-        beside = [(b.pose, b.spec) for b in self.filled.values()]
+        # the blocks known around it, placed or loose: their top faces are not its
+        beside = [(b.pose, b.spec) for b in (*self.filled.values(), *self.loose.values())]
         seen, verdict = self._look_at(block, slot_id, None, beside, again)
         if seen.failure is None and not self._settles(seen, verdict, slot_id):
             # a block seen out of place is a fault's doing (or a false alarm): looking again
@@ -820,6 +959,7 @@ class _Assembler:
             placed = self.filled[filled_id]
             view = self._slot_view(filled_id, yaw)
             beside = [(b.pose, b.spec) for s, b in self.filled.items() if s != filled_id]
+            beside += [(b.pose, b.spec) for b in self.loose.values()]
             seen, verdict = self._look_at(placed, filled_id, view, beside, True)
             if seen.failure is not None:
                 raise _GiveUp(seen.failure)
@@ -838,8 +978,12 @@ ON_TABLE = 0.005
 #: by this much (m, degrees) to spare; a block nearer their edge is looked at from its view
 GLANCE_SLACK = 0.003
 GLANCE_TURN = 2.0
-#: the descent to a block `skills.set_down` picks up where it lies
+#: the descent to a block `skills.set_down` picks up where it lies, and the opening that lets
+#: it go
 SET_DOWN_DESCENT = 2
+SET_DOWN_RELEASE = 7
+#: the closed fingers' descent behind a block `skills.slide_along` slides
+SLIDE_DESCENT = 2
 #: the pick-and-place's descent to the block (`skills.pick_place`)
 DESCENT = 2
 #: a grip moved off a block's centre, after a blocked descent: this fraction of its length
@@ -856,28 +1000,91 @@ def _blocked_release(waypoint: Waypoint | None) -> bool:
     )
 
 
-def _following(carrier: Carrier, after) -> Waypoint | None:
-    """The move the retreat from a slot blends into: the next carry's first move (the glance
-    at the block is taken as the retreat ends), else none (the arm stops)."""
-    if after and after[0] is not None:
-        return first_move(carrier.waypoints(*after))
-    return None
-
-
 #: closed fingers coming down to push need this much room (m) from any standing block's side
 PUSH_ROOM = 0.02
 
 
 def _room(point: tuple[float, float], known: Sequence[tuple[Pose, BlockSpec]]) -> bool:
     """No known block's footprint comes within `PUSH_ROOM` of `point`."""
-    for pose, spec in known:
-        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        dx, dy = point[0] - pose.x, point[1] - pose.y
-        along = max(0.0, abs(c * dx + s * dy) - spec.size[0] / 2)
-        across = max(0.0, abs(-s * dx + c * dy) - spec.size[1] / 2)
-        if math.hypot(along, across) < PUSH_ROOM:
-            return False
+    return all(gap(point, pose, spec) >= PUSH_ROOM for pose, spec in known)
+
+
+def _push_room(block: BlockPose, side: int, standing, loose=()) -> bool:
+    """Whether the closed fingers can come down `PUSH_ROOM` from every `standing` block
+    (pose, spec) to push `block` (on its side) over from `side`, and it lands with as much
+    room from them, and `LAND_ROOM` from every `loose` one."""
+    if not _room(push_start(block.pose, block.spec, side), standing):
+        return False
+    landed = tipped_pose(block.pose, block.spec, side)
+    half = np.asarray(block.spec.size[:2]) / 2
+    for others, room in ((standing, PUSH_ROOM), (loose, LAND_ROOM)):
+        lands = rectangle(landed.position[:2], half + room, landed.yaw)
+        for pose, spec in others:
+            other = rectangle(pose.position[:2], np.asarray(spec.size[:2]) / 2, pose.yaw)
+            overlap = clip_convex(lands, other)
+            if len(overlap) >= 3 and polygon_area(overlap) > 0.0:
+                return False
     return True
+
+
+#: a block on its side is slid along until its end is this far (m) past the standing blocks
+#: it lay against, ...
+SLIDE_ROOM = 0.03
+#: ... if that is at most this far (m)
+SLIDE_MAX = 0.25
+#: standing blocks this close (m) to a block on its side are what it lies against
+SLIDE_NEAR = 0.03
+#: the closed fingers come down behind it this far (m) from every standing block at least
+#: (they come down beside what it lies against, as close as it lies)
+SLIDE_FINGER_ROOM = 0.001
+
+
+def _slide_plan(block: BlockPose, standing, others, hand: Hand, on_side: bool = True):
+    """How to slide `block` (on its side, or flat) clear of the `standing` blocks it lies
+    against: (direction along its length, distance, unit vector across it away from them),
+    the shorter way whose start has room for the closed fingers and whose end lands clear of
+    `others`; None if neither way does."""
+    length, thickness, stand = slide_shape(block.spec, on_side)
+    lying = (block.pose, BlockSpec((length, thickness, stand), block.spec.mass))
+    near = [o for o in standing if footprint_gap(lying, o) < SLIDE_NEAR]
+    if not near:
+        return None
+    c, s = math.cos(block.pose.yaw), math.sin(block.pose.yaw)
+    axis, across = np.array([c, s]), np.array([-s, c])
+    here = np.asarray(block.pose.position[:2])
+    points = np.concatenate([corners(*o) for o in near]) - here
+    along = points @ axis
+    side = float(np.mean((np.asarray([o[0].position[:2] for o in near]) - here) @ across))
+    away = tuple(-across if side > 0 else across)
+    # its trailing end goes `SLIDE_ROOM` past their far extent along it, one way or the other
+    ways = sorted(
+        (
+            (1, float(along.max()) + SLIDE_ROOM + length / 2),
+            (-1, length / 2 - float(along.min()) + SLIDE_ROOM),
+        ),
+        key=lambda way: way[1],
+    )
+    finger = BlockSpec((2 * hand.thickness(stand), hand.finger_width, stand))
+    for direction, distance in ways:
+        if distance > SLIDE_MAX:
+            continue
+        step = direction * axis
+        # where the closed fingers come down, as `skills.slide_along` puts them
+        closed = hand.thickness(SLIDE_HEIGHT * stand)
+        behind = here - step * (length / 2 + closed + SLIDE_CLEARANCE)
+        behind = behind + np.asarray(away) * max(0.0, (hand.finger_width - thickness) / 2)
+        start = (Pose(*behind, stand / 2, block.pose.yaw), finger)
+        end = Pose(*(here + step * distance), block.pose.z, block.pose.yaw)
+        if any(footprint_gap(start, o) < SLIDE_FINGER_ROOM for o in standing):
+            continue
+        if any(footprint_gap((end, lying[1]), o) < LAND_ROOM for o in others if o[0] != block.pose):
+            continue
+        return direction, distance, away
+    return None
+
+
+#: a block pushed over lands this far (m) from every loose block
+LAND_ROOM = 0.005
 
 
 #: a loose block whose footprint overlaps an empty slot's by more than this (m²) lies in it
@@ -932,4 +1139,4 @@ def _at_rest_at(a: Pose, b: Pose) -> bool:
 
 def same_place(a: Pose, b: Pose) -> bool:
     """Two sightings of one block (or a sighting of a block where one is believed to be)."""
-    return math.dist(a.position[:2], b.position[:2]) < SAME_BLOCK and abs(a.z - b.z) < SAME_BLOCK
+    return math.dist(a.position[:2], b.position[:2]) < SAME_BLOCK and abs(a.z - b.z) < SAME_LEVEL

@@ -14,8 +14,12 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
+from typing import TYPE_CHECKING
 
 from assemblyrl.types import BlockSpec, Pose, wrap_angle
+
+if TYPE_CHECKING:  # structures imports this module
+    from assemblyrl.structures.spec import Hand
 
 
 class Action(Enum):
@@ -183,6 +187,7 @@ def pick_place(
     base: tuple[float, ...] | None = None,
     pick_z: float = 0.0,
     grasp_offset: float = 0.0,
+    reach_z: float = 0.0,
 ) -> list[Waypoint]:
     """Waypoints carrying block `block_id` from `start` to `target` (block centres, world).
 
@@ -200,6 +205,8 @@ def pick_place(
         base: where the arm's base stands (world), so yaws are chosen relative to the arm.
         grasp_offset: grip the block this far (m) along its long axis from its centre (the
             fingers clear of something beside one end); it is placed centred all the same.
+        reach_z: lowest tool height the empty fingers' travel to the block ends at (clears
+            what stands near the way there); the straight descent to the grasp starts there.
     """
     q = params or SkillParams()
     half_height = spec.size[2] / 2
@@ -224,7 +231,7 @@ def pick_place(
     above = half_height + q.approach_height
     # empty fingers come down from just above the block; a carried block is lifted clear of
     # the other loose blocks
-    pick_approach = at_pick(above)
+    pick_approach = at_pick(max(above, reach_z - start.z))
     pick_above = at_pick(max(above, pick_z - start.z))
     place_above = at_place(max(above, travel_z - target.z))
     grasp = at_pick(q.grasp_above_center)
@@ -348,6 +355,91 @@ def push_start(lying: Pose, spec: BlockSpec, side: int) -> tuple[float, float]:
     across = _across(lying, side)
     start = -(spec.size[2] / 2 + PUSH_CLEARANCE)
     return (lying.x + start * across[0], lying.y + start * across[1])
+
+
+#: sliding a block on its side along its length: the closed fingers come down this far (m)
+#: beyond its end, ...
+SLIDE_CLEARANCE = 0.01
+#: ... push at this fraction of its standing height (low: it slides rather than tips) ...
+SLIDE_HEIGHT = 0.5
+#: ... at most this fast (m/s)
+SLIDE_SPEED = 0.05
+
+
+def slide_along(
+    block_id: str,
+    lying: Pose,
+    spec: BlockSpec,
+    direction: int,
+    distance: float,
+    away: tuple[float, float],
+    hand: Hand,
+    clear_z: float,
+    on_side: bool = True,
+    params: SkillParams | None = None,
+) -> list[Waypoint]:
+    """Waypoints that slide a block along its length, pushing its end face with the closed
+    fingers: for a block against the build with no room beside it for the fingers to grip
+    it (or, on its side, to push it over), which it slides clear of.
+
+    Args:
+        block_id: for labels.
+        lying: where it lies: its centre and its long axis's yaw.
+        spec: its size.
+        direction: +1 or -1: which way along its long axis (the yaw's direction or the other).
+        distance: how far (m) the block goes.
+        away: unit vector (x, y) across the block, away from what it lies against: where the
+            closed fingers are wider than the block, they overhang its end that way only.
+        hand: the gripper's fingers (their size).
+        clear_z: a tool height that clears everything around (the travels' height).
+        on_side: it lies on a side (its width standing up), else flat.
+        params: speeds.
+    """
+    q = params or SkillParams()
+    length, thick, stand = slide_shape(spec, on_side)
+    axis = (direction * math.cos(lying.yaw), direction * math.sin(lying.yaw))
+    # the fingers close along the tool's y axis: turn it along the block's length, so the
+    # fingers' narrow side (their width) pushes the end face
+    yaw = wrap_angle(lying.yaw + math.pi / 2, math.pi)
+    closed = hand.thickness(SLIDE_HEIGHT * stand)  # each finger, along the block's length
+    start = -(length / 2 + closed + SLIDE_CLEARANCE)
+    aside = max(0.0, (hand.finger_width - thick) / 2)  # the fingers' overhang: all away
+    tool_z = SLIDE_HEIGHT * stand + hand.fingertip_depth
+    end = start + SLIDE_CLEARANCE + distance  # the fingers reach the block, then push it on
+
+    def at(along: float, z: float) -> Pose:
+        x = lying.x + along * axis[0] + aside * away[0]
+        y = lying.y + along * axis[1] + aside * away[1]
+        return Pose(x, y, z, yaw)
+
+    move, travel = Action.MOVE, Motion.TRAVEL
+    push = f"slide block {block_id} along"
+    return [
+        Waypoint(Action.GRIP, f"close to slide block {block_id}", width=0.0),
+        Waypoint(
+            move, f"move beyond block {block_id}", at(start, clear_z), q.travel_speed, motion=travel
+        ),
+        Waypoint(move, f"come down beyond block {block_id}", at(start, tool_z), q.approach_speed),
+        Waypoint(move, push, at(end, tool_z), q.approach_speed, max_speed=SLIDE_SPEED),
+        Waypoint(move, f"rise from block {block_id}", at(end, clear_z), q.approach_speed),
+    ]
+
+
+def slide_shape(spec: BlockSpec, on_side: bool) -> tuple[float, float, float]:
+    """A block's (length, thickness across it, standing height) as it lies: on a side, or
+    flat."""
+    length, width, height = max(spec.size[:2]), min(spec.size[:2]), spec.size[2]
+    return (length, height, width) if on_side else (length, width, height)
+
+
+def tipped_pose(lying: Pose, spec: BlockSpec, side: int) -> Pose:
+    """Where a block lying on its side lands, flat, pushed over from `side`: it turns about
+    its far bottom edge, so its centre moves half its thickness and half its width across."""
+    across = _across(lying, side)
+    shift = spec.size[2] / 2 + min(spec.size[:2]) / 2
+    return Pose(
+        lying.x + shift * across[0], lying.y + shift * across[1], spec.size[2] / 2, lying.yaw
+    )
 
 
 #: a block set down is let go with its lowest point this far (m) above the table

@@ -16,6 +16,7 @@ import numpy as np
 
 from assemblyrl.camera import Frame, Intrinsics, WristMount
 from assemblyrl.skills import Action, Waypoint
+from assemblyrl.structures.spec import Hand
 from assemblyrl.types import ActionResult, Pose, Vec3
 
 
@@ -32,6 +33,8 @@ class Manipulator(Protocol):
     mount: WristMount
     #: how far the fingertips reach below the tool point (m)
     fingertip_depth: float
+    #: the gripper's fingers (their footprint, to keep them clear of blocks beside a grasp)
+    hand: Hand
 
     def connect(self) -> None: ...
 

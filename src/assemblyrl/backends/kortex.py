@@ -363,6 +363,7 @@ class KortexManipulator:
         self.mount = model.wrist_mount
         self.intrinsics: Intrinsics = model.camera
         self.fingertip_depth = model.fingertip_depth
+        self.hand = model.hand()
         self.max_opening = model.max_opening
         self._transport = self._router = self._sessions = None
         self.base = None

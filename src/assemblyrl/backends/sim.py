@@ -30,6 +30,7 @@ class SimManipulator:
         self.intrinsics = cell.camera
         self.mount = cell.mount
         self.fingertip_depth = cell.arm.model.fingertip_depth
+        self.hand = cell.arm.model.hand()
         self._optimal = cell.motion.profile == "optimal"
 
     def connect(self) -> None:

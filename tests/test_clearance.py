@@ -10,6 +10,7 @@ from assemblyrl.clearance import (
     FINGER_ROOM,
     REACH_CLEARANCE,
     fingers_clear,
+    footprint_gap,
     gap,
     reach_height,
 )
@@ -84,3 +85,12 @@ def test_fingers_beside_a_block_along_the_line_they_close_on_are_not_clear():
     )
     # nor is one beyond the block's end
     assert fingers_clear(grasp, opening, PANDA, [flat(-0.2 + 0.1, 0.1)])
+
+
+def test_the_gap_between_footprints_is_zero_where_they_cross_and_the_distance_apart():
+    lying = (Pose(0.0, 0.0, 0.0125, 0.0), BlockSpec((0.075, 0.015, 0.025)))
+    across = flat(0.0, 0.0, yaw=math.pi / 2)  # a plus sign: no corner of either inside
+    assert footprint_gap(lying, across) == 0.0
+    beside = flat(0.0, 0.0075 + 0.0125 + 0.004)  # 4 mm beside its long side
+    assert footprint_gap(lying, beside) == pytest.approx(0.004)
+    assert footprint_gap(beside, lying) == pytest.approx(0.004)

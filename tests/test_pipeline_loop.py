@@ -440,6 +440,23 @@ def test_a_flat_block_the_fingers_cannot_come_down_beside_is_slid_clear_before_i
     assert {s for _, s in done.order} == {"L1-a", "L1-b"}
 
 
+def test_a_block_resting_on_a_placed_one_is_not_taken_for_it():
+    placed = Pose(-0.12, 0.15, 0.0075, 0.0)
+    on_it = Pose(-0.114, 0.16, 0.0225, 0.2)  # one course up, 12 mm over
+    assert not pipeline.same_place(on_it, placed)
+    assert pipeline.same_place(Pose(-0.114, 0.16, 0.011, 0.2), placed)  # 3.5 mm up: that one
+
+
+def test_a_block_on_its_side_is_not_pushed_over_onto_a_loose_block():
+    lying = BlockPose("D2", Pose(-0.2, 0.0, 0.0125, 0.0))
+    assert pipeline._push_room(lying, 1, []) and pipeline._push_room(lying, -1, [])
+    # side +1 tips it toward -y, where it lands 20 mm over: a loose block lies there
+    loose = [(Pose(-0.2, -0.045, 0.0075, 0.0), BlockSpec())]
+    assert pipeline.tipped_pose(lying.pose, lying.spec, 1).y == pytest.approx(-0.02)
+    assert not pipeline._push_room(lying, 1, [], loose)
+    assert pipeline._push_room(lying, -1, [], loose)
+
+
 def test_a_slide_needs_a_standing_block_beside_and_room_for_the_fingers_behind():
     spec = BlockSpec()
     hand = FakeArm().hand

@@ -56,13 +56,13 @@ def corners(pose: Pose, spec: BlockSpec) -> np.ndarray:
 
 
 def footprint_gap(a: Obstacle, b: Obstacle) -> float:
-    """Distance (m) in plan between two blocks' footprints that do not overlap: between two
-    convex shapes it is a corner of one's distance to the other (0 if a corner of one lies
-    in the other)."""
-    return min(
-        min(gap(p, *b) for p in corners(*a)),
-        min(gap(p, *a) for p in corners(*b)),
-    )
+    """Distance (m) in plan between two blocks' footprints; 0 where they overlap. (Between two
+    convex shapes that do not overlap it is a corner of one's distance to the other.)"""
+    ca, cb = corners(*a), corners(*b)
+    overlap = clip_convex(ca, cb)
+    if len(overlap) >= 3 and polygon_area(overlap) > 0.0:  # crossing, no corner inside
+        return 0.0
+    return min(min(gap(p, *b) for p in ca), min(gap(p, *a) for p in cb))
 
 
 def top(pose: Pose, spec: BlockSpec) -> float:

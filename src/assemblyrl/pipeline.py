@@ -47,6 +47,7 @@ from assemblyrl.clearance import (
     footprint_gap,
     gap,
     reach_height,
+    top,
 )
 from assemblyrl.executor import Carrier, travel_heights  # noqa: F401  (travel_heights: API)
 from assemblyrl.feeding import Feeder, feed_batches
@@ -103,9 +104,9 @@ RELEASE_FREE = 0.002
 MAX_LOOKS = 4
 #: two sightings this close (m) in plan are one block, ...
 SAME_BLOCK = 0.015
-#: ... if their centres' heights differ by less than this (m): a block resting on another is
-#: a block height (15 mm or more) above it
-SAME_LEVEL = 0.005
+#: ... if their centres' heights differ by less than this (m): half a course (a block resting
+#: on another is a block height, 15 mm or more, above it)
+SAME_LEVEL = 0.0075
 #: views in one search beyond the look views: views of blocks a frame cut in two
 MAX_CUT_VIEWS = 4
 #: a block cut by a frame's border this close (m) to a block seen whole is that block
@@ -273,6 +274,8 @@ class _Assembler:
         self.fed = 0
         #: where pick descents were blocked (x, y), once for each time
         self.blocked: list[tuple[float, float]] = []
+        #: where blocks were slid from (x, y), once for each time
+        self.slid: list[tuple[float, float]] = []
         #: where the arm started (home): the cost lab measures first moves from elsewhere
         self.start = backend.tool_pose()
 
@@ -444,8 +447,8 @@ class _Assembler:
         """Make the awkward blocks of a search pickable, then it looks again: each leaning one
         is picked up and set down flat where there is room, as is each one resting on another
         (which may hide a block the search is short of); each one on a side is pushed over,
-        or, with no room beside it, set down on its side where there is room (the next look
-        pushes it over)."""
+        or, with no room beside it, slid along clear of the build it lies against or set down
+        on its side where there is room (the next look pushes it over)."""
         others = [(b.pose, b.spec) for b in (*self.filled.values(), *search.blocks)]
         others += [(b.pose, b.spec) for b in search.fallen]
         others += [(b.block.pose, b.block.spec) for b in search.leaning]
@@ -497,15 +500,23 @@ class _Assembler:
             self._noticed("blocked", None, block.id, done.failure)
             self._rise("", block.id)
             return
+        down = (Pose(*spot, block.spec.size[2] / 2, block.pose.yaw), block.spec)
         if done.failure is not None and done.failed_at is waypoints[SET_DOWN_RELEASE]:
-            # a finger caught on it as they opened, low over the table: rise from it; the
-            # next look sees where it is
+            # a finger caught on it as they opened, low over the table: open once more if
+            # they still pinch it, then rise from it; the next look sees where it is
             self._noticed("release blocked", None, block.id, done.failure)
+            if self.backend.gripper_width() < grip_width + RELEASE_FREE:
+                release = waypoints[SET_DOWN_RELEASE]
+                opened = self.backend.grip(release.width, f"{release.label} again")
+                self._record(
+                    StepRecord(block.id, "", opened.timesteps, opened.failure, "carry", True)
+                )
             self._rise("", block.id)
+            others.append(down)
             return
         if done.failure is not None and not done.lost_hold:
             raise _GiveUp(done.failure)
-        others.append((Pose(*spot, block.spec.size[2] / 2, block.pose.yaw), block.spec))
+        others.append(down)
 
     def _set_aside_flat(self, block: BlockPose, others: list[tuple[Pose, BlockSpec]]) -> None:
         """`_set_aside` for a block lying flat: gripped across its width, its bottom half its
@@ -516,7 +527,9 @@ class _Assembler:
         """Push each block seen lying on a side over onto a broad face (`skills.tip_over`),
         from a side where the fingers come down clear of the blocks known to stand and it
         lands clear of every block known (`_push_room`: pushed toward the build, it would
-        knock it); with no such side, set it down on its side where there is room."""
+        knock it); with no such side, slide it along clear of the build it lies against
+        (`_slide_lying_clear`) or, where it can be gripped or there is no way, set it down on
+        its side where there is room."""
         clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
         known = [(b.pose, b.spec) for b in self.filled.values()]
         for block in fallen:
@@ -534,8 +547,10 @@ class _Assembler:
                     f"{block.pose.z * 1000:.0f} mm up"
                 )
                 self._noticed("fallen", None, block.id, detail)
-                if on_table and self._slide_clear(block, known, others):
-                    continue  # the next look sees it in the open, to push over
+                slid = self._slide_lying_clear(block, known, others) if on_table else None
+                if slid is not None:  # the next look sees it in the open, to push over
+                    others.append((slid, block.spec))
+                    continue
                 # gripped across its thickness; its lowest point is half its width down
                 width, thickness = min(block.spec.size[:2]), block.spec.size[2]
                 self._set_aside(block, thickness, width / 2, others)
@@ -549,28 +564,46 @@ class _Assembler:
             self._record(StepRecord(block.id, "", done.timesteps, done.failure, "carry", True))
             if done.failure is not None:
                 raise _GiveUp(done.failure)
+            others.append((tipped_pose(block.pose, block.spec, free[0]), block.spec))
 
-    def _slid_clear(self, block: BlockPose, slot_id: str) -> bool:
+    def _slide_flat_clear(self, block: BlockPose, slot_id: str) -> bool:
         """Slide a flat block the open fingers cannot come down to, clear of the standing
-        blocks it lies against, where there is a way (`_slide_plan`); whether it was slid."""
+        blocks it lies against, where there is a way (`_slide_plan`), at most `MAX_SLIDES`
+        times; whether it was slid."""
         if self._graspable(block, [slot_id]):
             return False
         standing = [(b.pose, b.spec) for b in self.filled.values()]
         plan = _slide_plan(block, standing, self._obstacles(block), self.backend.hand, False)
-        if plan is None:
-            return False
-        return self._slide(block, plan, on_side=False)
+        return plan is not None and self._slide(block, plan, on_side=False) is not None
 
-    def _slide(self, block: BlockPose, plan, on_side: bool) -> bool:
-        """Carry out a `_slide_plan`, if the arm reaches every pose of it; whether it did."""
+    def _slide_lying_clear(self, block: BlockPose, standing, others) -> Pose | None:
+        """Slide a block on its side along its length until it is clear of the standing blocks
+        it lies against, where the open fingers cannot come down beside it to set it aside
+        and there is a way (`_slide_plan`), at most `MAX_SLIDES` times; where it was slid to,
+        or None."""
+        skills, hand = self.config.skills, self.backend.hand
+        grasp_z = block.pose.z + skills.grasp_above_center  # as `_set_aside` grips it
+        grasp = Pose(*block.pose.position[:2], grasp_z, block.pose.yaw)
+        opening = block.spec.size[2] + skills.pregrasp_margin  # across its thickness
+        if fingers_clear(grasp, opening, hand, standing):
+            return None  # it can be gripped where it lies
+        plan = _slide_plan(block, standing, others, hand)
+        return None if plan is None else self._slide(block, plan, on_side=True)
+
+    def _slide(self, block: BlockPose, plan, on_side: bool) -> Pose | None:
+        """Carry out a `_slide_plan`, if the arm reaches every pose of it and the block has
+        been slid fewer than `MAX_SLIDES` times where it lies now; where it ends, or None."""
         direction, distance, away = plan
+        here = block.pose.position[:2]
+        if sum(math.dist(here, xy) < SAME_BLOCK for xy in self.slid) >= MAX_SLIDES:
+            return None
         clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
         hand = self.backend.hand
         waypoints = slide_along(
             block.id, block.pose, block.spec, direction, distance, away, hand, clear, on_side
         )
         if not all(self.backend.reaches(w.pose) for w in waypoints if w.pose is not None):
-            return False
+            return None
         where = "on its side" if on_side else "flat"
         detail = (
             f"block {block.id}, {where}, slid {distance * 1000:.0f} mm along, clear of the build"
@@ -578,26 +611,17 @@ class _Assembler:
         self._noticed("cramped", None, block.id, detail)
         done = run_waypoints(self.backend, waypoints)
         self._record(StepRecord(block.id, "", done.timesteps, done.failure, "carry", True))
+        self.slid.append(here)
         if done.failure is not None and done.failed_at is waypoints[SLIDE_DESCENT]:
             # the closed fingers came down on something: up, and the next look tells
             self._noticed("blocked", None, block.id, done.failure)
             self._rise("", block.id)
-        elif done.failure is not None:
+            return block.pose
+        if done.failure is not None:
             raise _GiveUp(done.failure)
-        return True
-
-    def _slide_clear(self, block: BlockPose, standing, others) -> bool:
-        """Slide a block on its side along its length until it is clear of the standing blocks
-        it lies against, where the open fingers cannot come down beside it to set it aside
-        and there is a way (`_slide_plan`); whether it was slid."""
-        skills, hand = self.config.skills, self.backend.hand
-        grasp_z = block.pose.z + skills.grasp_above_center  # as `_set_aside` grips it
-        grasp = Pose(*block.pose.position[:2], grasp_z, block.pose.yaw)
-        opening = block.spec.size[2] + skills.pregrasp_margin  # across its thickness
-        if fingers_clear(grasp, opening, hand, standing):
-            return False  # it can be gripped where it lies
-        plan = _slide_plan(block, standing, others, hand)
-        return plan is not None and self._slide(block, plan, on_side=True)
+        c, s = math.cos(block.pose.yaw), math.sin(block.pose.yaw)
+        step = direction * distance
+        return Pose(block.pose.x + step * c, block.pose.y + step * s, block.pose.z, block.pose.yaw)
 
     def _look_once(self, view: Pose, recovery: bool) -> Perception:
         self.looks += 1
@@ -752,14 +776,14 @@ class _Assembler:
         grasp, opening = waypoints[DESCENT].pose, waypoints[0].width
         return fingers_clear(grasp, opening, self.backend.hand, others)
 
-    def _graspable(self, block: BlockPose, slots: Sequence[str]) -> bool:
+    def _graspable(self, block: BlockPose, slots: Sequence[str], also=()) -> bool:
         """Whether the open fingers can come down to `block` clear of the blocks known beside
-        it, gripping it at any of `_grasp_offsets`, for a slot of its size among `slots` (the
-        grip's line is the block's, whichever slot)."""
+        it (and `also`), gripping it at any of `_grasp_offsets`, for a slot of its size among
+        `slots` (the grip's line is the block's, whichever slot)."""
         slot = next((s for s in slots if self.config.structure.slot(s).block == block.spec), None)
         if slot is None:
             return True
-        others = self._obstacles(block)
+        others = self._obstacles(block, also)
         return any(self._fingers_clear(block, slot, o, others) for o in self._grasp_offsets(block))
 
     def _in_slot(self, slot_id: str) -> BlockPose | None:
@@ -799,7 +823,8 @@ class _Assembler:
     def _carry(self, block, slot_id, after, again: bool) -> BlockPose | None:
         """One carry and its inspection: None if the block is in its slot, or the block as
         now seen, to carry again."""
-        if self.config.inspect and self._slid_clear(block, slot_id):
+        if self.config.inspect and self._slide_flat_clear(block, slot_id):
+            self.attempts[slot_id] -= 1  # no carry into the slot was made
             self._look(recovery=True)  # where it is now, and the others
             raise _Replan
         waypoints = self._waypoints(block, slot_id, self.backend.tool_pose())
@@ -844,9 +869,8 @@ class _Assembler:
         if not self.config.inspect:
             self.filled[slot_id] = block
             return None
-        then = self._following(after, waypoints[-1].pose, placed)
         # the tool keeps the yaw it released at: the wrist need not turn to look
-        return self._inspect(block, slot_id, waypoints[-1].pose.yaw, again, then)
+        return self._inspect(block, slot_id, waypoints[-1].pose.yaw, again, after, placed)
 
     def _following(self, after, retreat: Pose, placed) -> Waypoint | None:
         """The move the retreat (to `retreat`) from a slot blends into: the first move of the
@@ -854,8 +878,8 @@ class _Assembler:
         block is still loose, with the block just `placed` (pose, spec) in its slot; else
         none (the arm stops)."""
         block = self.loose.get(after[0]) if after else None
-        if block is None:
-            return None
+        if block is None or not self._graspable(block, [after[1]], [placed]):
+            return None  # none, or one slid clear first (`_slide_flat_clear`)
         return first_move(self._waypoints(block, after[1], retreat, [placed]))
 
     def _clearing_retreat(self, retreat: Waypoint, slot_id: str) -> Waypoint:
@@ -877,10 +901,11 @@ class _Assembler:
         layout = self.config.layout
         return inspection_view(self.config.structure, layout, self.backend, slot_id, others, yaw)
 
-    def _inspect(self, block: BlockPose, slot_id: str, yaw: float, again: bool, then=None):
+    def _inspect(self, block, slot_id: str, yaw: float, again: bool, after=None, placed=None):
         """Judge a block just placed: from a glance at the end of the retreat (no move), or,
         where that does not show the block whole and in tolerance, from the slot's view (the
-        tool at `yaw`), which frames it with `SEARCH_MARGIN` around."""
+        tool at `yaw`), which frames it with `SEARCH_MARGIN` around, passing it on the way to
+        the next carry, `after` (with the block just `placed` in its slot), if there is one."""
         # the blocks known around it, placed or loose: their top faces are not its
         beside = [(b.pose, b.spec) for b in (*self.filled.values(), *self.loose.values())]
         seen, verdict = self._look_at(block, slot_id, None, beside, again)
@@ -889,6 +914,7 @@ class _Assembler:
             # is recovery; one the glance could not make out is the price of glancing
             wrong = seen.estimate is not None and not seen.estimate.cut and not verdict.ok
             view = self._slot_view(slot_id, yaw)
+            then = self._following(after, view, placed)  # that carry as it leaves the view
             seen, verdict = self._look_at(block, slot_id, view, beside, again or wrong, then)
         self._verdict(verdict)
         if seen.failure is not None:
@@ -1034,6 +1060,8 @@ SLIDE_ROOM = 0.03
 SLIDE_MAX = 0.25
 #: standing blocks this close (m) to a block on its side are what it lies against
 SLIDE_NEAR = 0.03
+#: a block lying in one place is slid at most this often (then gripped or set aside as it is)
+MAX_SLIDES = 2
 #: the closed fingers come down behind it this far (m) from every standing block at least
 #: (they come down beside what it lies against, as close as it lies)
 SLIDE_FINGER_ROOM = 0.001
@@ -1064,20 +1092,26 @@ def _slide_plan(block: BlockPose, standing, others, hand: Hand, on_side: bool = 
         ),
         key=lambda way: way[1],
     )
-    finger = BlockSpec((2 * hand.thickness(stand), hand.finger_width, stand))
+    # the closed fingers' footprint, as thick as they are at the top of the tallest block near
+    tallest = max(top(*o) for o in near)
+    finger = BlockSpec(
+        (2 * hand.thickness(tallest - SLIDE_HEIGHT * stand), hand.finger_width, stand)
+    )
     for direction, distance in ways:
         if distance > SLIDE_MAX:
             continue
         step = direction * axis
         # where the closed fingers come down, as `skills.slide_along` puts them
-        closed = hand.thickness(SLIDE_HEIGHT * stand)
+        closed = hand.thickness((1 - SLIDE_HEIGHT) * stand)
         behind = here - step * (length / 2 + closed + SLIDE_CLEARANCE)
         behind = behind + np.asarray(away) * max(0.0, (hand.finger_width - thickness) / 2)
         start = (Pose(*behind, stand / 2, block.pose.yaw), finger)
         end = Pose(*(here + step * distance), block.pose.z, block.pose.yaw)
         if any(footprint_gap(start, o) < SLIDE_FINGER_ROOM for o in standing):
             continue
-        if any(footprint_gap((end, lying[1]), o) < LAND_ROOM for o in others if o[0] != block.pose):
+        if any(
+            footprint_gap((end, lying[1]), o) < LAND_ROOM for o in others if o[0] is not block.pose
+        ):
             continue
         return direction, distance, away
     return None

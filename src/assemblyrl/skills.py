@@ -345,9 +345,10 @@ def tip_over(
 
 
 def _across(lying: Pose, side: int) -> tuple[float, float]:
-    """The push's direction: across the lying block's length, from `side` to the other."""
+    """The push's direction: across the lying block's length, from `side` to the other (side
+    +1 is the block's (-sin, cos) side, so +1 pushes toward (sin, -cos))."""
     c, s = math.cos(lying.yaw), math.sin(lying.yaw)
-    return (-side * -s, -side * c)
+    return (side * s, -side * c)
 
 
 def push_start(lying: Pose, spec: BlockSpec, side: int) -> tuple[float, float]:
@@ -401,7 +402,8 @@ def slide_along(
     # the fingers close along the tool's y axis: turn it along the block's length, so the
     # fingers' narrow side (their width) pushes the end face
     yaw = wrap_angle(lying.yaw + math.pi / 2, math.pi)
-    closed = hand.thickness(SLIDE_HEIGHT * stand)  # each finger, along the block's length
+    # each finger, along the block's length, where it meets the block's top edge
+    closed = hand.thickness((1 - SLIDE_HEIGHT) * stand)
     start = -(length / 2 + closed + SLIDE_CLEARANCE)
     aside = max(0.0, (hand.finger_width - thick) / 2)  # the fingers' overhang: all away
     tool_z = SLIDE_HEIGHT * stand + hand.fingertip_depth

@@ -52,7 +52,9 @@ def top_face(detection: Detection, depth: np.ndarray) -> tuple[Detection, float]
     # a taller neighbour inside the grown outline is not the face, nor is a stray pixel
     values = np.sort(depth[inside])
     share = np.searchsorted(values, values + FACE_DEPTH, side="right") - np.arange(values.size)
-    first = int(np.argmax(share >= TOP_SHARE * values.size))
+    enough = share >= TOP_SHARE * values.size
+    # none (a tilted face spreads over depths): the densest band
+    first = int(np.argmax(enough)) if enough.any() else int(np.argmax(share))
     top = float(values[first])
     face = (inside & (depth >= top) & (depth <= top + FACE_DEPTH)).astype(np.uint8)
     contours, _ = cv2.findContours(face, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
@@ -406,7 +408,11 @@ def split_by_height(
             _, (side_a, side_b), _ = cv2.minAreaRect(contour)
             if area >= 0.85 * side_a * side_b or (
                 area >= PARTIAL_FILL * side_a * side_b
-                and _one_face((side_a, side_b), faces, focal_px / (camera_z - h))
+                and _one_face(
+                    (side_a, side_b),
+                    [f for f in faces if abs(f[2] - h) < FACE_DEPTH] or faces,
+                    focal_px / (camera_z - h),
+                )
             ):  # a rectangle, or one block's face with a bite out of it (hidden or painted):
                 # its minimum-area rectangle is the face
                 found.append(Detection(geom.center, geom.corners, geom.yaw, area, geom.size))
@@ -416,7 +422,9 @@ def split_by_height(
             cv2.drawContours(part, [contour], -1, 1, -1)
             part = part.astype(bool) & face.astype(bool)
             scale = focal_px / (camera_z - h) if focal_px > 0 else 0.0
-            for length, width, _ in dict.fromkeys(faces):
+            # the faces of blocks whose top is at h, or any (resting on another)
+            level = [f for f in faces if abs(f[2] - h) < FACE_DEPTH] or list(faces)
+            for length, width, _ in dict.fromkeys(level):
                 half = np.array([length, width]) * scale / 2
                 split = _fit_rectangles(part, half, _most(part, half))
                 if split:

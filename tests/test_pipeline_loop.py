@@ -50,6 +50,7 @@ class FakeArm:
     drops: tuple = ()  # the carries (counted from 0) that lose their block
     caught: int = 0  # the first N releases stop at 29 mm, a finger caught on the block
     caught_letting_go: int = 0  # ... and the first N blocks set aside, let go low
+    caught_at: float = 0.029  # where caught fingers stop (m)
     blocked: int = 0  # the first N descents to a block stop 14 mm short, on something beside it
     blocked_descents: tuple = ()  # ... or these descents (counted from 0)
     descents: int = 0
@@ -109,8 +110,11 @@ class FakeArm:
         if caught or caught_aside:  # a finger pad catches on the block
             self.caught -= bool(caught)
             self.caught_letting_go -= bool(caught_aside)
-            self.width = 0.029
-            failure = f"{label}: the fingers stopped at 29.0 mm of {width * 1000:.1f} mm asked for"
+            self.width = self.caught_at
+            failure = (
+                f"{label}: the fingers stopped at {self.caught_at * 1000:.1f} mm of "
+                f"{width * 1000:.1f} mm asked for"
+            )
             return ActionResult(label, 1, failure, width=self.width)
         self.width = width
         return ActionResult(label, 1, width=width)
@@ -470,6 +474,19 @@ def test_a_slide_needs_a_standing_block_beside_and_room_for_the_fingers_behind()
     # a standing block where the fingers would come down behind it, that way: the other way
     behind = [*beside, (Pose(-0.21 + 0.075, 0.1025, 0.0075, 0.0), spec)]
     assert pipeline._slide_plan(lying, behind, behind, hand)[0] == 1
+
+
+def test_a_release_caught_twice_on_the_block_rises_and_looks_again():
+    # both openings stop at 26 mm, on the 25 mm block: the arm rises from it all the same,
+    # looks at the build and for the blocks, and carries what it finds
+    eyes = FakeEyes([blocks("D1", "D2"), blocks("D1", "D2")])
+    arm = FakeArm(caught=2, caught_at=0.026)
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["release blocked", "release blocked"]
+    again = arm.log.index("release block D1 again")
+    assert arm.log[again + 1] == "rise to look again"
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}
 
 
 def test_a_finger_caught_letting_go_of_a_block_set_aside_rises_and_looks_again():

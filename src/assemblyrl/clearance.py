@@ -36,8 +36,12 @@ REACH_CLEARANCE = 0.005
 REACH_CORRIDOR = 0.06
 #: the travel's way is checked at points this far (m) apart
 REACH_STEP = 0.005
-#: the open fingers coming down to a grasp keep this far (m) from every known block beside it
-FINGER_ROOM = 0.003
+#: the open fingers coming down to a grasp keep this far (m) from every known block beside it:
+#: none, as each finger is modelled as the box that bounds it from outside, as thick as it is
+#: at the neighbour's top (the tower's fingers pass a placed neighbour by under 1 mm so
+#: modelled, as structure validation allows; a 3 mm margin called every block between its
+#: neighbours ungraspable)
+FINGER_ROOM = 0.0
 
 
 def gap(point: Sequence[float], pose: Pose, spec: BlockSpec) -> float:

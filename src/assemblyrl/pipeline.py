@@ -347,8 +347,16 @@ class _Assembler:
             self._rise(slot_id, block.id)
             self._look(recovery=True)
             raise _Replan
-        if failure is not None:
+        if failure is not None and regrip.ok and not lifted.ok:
             raise _GiveUp(failure)
+        if failure is not None:
+            # caught again: rise from it all the same (it comes along, or falls back); where
+            # it is and what it knocked the next looks tell
+            self._noticed("release blocked", slot_id, block.id, failure)
+            self._rise(slot_id, block.id)
+            self._recheck()
+            self._look(recovery=True)
+            raise _Replan
 
     def _rise(self, slot_id: str, block_id: str) -> None:
         """Straight up from wherever a carry stopped to the height the robot looks from, so
@@ -570,8 +578,9 @@ class _Assembler:
         """Slide a flat block the open fingers cannot come down to, clear of the standing
         blocks it lies against, where there is a way (`_slide_plan`), at most `MAX_SLIDES`
         times; whether it was slid."""
-        if self._graspable(block, [slot_id]):
-            return False
+        on_table = block.pose.z <= block.spec.size[2] / 2 + ON_TABLE
+        if not on_table or self._in_slots(block) or self._graspable(block, [slot_id]):
+            return False  # one on the build, or in a slot's place, is gripped as it is
         standing = [(b.pose, b.spec) for b in self.filled.values()]
         plan = _slide_plan(block, standing, self._obstacles(block), self.backend.hand, False)
         return plan is not None and self._slide(block, plan, on_side=False) is not None
@@ -785,6 +794,18 @@ class _Assembler:
             return True
         others = self._obstacles(block, also)
         return any(self._fingers_clear(block, slot, o, others) for o in self._grasp_offsets(block))
+
+    def _in_slots(self, block: BlockPose) -> bool:
+        """Whether `block`'s footprint overlaps any slot's (on any layer)."""
+        half = np.asarray(block.spec.size[:2]) / 2
+        lies = rectangle(block.pose.position[:2], half, block.pose.yaw)
+        for slot in self.config.structure.slots:
+            target = self.config.layout.slot_pose(slot)
+            place = rectangle(target.position[:2], np.asarray(slot.block.size[:2]) / 2, target.yaw)
+            overlap = clip_convex(place, lies)
+            if len(overlap) >= 3 and polygon_area(overlap) > IN_SLOT_AREA:
+                return True
+        return False
 
     def _in_slot(self, slot_id: str) -> BlockPose | None:
         """A loose block lying partly in an empty slot's place, on its layer (a knocked one,

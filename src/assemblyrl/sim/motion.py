@@ -213,19 +213,21 @@ class ArmController:
                 arrive = path.slope(0.0) * blend_speed(path, self.plan_limits)
         elif failure is None and toward is not None and pass_speed > 0.0:
             arrive = self._passing_velocity(goal, toward, pass_speed)
+        blended = into is not None
         if failure is None:
             trajectory, failure = self._plan_travel(goal, arrive, min_duration)
-            if failure is not None and into is None and (np.any(arrive) or self.reference.moving):
-                # a travel on from a pass, or one that would pass its end, that would sag or
-                # leave the limits: brake first and end at rest
+            if failure is not None and (np.any(arrive) or self.reference.moving):
+                # a travel on from a pass, or one that would pass its end (into a line, or on
+                # into a travel), that would sag or leave the limits: brake first and end at
+                # rest (a line after it starts from rest)
                 self.stop()
-                arrive = np.zeros_like(goal)
+                arrive, blended = np.zeros_like(goal), False
                 trajectory, failure = self._plan_travel(goal, arrive, min_duration)
         if failure is not None:
             self.stop()
             return self.stopped(target.position, quat, label, start_steps, failure)
         self._follow(trajectory)
-        if into is None:
+        if not blended:
             return self.settle(target.position, quat, label, start_steps)
         return self._passed(target.position, quat, label, start_steps)
 

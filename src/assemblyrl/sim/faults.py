@@ -109,7 +109,9 @@ class FaultyManipulator(SimManipulator):
         result = super().move(waypoint, following)
         if dropper is not None:
             dropper.finish()
-        if self._placed is not None and waypoint.min_hold is None:
+        # the retreat from the slot, not the small lift of a release that caught and is made
+        # again (that gave one placement two nudges before any look at it)
+        if self._placed is not None and waypoint.label.startswith(RETREAT):
             placed, self._placed = self._placed, None
             if self._chance("nudge"):
                 self._nudge(placed)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
 import pybullet
 import pytest
 
@@ -104,3 +105,30 @@ def test_a_block_leaning_on_a_stack_is_seen_leaning_and_set_down_flat(tower1):
         cell.clock.run(25)
         after, after_tilt = cell.block_state("B1")
         assert math.degrees(after_tilt) < 3 and math.dist(after.position[:2], (-0.3, -0.25)) < 0.01
+
+
+def test_a_placement_draws_one_nudge_after_its_retreat_however_often_its_release_is_made():
+    # a release that caught is made again after a 3 mm lift: that lift is no retreat, and
+    # draws no nudge; the retreat does, once
+    from assemblyrl.sim.faults import FaultyManipulator
+    from assemblyrl.skills import RELEASE, RETREAT, Action, Waypoint
+
+    with Cell() as cell:
+        cell.add_block("B1", BlockSpec(), Pose(-0.2, 0.125, 0.0075, 0.0))
+        arm = FaultyManipulator(cell, {"nudge"}, 1.0, np.random.default_rng(0))
+
+        def up(label: str, dz: float) -> None:
+            here = arm.tool_pose()
+            moved = arm.move(Waypoint(Action.MOVE, label, Pose(here.x, here.y, here.z + dz, 0.0)))
+            assert moved.ok, moved.failure
+
+        arm._held = "B1"  # as a grasp that caught it leaves the injector (white box)
+        arm.grip(0.035, f"{RELEASE} B1")
+        up("lift block B1 a little", 0.003)
+        assert arm.injected == []
+        arm._held = "B1"  # gripped again, and let go again
+        arm.grip(0.035, f"{RELEASE} B1 again")
+        up(f"{RETREAT} L1-a", 0.02)
+        assert [i.kind for i in arm.injected] == ["nudge"]
+        up(f"{RETREAT} L1-a", 0.02)  # nothing let go since
+        assert len(arm.injected) == 1

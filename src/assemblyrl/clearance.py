@@ -54,17 +54,22 @@ def gap(point: Sequence[float], pose: Pose, spec: BlockSpec) -> float:
     return math.hypot(along, across)
 
 
-def corners(pose: Pose, spec: BlockSpec) -> np.ndarray:
-    """A block's footprint corners (4 x 2)."""
-    return rectangle(pose.position[:2], np.asarray(spec.size[:2]) / 2, pose.yaw)
+def corners(pose: Pose, spec: BlockSpec, grow: float = 0.0) -> np.ndarray:
+    """A block's footprint corners (4 x 2), grown by `grow` (m) on every side."""
+    return rectangle(pose.position[:2], np.asarray(spec.size[:2]) / 2 + grow, pose.yaw)
+
+
+def overlap_area(a: np.ndarray, b: np.ndarray) -> float:
+    """The area (m²) two convex polygons (n x 2 corners) share; 0 if they do not overlap."""
+    shared = clip_convex(a, b)
+    return polygon_area(shared) if len(shared) >= 3 else 0.0
 
 
 def footprint_gap(a: Obstacle, b: Obstacle) -> float:
     """Distance (m) in plan between two blocks' footprints; 0 where they overlap. (Between two
     convex shapes that do not overlap it is a corner of one's distance to the other.)"""
     ca, cb = corners(*a), corners(*b)
-    overlap = clip_convex(ca, cb)
-    if len(overlap) >= 3 and polygon_area(overlap) > 0.0:  # crossing, no corner inside
+    if overlap_area(ca, cb) > 0.0:  # crossing, no corner inside
         return 0.0
     return min(min(gap(p, *b) for p in ca), min(gap(p, *a) for p in cb))
 
@@ -125,10 +130,9 @@ def fingers_clear(grasp: Pose, opening: float, hand: Hand, obstacles: Sequence[O
         above = top(pose, spec) - tips
         if above <= 0.0:
             continue
-        half = np.asarray(spec.size[:2]) / 2 + FINGER_ROOM
-        block = rectangle(pose.position[:2], half, pose.yaw)
-        for finger in finger_footprints(grasp, opening, hand, above):
-            overlap = clip_convex(finger, block)
-            if len(overlap) >= 3 and polygon_area(overlap) > 0.0:
-                return False
+        block = corners(pose, spec, FINGER_ROOM)
+        if any(
+            overlap_area(f, block) > 0.0 for f in finger_footprints(grasp, opening, hand, above)
+        ):
+            return False
     return True

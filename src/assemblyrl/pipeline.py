@@ -46,6 +46,7 @@ from assemblyrl.clearance import (
     fingers_clear,
     footprint_gap,
     gap,
+    overlap_area,
     reach_height,
     top,
 )
@@ -81,7 +82,6 @@ from assemblyrl.skills import (
     tip_over,
     tipped_pose,
 )
-from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle
 from assemblyrl.structures.spec import Hand, Structure
 from assemblyrl.tasks import Tolerances, check_block
 from assemblyrl.types import BlockPose, BlockSpec, Pose
@@ -316,6 +316,11 @@ class _Assembler:
         self.batch_plans = 0
         self._look(recovery=False)
 
+    @property
+    def _clear_z(self) -> float:
+        """A tool height that clears everything around: the highest of the carries' travels."""
+        return max(self.carrier.pick_z, *self.carrier.travel_z.values())
+
     def _release_again(self, block, slot_id, done, waypoints, following) -> None:
         """The fingers stopped short as they opened (a finger pad caught on the block): close
         on the block again and open once more, then retreat as the carry would have; the
@@ -496,7 +501,7 @@ class _Assembler:
             return
         grasp_z = block.pose.z + self.config.skills.grasp_above_center
         below_tool = self.config.skills.grasp_above_center + below_centre
-        clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
+        clear = self._clear_z
         waypoints = set_down(
             block.id, block.pose, grip_width, grasp_z, below_tool, spot, clear, self.config.skills
         )
@@ -538,7 +543,7 @@ class _Assembler:
         knock it); with no such side, slide it along clear of the build it lies against
         (`_slide_lying_clear`) or, where it can be gripped or there is no way, set it down on
         its side where there is room."""
-        clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
+        clear = self._clear_z
         known = [(b.pose, b.spec) for b in self.filled.values()]
         for block in fallen:
             # a block on its side on top of something (fallen onto the build) is not pushed:
@@ -606,7 +611,7 @@ class _Assembler:
         here = block.pose.position[:2]
         if sum(math.dist(here, xy) < SAME_BLOCK for xy in self.slid) >= MAX_SLIDES:
             return None
-        clear = max(self.carrier.pick_z, *self.carrier.travel_z.values())
+        clear = self._clear_z
         hand = self.backend.hand
         waypoints = slide_along(
             block.id, block.pose, block.spec, direction, distance, away, hand, clear, on_side
@@ -797,31 +802,26 @@ class _Assembler:
 
     def _in_slots(self, block: BlockPose) -> bool:
         """Whether `block`'s footprint overlaps any slot's (on any layer)."""
-        half = np.asarray(block.spec.size[:2]) / 2
-        lies = rectangle(block.pose.position[:2], half, block.pose.yaw)
-        for slot in self.config.structure.slots:
-            target = self.config.layout.slot_pose(slot)
-            place = rectangle(target.position[:2], np.asarray(slot.block.size[:2]) / 2, target.yaw)
-            overlap = clip_convex(place, lies)
-            if len(overlap) >= 3 and polygon_area(overlap) > IN_SLOT_AREA:
-                return True
-        return False
+        return any(self._lies_in(block, slot) for slot in self.config.structure.slots)
 
     def _in_slot(self, slot_id: str) -> BlockPose | None:
         """A loose block lying partly in an empty slot's place, on its layer (a knocked one,
         or one that fell there): it must go before anything can be placed there."""
         slot = self.config.structure.slot(slot_id)
-        target = self.config.layout.slot_pose(slot)
-        place = rectangle(target.position[:2], np.asarray(slot.block.size[:2]) / 2, target.yaw)
-        for block in self.loose.values():
-            if abs(block.pose.z - target.z) > SAME_BLOCK:
-                continue
-            half = np.asarray(block.spec.size[:2]) / 2
-            lies = rectangle(block.pose.position[:2], half, block.pose.yaw)
-            overlap = clip_convex(place, lies)
-            if len(overlap) >= 3 and polygon_area(overlap) > IN_SLOT_AREA:
-                return block
-        return None
+        z = self.config.layout.slot_pose(slot).z
+        return next(
+            (
+                b
+                for b in self.loose.values()
+                if abs(b.pose.z - z) <= SAME_BLOCK and self._lies_in(b, slot)
+            ),
+            None,
+        )
+
+    def _lies_in(self, block: BlockPose, slot) -> bool:
+        """Whether `block`'s footprint overlaps `slot`'s place by more than `IN_SLOT_AREA`."""
+        place = corners(self.config.layout.slot_pose(slot), slot.block)
+        return overlap_area(place, corners(block.pose, block.spec)) > IN_SLOT_AREA
 
     def _place(self, block: BlockPose, slot_id: str, after: tuple[str, str] | None) -> None:
         """Carry `block` into `slot_id` and look at it; carry it again while it lies flat
@@ -1063,15 +1063,11 @@ def _push_room(block: BlockPose, side: int, standing, loose=()) -> bool:
     if not _room(push_start(block.pose, block.spec, side), standing):
         return False
     landed = tipped_pose(block.pose, block.spec, side)
-    half = np.asarray(block.spec.size[:2]) / 2
-    for others, room in ((standing, PUSH_ROOM), (loose, LAND_ROOM)):
-        lands = rectangle(landed.position[:2], half + room, landed.yaw)
-        for pose, spec in others:
-            other = rectangle(pose.position[:2], np.asarray(spec.size[:2]) / 2, pose.yaw)
-            overlap = clip_convex(lands, other)
-            if len(overlap) >= 3 and polygon_area(overlap) > 0.0:
-                return False
-    return True
+    return not any(
+        overlap_area(corners(landed, block.spec, room), corners(*other)) > 0.0
+        for others, room in ((standing, PUSH_ROOM), (loose, LAND_ROOM))
+        for other in others
+    )
 
 
 #: a block on its side is slid along until its end is this far (m) past the standing blocks

@@ -17,6 +17,9 @@ from assemblyrl.types import BlockSpec, Pose
 
 #: a top face whose sides differ from the block's by more than this (m) is not seen whole
 FOOTPRINT_TOLERANCE = 0.006
+#: a block out of tolerance or not seen whole, with something unknown above this much of its
+#: footprint, is hidden: the robot cannot tell where it is until that is taken off
+HIDDEN_SHARE = 0.1
 
 
 def check_failure(
@@ -83,6 +86,8 @@ def judge(
     if seen.failure is not None:
         return Verdict(slot, block, False, seen.failure)
     if estimate is None:
+        if seen.hidden > HIDDEN_SHARE:
+            return _hidden(slot, block, seen.hidden)
         return Verdict(
             slot, block, False, f"slot {slot}: no top face where block {block} should be"
         )
@@ -96,6 +101,8 @@ def judge(
     )
     if check.ok and whole:
         return Verdict(slot, block, True, None, pose, estimate.tilt, whole)
+    if seen.hidden > HIDDEN_SHARE and check.standing:  # (a tilted block rises above its top)
+        return _hidden(slot, block, seen.hidden, pose, estimate.tilt, whole)
     reason = (
         slot_failure(check, tolerances)
         if not check.ok
@@ -106,3 +113,8 @@ def judge(
         )
     )
     return Verdict(slot, block, False, reason, pose, estimate.tilt, whole)
+
+
+def _hidden(slot: str, block: str, share: float, pose=None, tilt=None, whole=None) -> Verdict:
+    reason = f"slot {slot}: something rests on block {block}, hiding {share:.0%} of its top"
+    return Verdict(slot, block, False, reason, pose, tilt, whole, hidden=True)

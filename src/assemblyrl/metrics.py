@@ -40,6 +40,8 @@ class Verdict:
         reason: why not, in words.
         pose, tilt: where the robot saw the block (None if it did not see it).
         whole: its top face was seen at its full size at the slot's height.
+        hidden: not judged ok because something unknown rests on it, hiding part of its top
+            (a block that fell onto it): it may be in place.
     """
 
     slot: str
@@ -49,6 +51,7 @@ class Verdict:
     pose: Pose | None = None
     tilt: float | None = None
     whole: bool | None = None
+    hidden: bool = False
 
 
 @dataclass(frozen=True)
@@ -56,9 +59,9 @@ class Recovery:
     """Something the robot noticed going wrong, and when (its own timestep count).
 
     Attributes:
-        trigger: "empty grasp", "dropped", "misplaced", "missing", "knocked", "fallen",
-            "leaning", "stacked", "in slot", "no room", "too few blocks", "noisy image" or
-            "release blocked".
+        trigger: "empty grasp", "dropped", "misplaced", "missing", "knocked", "covered",
+            "fallen", "leaning", "stacked", "cramped", "blocked", "in slot", "no room",
+            "too few blocks", "noisy image" or "release blocked".
         slot, block: what it concerned, where known.
         detail: what was seen, in words.
         at_timestep: the loop's timesteps when it was noticed.

@@ -36,6 +36,7 @@ from assemblyrl.vision.depth import (
     covered,
     face_points,
     fit_cut_top,
+    hidden_share,
     leaning_block,
     lying_spec,
     measure_top,
@@ -134,6 +135,8 @@ class Inspection:
     estimate: TopEstimate | None
     timesteps: int = 0
     failure: str | None = None
+    #: how much of the block's footprint something unknown rests above, hiding its top (0-1)
+    hidden: float = 0.0
 
 
 class StateSource(Protocol):
@@ -239,11 +242,15 @@ class VisionSource:
         # and those of blocks on a side: as long, as wide as thick, as high as wide
         faces += [(max(s.size[:2]), s.size[2], min(s.size[:2])) for s in specs]
         if frame.depth is not None:  # depth tells apart blocks of two heights touching
-            # a block's top is one block height up, or two where it rests on another
+            # a block's top is one block height up, or two where it rests on another, ...
             own = {spec.size[2] for spec in specs}
             # ... or its width, where it lies on a side
             sides = {min(spec.size[:2]) for spec in specs}
-            heights = sorted(own | sides | {a + b for a in own for b in own})
+            # ... or one block height above a placed block's top (dropped onto the build)
+            tops = {pose.z + spec.size[2] / 2 for pose, spec in known}
+            heights = sorted(
+                own | sides | {a + b for a in own for b in own} | {t + h for t in tops for h in own}
+            )
             for outline, rejection in zip(result.rejected_outlines, result.rejected, strict=True):
                 if rejection.reason.startswith(MERGED):
                     # one leaning on another: the tilted face is that block; the rest is seen
@@ -424,7 +431,7 @@ class VisionSource:
             outline = frame_outline(camera, eye, rotation, top)
             pixel_area = ((float(eye[2]) - top) / camera.focal_px) ** 2
             estimate = fit_cut_top(found[0], outline, pixel_area, target, spec) or estimate
-        return Inspection(estimate, steps)
+        return Inspection(estimate, steps, hidden=hidden_share(points, target, spec, beside))
 
 
 #: the detector's reasons for blobs that may be blocks run together

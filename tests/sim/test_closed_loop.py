@@ -107,6 +107,30 @@ def test_a_block_leaning_on_a_stack_is_seen_leaning_and_set_down_flat(tower1):
         assert math.degrees(after_tilt) < 3 and math.dist(after.position[:2], (-0.3, -0.25)) < 0.01
 
 
+def test_a_block_dropped_across_the_top_of_a_placed_stack_is_seen_at_its_height(tower1):
+    # B1 and B2 are placed, one on the other; B4 lies loose along B1, touching it; B3 fell on
+    # them and lies turned 25 degrees across B2's top, its own top 45 mm up (three block
+    # heights), overhanging B4: in colour B3 and B4 are one blob, told apart by depth, and B3
+    # is seen where it is, resting on another
+    spec = BlockSpec()
+    placed = [Pose(-0.2, -0.2, 0.0075, 0.0), Pose(-0.2, -0.2, 0.0225, 0.0)]
+    with Cell() as cell:
+        for name, pose in zip(("B1", "B2"), placed, strict=True):
+            cell.add_block(name, spec, pose)
+        cell.add_block("B4", spec, Pose(-0.2, -0.1745, 0.0075, 0.0))
+        cell.add_block("B3", spec, Pose(-0.195, -0.195, 0.0375, math.radians(25)))
+        cell.clock.run(50)
+        truth, _ = cell.block_state("B3")
+        assert truth.z > 0.035  # it rests on B2
+        arm = SimManipulator(cell)
+        view = look_views(tower1.layout, arm)[0]
+        known = [(pose, spec) for pose in placed]
+        seen = VisionSource(tower1.vision).look(arm, view, [spec] * 4, known)
+        (block,) = [b for b in seen.blocks if b.pose.z > 0.03]
+        assert block.pose.position == pytest.approx(truth.position, abs=0.004)
+        assert math.degrees(abs(math.remainder(block.pose.yaw - truth.yaw, math.pi))) < 3
+
+
 def test_a_placement_draws_one_nudge_after_its_retreat_however_often_its_release_is_made():
     # a release that caught is made again after a 3 mm lift: that lift is no retreat, and
     # draws no nudge; the retreat does, once

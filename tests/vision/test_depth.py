@@ -23,6 +23,7 @@ from assemblyrl.vision.depth import (
     face_points,
     find_top,
     fit_cut_top,
+    hidden_share,
     leaning_block,
     lying_spec,
     nearest_spec,
@@ -122,6 +123,20 @@ def test_find_top_sees_a_tilt_and_leaves_known_neighbours_out():
     assert alone.pose.x == pytest.approx(0.0, abs=0.002)
     # nothing at the slot's height: no face
     assert find_top(box_points([]), target, JENGA, 0.035) is None
+
+
+def test_a_block_resting_on_the_slots_block_hides_part_of_it_a_known_one_does_not():
+    target = Pose(0.0, 0.0, 0.0075, 0.0)
+    assert hidden_share(box_points([(target, JENGA, 0.0)]), target, JENGA) == 0.0
+    # one fallen across it, turned 90 degrees: its 25 mm width over the 75 mm length
+    fallen = Pose(0.0, 0.0, 0.0225, math.pi / 2)
+    points = box_points([(target, JENGA, 0.0), (fallen, JENGA, 0.0)])
+    assert hidden_share(points, target, JENGA) == pytest.approx(1 / 3, abs=0.03)
+    # ... unless it is known (a placed block, or a loose one seen)
+    assert hidden_share(points, target, JENGA, beside=[(fallen, JENGA)]) == 0.0
+    # the slot's own block, tilted 8 degrees, rises no higher than the band of its face
+    tilted = box_points([(target, JENGA, math.radians(8))])
+    assert hidden_share(tilted, target, JENGA) == 0.0
 
 
 def test_blocks_of_two_heights_touching_are_told_apart_by_depth():

@@ -210,6 +210,28 @@ def face_points(
     return face, cut
 
 
+def hidden_share(
+    points: np.ndarray,
+    target: Pose,
+    spec: BlockSpec,
+    beside: Sequence[tuple[Pose, BlockSpec]] = (),
+) -> float:
+    """How much of the footprint of a block at `target` the camera sees something above its
+    top face on (a block resting on it), not on any of the `beside` blocks: 0 to 1."""
+    top = target.z + spec.size[2] / 2
+    # every point over the footprint, whatever its height
+    c, s = math.cos(target.yaw), math.sin(target.yaw)
+    dx, dy = points[..., 0] - target.x, points[..., 1] - target.y
+    over = (np.abs(c * dx + s * dy) <= spec.size[0] / 2) & (
+        np.abs(-s * dx + c * dy) <= spec.size[1] / 2
+    )
+    # above the band `face_points` takes the face from
+    above = over & (points[..., 2] > top + 0.45 * spec.size[2])
+    above &= ~covered(points, beside, margin=0.0015)
+    total = int(over.sum())
+    return float(above.sum()) / total if total else 0.0
+
+
 def _plane(face: np.ndarray, x: float, y: float) -> tuple[float, float]:
     """The tilt (rad) of the plane fitted to `face`, and its height at (x, y)."""
     design = np.c_[face[:, 0] - x, face[:, 1] - y, np.ones(len(face))]

@@ -55,6 +55,7 @@ class FakeArm:
     blocked_descents: tuple = ()  # ... or these descents (counted from 0)
     descents: int = 0
     min_reach: float = 0.0  # poses nearer the base than this (m, horizontally) are out of reach
+    stops: list = field(default_factory=list)  # the next move labelled each of these stops short
     carries: int = 0
     dt: float = 0.04
     base_position: tuple = (-0.6, 0.0, 0.0)
@@ -90,6 +91,13 @@ class FakeArm:
             )
             failure = f"{waypoint.label}: the arm stopped 14.0 mm and 0.0 deg from its target"
             return ActionResult(waypoint.label, 1, failure, 0.014)
+        if waypoint.label in self.stops:  # a push that meets something
+            self.stops.remove(waypoint.label)
+            self.pose = Pose(
+                waypoint.pose.x - 0.003, *waypoint.pose.position[1:], waypoint.pose.yaw
+            )
+            failure = f"{waypoint.label}: the arm stopped 3.0 mm and 0.0 deg from its target"
+            return ActionResult(waypoint.label, 1, failure, 0.003)
         self.pose = waypoint.pose
         if waypoint.min_hold is not None and waypoint.label.startswith("carry"):
             if self.carries in self.drops:
@@ -152,6 +160,9 @@ class FakeEyes:
     stable_ids = False
     seen: list = field(default_factory=list)
     then: list = field(default_factory=list)  # the move each view was told comes next
+    views: list = field(default_factory=list)  # (slot's target, view) of each inspection's view
+    hidden: list = field(default_factory=list)  # then how much of its block each inspection
+    # sees hidden by something resting on it
     glances: bool = True  # whether a glance shows the block whole (else the frame cuts it)
     offset: float = 0.0  # where the last inspection saw its block (m off its slot, along x)
     glanced: tuple | None = None  # (the arm's log length, the slot) at the last glance
@@ -168,6 +179,7 @@ class FakeEyes:
         if view is not None:
             backend.move_count = getattr(backend, "move_count", 0) + 1
             self.then.append(then)
+            self.views.append((target, view))
         glanced = self.glanced == (len(backend.log), target)  # the arm has not moved since
         if view is not None and glanced:
             offset = self.offset  # where the glance just before saw it
@@ -180,7 +192,8 @@ class FakeEyes:
         self.seen.append(pose)
         cut = view is None and not self.glances
         estimate = TopEstimate(pose, 0.0, (0.075, 0.025), 500, cut)
-        return Inspection(estimate, timesteps=0 if view is None else 3)
+        hidden = self.hidden.pop(0) if self.hidden else 0.0
+        return Inspection(estimate, timesteps=0 if view is None else 3, hidden=hidden)
 
 
 STRUCTURE = resolve_structure("tower:1")  # two slots, L1-a then L1-b
@@ -401,6 +414,49 @@ def test_a_block_on_its_side_beside_a_placed_one_is_not_pushed_over_onto_it():
     assert "no room beside it" in next(r.detail for r in done.recoveries if r.trigger == "fallen")
 
 
+def test_a_block_gripped_beside_the_build_is_followed_by_a_look_at_the_build():
+    # D2, dropped, lies flat 2.5 mm from L1-a's block, along it: the open fingers cannot come
+    # down clear of that block, and this arm (reaching no nearer its base than 0.36 m) cannot
+    # slide it clear either way. The slots need it, so it is gripped all the same; once it is
+    # placed the robot looks at the build again, for what the fingers knocked
+    near = BlockPose("D2", Pose(-0.21, 0.0975, 0.0075, 0.0))
+    l1a, l1b = Pose(-0.2, 0.125, 0.0075, 0.0), Pose(-0.2, 0.175, 0.0075, 0.0)
+    eyes = FakeEyes([blocks("D1", "D2"), [near], [near]])
+    arm = FakeArm(drops=(1,), min_reach=0.36)
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None and "slide block D2/2 along" not in arm.log
+    assert [r.trigger for r in done.recoveries] == ["dropped", "cramped"]
+    assert "gripped beside the build" in done.recoveries[1].detail
+    # L1-a after the drop; L1-b's glance; then both again
+    assert eyes.seen == [l1a, l1a, l1b, l1a, l1b]
+    # the look again finds L1-a's block knocked 20 mm: it is carried again
+    eyes = FakeEyes([blocks("D1", "D2"), [near], [near]], offsets=[0.0, 0.0, 0.0, 0.02])
+    arm = FakeArm(drops=(1,), min_reach=0.36)
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["dropped", "cramped", "knocked"]
+    assert [s for _, s in done.order] == ["L1-a", "L1-b", "L1-a"]
+
+
+def test_a_block_on_its_side_the_arm_cannot_push_over_is_not_pushed():
+    # D2 lands on a side in the open, 0.22 m from the base: the arm reaches no nearer than
+    # 0.25 m, so it is not pushed over (the rise from it would take a joint past its limit)
+    lying = BlockPose("D2", Pose(-0.38, 0.0, 0.0125, 0.0))
+    looks = lambda: [blocks("D1", "D2"), [], [], [], blocks("D2")]  # noqa: E731
+    eyes = FakeEyes(looks(), fallen=[[], [lying], [lying], [lying]])
+    arm = FakeArm(drops=(1,), min_reach=0.25)
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert "come down beside block D2" not in arm.log
+    fallen = next(r.detail for r in done.recoveries if r.trigger == "fallen")
+    assert fallen == "block D2 lies on a side, where the arm cannot push it over"
+    # the same block 0.3 m from the base is pushed over
+    far = BlockPose("D2", Pose(-0.3, 0.0, 0.0125, 0.0))
+    eyes = FakeEyes(looks(), fallen=[[], [far], [far], [far]])
+    arm = FakeArm(drops=(1,), min_reach=0.25)
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None and "push block D2 over" in arm.log
+
+
 def test_a_block_on_its_side_against_a_placed_one_is_slid_along_it_clear_then_pushed_over():
     # D2 lies on its side 3 mm from L1-a's block, along it: no room for a finger between them
     # to push it over or grip it across its thickness; it is slid along its length until its
@@ -425,6 +481,24 @@ def test_a_block_on_its_side_against_a_placed_one_is_slid_along_it_clear_then_pu
     (down,) = [w.pose for w in sent if w.label == "come down beyond block D2"]
     assert down.x - 0.0375 > lying.pose.x and down.y < lying.pose.y
     assert down.x - slides[0].x == pytest.approx(0.01 + 0.095) and slides[0].y == down.y
+
+
+def test_a_slide_or_a_push_over_that_stops_short_rises_and_looks_again():
+    # as in the test above, D2 on its side against L1-a's block is slid clear, then pushed
+    # over; each push stops 3 mm short (the block met something): the arm rises from it and
+    # the next look tells where the block is
+    lying = BlockPose("D2", Pose(-0.21, 0.1025, 0.0125, 0.0))
+    slid = BlockPose("D2", Pose(-0.21 - 0.095, 0.1025, 0.0125, 0.0))
+    looks = [blocks("D1", "D2"), *[[]] * 6, blocks("D2")]
+    eyes = FakeEyes(looks, fallen=[[], *[[lying]] * 3, *[[slid]] * 3])
+    arm = FakeArm(drops=(1,), stops=["slide block D2 along", "push block D2 over"])
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None and not arm.stops
+    blocked = [r.detail for r in done.recoveries if r.trigger == "blocked"]
+    assert [d.split(":")[0] for d in blocked] == ["slide block D2 along", "push block D2 over"]
+    for push in ("slide block D2 along", "push block D2 over"):
+        assert arm.log[arm.log.index(push) + 1] == "rise to look again"
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}
 
 
 def test_a_flat_block_the_fingers_cannot_come_down_beside_is_slid_clear_before_its_carry():
@@ -461,19 +535,40 @@ def test_a_block_on_its_side_is_not_pushed_over_onto_a_loose_block():
     assert pipeline._push_room(lying, -1, [], loose)
 
 
+CLEAR_Z = 0.1  # the slides' travel height in the unit tests below
+
+
 def test_a_slide_needs_a_standing_block_beside_and_room_for_the_fingers_behind():
     spec = BlockSpec()
     hand = FakeArm().hand
     beside = [(Pose(-0.2, 0.125, 0.0075, 0.0), spec)]
     lying = BlockPose("D2", Pose(-0.21, 0.1025, 0.0125, 0.0))
-    direction, distance, away = pipeline._slide_plan(lying, beside, beside, hand)
-    assert direction == -1 and distance == pytest.approx(0.095)
-    assert away == pytest.approx((0.0, -1.0))
+    plan = pipeline._slide_plan(lying, beside, beside, hand, CLEAR_Z)
+    assert plan.direction == -1 and plan.distance == pytest.approx(0.095)
+    assert plan.away == pytest.approx((0.0, -1.0))
+    # the closed fingers come down beyond its +x end, overhanging it away from the placed block
+    down = plan.waypoints[pipeline.SLIDE_DESCENT].pose
+    assert down.x > lying.pose.x + 0.0375 and down.y < lying.pose.y
     alone = BlockPose("D2", Pose(-0.21, 0.05, 0.0125, 0.0))  # nothing within 30 mm
-    assert pipeline._slide_plan(alone, beside, beside, hand) is None
+    assert pipeline._slide_plan(alone, beside, beside, hand, CLEAR_Z) is None
     # a standing block where the fingers would come down behind it, that way: the other way
     behind = [*beside, (Pose(-0.21 + 0.075, 0.1025, 0.0075, 0.0), spec)]
-    assert pipeline._slide_plan(lying, behind, behind, hand)[0] == 1
+    assert pipeline._slide_plan(lying, behind, behind, hand, CLEAR_Z).direction == 1
+
+
+def test_a_slide_goes_the_way_that_leaves_the_block_where_the_arm_reaches_it():
+    # the shorter way, -x, would leave the block's centre at (-0.305, 0.1025), 0.312 m from the
+    # base at (-0.6, 0): an arm that reaches no nearer than 0.33 m slides it the longer way, +x
+    # (every pose of that 0.34 m or more away), and one that reaches no nearer than 0.5 m has
+    # no way at all (the fingers come down 0.35 m away)
+    spec, hand = BlockSpec(), FakeArm().hand
+    beside = [(Pose(-0.2, 0.125, 0.0075, 0.0), spec)]
+    lying = BlockPose("D2", Pose(-0.21, 0.1025, 0.0125, 0.0))
+    assert pipeline._slide_plan(lying, beside, beside, hand, CLEAR_Z).direction == -1
+    for nearest, direction in ((0.33, 1), (0.5, None)):
+        reaches = FakeArm(min_reach=nearest).reaches
+        plan = pipeline._slide_plan(lying, beside, beside, hand, CLEAR_Z, reaches)
+        assert (plan and plan.direction) == direction
 
 
 def test_a_release_caught_twice_on_the_block_rises_and_looks_again():
@@ -721,6 +816,43 @@ def test_a_knocked_block_taken_out_uncovers_the_ones_it_rested_on_for_a_look():
     # after the drop: L2-a knocked, then L1-a and L1-b (now uncovered) looked at again
     assert looked[3:6] == [("L2-a", False), ("L1-a", True), ("L1-b", True)]
     assert [r.trigger for r in done.recoveries][:2] == ["dropped", "knocked"]
+    # L2-a's block is somewhere about the build until a look finds it: the views of L1-a and
+    # L1-b clear it as if it stood (lower, the way between them could sweep through it)
+    from assemblyrl.viewpoints import inspection_view
+    from assemblyrl.workcell import CellLayout
+
+    after = [view for target, view in eyes.views if target.z < 0.01][-2:]
+    for slot, view in zip(("L1-a", "L1-b"), after, strict=True):
+        clear = inspection_view(structure, CellLayout(), FakeArm(), slot, ["L2-a"], view.yaw)
+        lower = inspection_view(structure, CellLayout(), FakeArm(), slot, [], view.yaw)
+        assert view.z == pytest.approx(clear.z) and view.z > lower.z + 0.01
+
+
+def test_a_block_hidden_by_one_fallen_on_it_stays_placed_until_that_one_is_set_aside():
+    # tower:2: the fourth carry (L2-b) drops its block onto L2-a's: the look again sees 30 %
+    # of L2-a's top hidden by something resting on it, and the rest 30 mm off. L2-a stays
+    # filled (so L1-a and L1-b, under it, stay covered, not judged from their hidden tops);
+    # the look over the build finds the block resting there, which is set aside, and L2-a
+    # is looked at again: in place
+    structure = resolve_structure("tower:2")
+    loose = [BlockPose(b, Pose(-0.3 + 0.05 * i, -0.2, 0.0075, 0.3)) for i, b in
+             enumerate(("D1", "D2", "D3", "D4"))]  # fmt: skip
+    on_top = BlockPose("R", Pose(-0.2, 0.15, 0.0375, 0.4))  # on L2-a's block, turned
+    aside = BlockPose("A", Pose(-0.1, -0.2, 0.0075, 0.0))
+    # what shows of L2-a's top is seen 30 mm off, 30 % of it hidden
+    eyes = FakeEyes(
+        [loose, [on_top], [aside]], offsets=[0.0] * 3 + [0.03], hidden=[0.0] * 3 + [0.3]
+    )
+    arm = FakeArm(drops=(3,))
+    done, _, _, verdicts = run(arm=arm, eyes=eyes, structure=structure)
+    assert done.failure is None
+    assert [(v.slot, v.ok, v.hidden) for v in verdicts][3:5] == [
+        ("L2-a", False, True),
+        ("L2-a", True, False),
+    ]
+    assert [r.trigger for r in done.recoveries] == ["dropped", "covered", "stacked"]
+    assert "carry block R/2 aside" in arm.log
+    assert [s for _, s in done.order] == ["L1-a", "L1-b", "L2-a", "L2-b"]
 
 
 def test_with_the_closed_loop_the_retreat_rises_clear_of_the_build_before_the_next_travel():

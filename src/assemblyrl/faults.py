@@ -13,7 +13,16 @@ FAULT_KINDS = {
 }
 #: what the robot may notice after each kind (`metrics.Recovery.trigger`)
 SYMPTOMS = {
-    "drop": ("dropped", "missing", "too few blocks", "fallen", "leaning", "stacked", "knocked"),
+    "drop": (
+        "dropped",
+        "missing",
+        "too few blocks",
+        "fallen",
+        "leaning",
+        "stacked",
+        "knocked",
+        "covered",
+    ),
     "slip": ("misplaced", "missing", "dropped"),
     "nudge": ("misplaced", "missing", "knocked"),
     "miss": ("too few blocks", "missing"),

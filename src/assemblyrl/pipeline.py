@@ -70,7 +70,6 @@ from assemblyrl.planning.scene import (  # noqa: F401  (build_problem, CostSourc
 )
 from assemblyrl.skills import (
     RELEASE,
-    SLIDE_CLEARANCE,
     SLIDE_HEIGHT,
     Action,
     SkillParams,
@@ -95,7 +94,11 @@ from assemblyrl.viewpoints import (
 from assemblyrl.workcell import CellLayout, MotionConfig
 
 SETTLE_SECONDS = 1.0
-MAX_ATTEMPTS = 5  # carries into one slot
+#: carries into one slot. A budget for faults that come one after another, not a cure for
+#: one that repeats: at the benchmark's fault rate (a drop and a nudge each at 0.2, so 0.36 a
+#: carry) 5 carries in a row fail on a slot 1 time in 165 (about one wall in 20 is lost so),
+#: 8 in a row 1 time in 3,500
+MAX_ATTEMPTS = 8
 #: a release that stuck opens again this much higher (m): the block drops no further
 RELEASE_LIFT = 0.003
 #: fingers open this much (m) wider than the block have let go of it
@@ -538,11 +541,11 @@ class _Assembler:
 
     def _push_over(self, fallen: Sequence[BlockPose], others: list[tuple[Pose, BlockSpec]]) -> None:
         """Push each block seen lying on a side over onto a broad face (`skills.tip_over`),
-        from a side where the fingers come down clear of the blocks known to stand and it
+        from a side where the fingers come down clear of the blocks known to stand, it
         lands clear of every block known (`_push_room`: pushed toward the build, it would
-        knock it); with no such side, slide it along clear of the build it lies against
-        (`_slide_lying_clear`) or, where it can be gripped or there is no way, set it down on
-        its side where there is room."""
+        knock it) and the arm reaches every pose of the push; with no such side, slide it
+        along clear of the build it lies against (`_slide_lying_clear`) or, where it can be
+        gripped or there is no way, set it down on its side where there is room."""
         clear = self._clear_z
         known = [(b.pose, b.spec) for b in self.filled.values()]
         for block in fallen:
@@ -551,14 +554,29 @@ class _Assembler:
             on_table = block.pose.z <= min(block.spec.size[:2]) / 2 + ON_TABLE
             sides = (1, -1) if on_table else ()
             loose = [o for o in others if o not in known and not same_place(o[0], block.pose)]
-            free = [side for side in sides if _push_room(block, side, known, loose)]
-            if not free:
-                detail = (
-                    f"block {block.id} lies on a side, with no room beside it to push it over"
-                    if on_table
-                    else f"block {block.id} lies on a side on something, "
-                    f"{block.pose.z * 1000:.0f} mm up"
+            depth = self.backend.fingertip_depth
+            pushes = {
+                side: tip_over(
+                    block.id, block.pose, block.spec, side, depth, clear, self.config.skills
                 )
+                for side in sides
+                if _push_room(block, side, known, loose)
+            }
+            # and where the arm reaches every pose of the push (near its base, the rise from
+            # the block can take a joint past its limit)
+            free = [
+                side
+                for side, waypoints in pushes.items()
+                if all(self.backend.reaches(w.pose) for w in waypoints if w.pose is not None)
+            ]
+            if not free:
+                if not on_table:
+                    why = f"on something, {block.pose.z * 1000:.0f} mm up"
+                elif pushes:
+                    why = "where the arm cannot push it over"
+                else:
+                    why = "with no room beside it to push it over"
+                detail = f"block {block.id} lies on a side, {why}"
                 self._noticed("fallen", None, block.id, detail)
                 slid = self._slide_lying_clear(block, known, others) if on_table else None
                 if slid is not None:  # the next look sees it in the open, to push over
@@ -569,13 +587,15 @@ class _Assembler:
                 self._set_aside(block, thickness, width / 2, others)
                 continue
             self._noticed("fallen", None, block.id, f"block {block.id} lies on a side")
-            depth = self.backend.fingertip_depth
-            waypoints = tip_over(
-                block.id, block.pose, block.spec, free[0], depth, clear, self.config.skills
-            )
+            waypoints = pushes[free[0]]
             done = run_waypoints(self.backend, waypoints)
             self._record(StepRecord(block.id, "", done.timesteps, done.failure, "carry", True))
-            if done.failure is not None:
+            if done.failure is not None and done.failed_at in waypoints[PUSH_DESCENT:-1]:
+                # the closed fingers came down on something, or the push stopped short: up,
+                # and the next look tells where it is
+                self._noticed("blocked", None, block.id, done.failure)
+                self._rise("", block.id)
+            elif done.failure is not None:
                 raise _GiveUp(done.failure)
             others.append((tipped_pose(block.pose, block.spec, free[0]), block.spec))
 
@@ -587,7 +607,15 @@ class _Assembler:
         if not on_table or self._in_slots(block) or self._graspable(block, [slot_id]):
             return False  # one on the build, or in a slot's place, is gripped as it is
         standing = [(b.pose, b.spec) for b in self.filled.values()]
-        plan = _slide_plan(block, standing, self._obstacles(block), self.backend.hand, False)
+        plan = _slide_plan(
+            block,
+            standing,
+            self._obstacles(block),
+            self.backend.hand,
+            self._clear_z,
+            self.backend.reaches,
+            on_side=False,
+        )
         return plan is not None and self._slide(block, plan, on_side=False) is not None
 
     def _slide_lying_clear(self, block: BlockPose, standing, others) -> Pose | None:
@@ -601,41 +629,41 @@ class _Assembler:
         opening = block.spec.size[2] + skills.pregrasp_margin  # across its thickness
         if fingers_clear(grasp, opening, hand, standing):
             return None  # it can be gripped where it lies
-        plan = _slide_plan(block, standing, others, hand)
+        plan = _slide_plan(block, standing, others, hand, self._clear_z, self.backend.reaches)
         return None if plan is None else self._slide(block, plan, on_side=True)
 
-    def _slide(self, block: BlockPose, plan, on_side: bool) -> Pose | None:
-        """Carry out a `_slide_plan`, if the arm reaches every pose of it and the block has
-        been slid fewer than `MAX_SLIDES` times where it lies now; where it ends, or None."""
-        direction, distance, away = plan
+    def _slide(self, block: BlockPose, plan: SlidePlan, on_side: bool) -> Pose | None:
+        """Carry out a `_slide_plan`, if the block has been slid fewer than `MAX_SLIDES` times
+        where it lies now; where it ends, or None."""
         here = block.pose.position[:2]
         if sum(math.dist(here, xy) < SAME_BLOCK for xy in self.slid) >= MAX_SLIDES:
             return None
-        clear = self._clear_z
-        hand = self.backend.hand
-        waypoints = slide_along(
-            block.id, block.pose, block.spec, direction, distance, away, hand, clear, on_side
-        )
-        if not all(self.backend.reaches(w.pose) for w in waypoints if w.pose is not None):
-            return None
         where = "on its side" if on_side else "flat"
         detail = (
-            f"block {block.id}, {where}, slid {distance * 1000:.0f} mm along, clear of the build"
+            f"block {block.id}, {where}, slid {plan.distance * 1000:.0f} mm along, "
+            "clear of the build"
         )
         self._noticed("cramped", None, block.id, detail)
-        done = run_waypoints(self.backend, waypoints)
+        done = run_waypoints(self.backend, list(plan.waypoints))
         self._record(StepRecord(block.id, "", done.timesteps, done.failure, "carry", True))
         self.slid.append(here)
-        if done.failure is not None and done.failed_at is waypoints[SLIDE_DESCENT]:
+        if done.failure is not None and done.failed_at is plan.waypoints[SLIDE_DESCENT]:
             # the closed fingers came down on something: up, and the next look tells
             self._noticed("blocked", None, block.id, done.failure)
             self._rise("", block.id)
             return block.pose
+        c, s = math.cos(block.pose.yaw), math.sin(block.pose.yaw)
+        step = plan.direction * plan.distance
+        end = Pose(block.pose.x + step * c, block.pose.y + step * s, block.pose.z, block.pose.yaw)
+        if done.failure is not None and done.failed_at is plan.waypoints[SLIDE_DESCENT + 1]:
+            # the push stopped short (the block, or the fingers, met something): up, and the
+            # next look tells where it went
+            self._noticed("blocked", None, block.id, done.failure)
+            self._rise("", block.id)
+            return end
         if done.failure is not None:
             raise _GiveUp(done.failure)
-        c, s = math.cos(block.pose.yaw), math.sin(block.pose.yaw)
-        step = direction * distance
-        return Pose(block.pose.x + step * c, block.pose.y + step * s, block.pose.z, block.pose.yaw)
+        return end
 
     def _look_once(self, view: Pose, recovery: bool) -> Perception:
         self.looks += 1
@@ -785,6 +813,12 @@ class _Assembler:
             return self.carrier.waypoints(block, slot_id, offset)
         return waypoints
 
+    def _on_build(self, waypoints: Sequence[Waypoint]) -> bool:
+        """Whether a carry's open fingers come down on a placed block."""
+        grasp, opening = waypoints[DESCENT].pose, waypoints[0].width
+        standing = [(b.pose, b.spec) for b in self.filled.values()]
+        return not fingers_clear(grasp, opening, self.backend.hand, standing)
+
     def _fingers_clear(self, block: BlockPose, slot_id: str, offset: float, others) -> bool:
         waypoints = self.carrier.waypoints(block, slot_id, offset)
         grasp, opening = waypoints[DESCENT].pose, waypoints[0].width
@@ -849,6 +883,11 @@ class _Assembler:
             self._look(recovery=True)  # where it is now, and the others
             raise _Replan
         waypoints = self._waypoints(block, slot_id, self.backend.tool_pose())
+        # a block the open fingers can only come down to on the build is picked all the same
+        # when the slots need it: what the fingers knock, a look at the build tells, after it
+        knocks = self.config.inspect and self._on_build(waypoints)
+        if knocks:
+            after = None  # the arm stops after the retreat, to look
         if self.config.inspect:
             waypoints[-1] = self._clearing_retreat(waypoints[-1], slot_id)
         # the retreat goes on into the next carry, as without looking: the first look at the
@@ -891,7 +930,17 @@ class _Assembler:
             self.filled[slot_id] = block
             return None
         # the tool keeps the yaw it released at: the wrist need not turn to look
-        return self._inspect(block, slot_id, waypoints[-1].pose.yaw, again, after, placed)
+        seen = self._inspect(block, slot_id, waypoints[-1].pose.yaw, again, after, placed)
+        if knocks:
+            standing = len(self.filled)
+            self._noticed(
+                "cramped", slot_id, block.id, f"block {block.id} was gripped beside the build"
+            )
+            self._recheck()
+            if len(self.filled) < standing:  # knocked: where those blocks are now, and replan
+                self._look(recovery=True)
+                raise _Replan
+        return seen
 
     def _following(self, after, retreat: Pose, placed) -> Waypoint | None:
         """The move the retreat (to `retreat`) from a slot blends into: the first move of the
@@ -916,9 +965,10 @@ class _Assembler:
             return retreat
         return replace(retreat, pose=Pose(pose.x, pose.y, clear, pose.yaw))
 
-    def _slot_view(self, slot_id: str, yaw: float) -> Pose:
-        """The view straight down at a slot (`inspection_view`), the tool turned by `yaw`."""
-        others = [s for s in self.filled if s != slot_id]
+    def _slot_view(self, slot_id: str, yaw: float, also: Sequence[str] = ()) -> Pose:
+        """The view straight down at a slot (`inspection_view`), the tool turned by `yaw`,
+        clear of the filled slots' blocks and of those of `also`."""
+        others = [s for s in dict.fromkeys((*self.filled, *also)) if s != slot_id]
         layout = self.config.layout
         return inspection_view(self.config.structure, layout, self.backend, slot_id, others, yaw)
 
@@ -989,22 +1039,38 @@ class _Assembler:
         knocked the build; a covered block's top cannot be seen), and at every one a knocked
         block rested on, once that block is out of the plan (a fall that moved a block may
         have moved the one under it). A slot whose block is out of tolerance is emptied: its
-        block is loose again, for the next look to find."""
+        block is loose again, for the next look to find. One whose block something unknown
+        rests on (one that fell onto it) stays filled: what rests there is looked for and set
+        aside (`_uncover`), and the slot looked at again, once."""
         supports = self.config.structure.supports
         yaw = self.backend.tool_pose().yaw
+        # a knocked block is still about the build until a look finds it: every view clears
+        # the blocks of the slots filled as the recheck began (lower, the way from one view to
+        # the next would sweep through them)
+        standing = tuple(self.filled)
         checked: set[str] = set()
+        hidden: list[str] = []
+        uncovered = False
         while True:  # a knocked block taken out uncovers the ones it rested on: look at those
             covered = {s for t in self.filled for s in supports[t]}
             due = [s for s in self.filled if s not in covered and s not in checked]
+            if not due and hidden and not uncovered:
+                uncovered = True
+                self._uncover(hidden)
+                checked -= set(hidden)
+                continue
             if not due:
                 return
             checked.update(due)
-            self._recheck_slots(due, yaw)
+            hidden += self._recheck_slots(due, yaw, standing)
 
-    def _recheck_slots(self, slots: Sequence[str], yaw: float) -> None:
+    def _recheck_slots(self, slots: Sequence[str], yaw: float, standing: Sequence[str]):
+        """Look again at each of `slots` (the views clear the blocks of `standing`): the
+        slots whose blocks something unknown rests on, hiding them."""
+        hidden = []
         for filled_id in slots:
             placed = self.filled[filled_id]
-            view = self._slot_view(filled_id, yaw)
+            view = self._slot_view(filled_id, yaw, standing)
             beside = [(b.pose, b.spec) for s, b in self.filled.items() if s != filled_id]
             beside += [(b.pose, b.spec) for b in self.loose.values()]
             seen, verdict = self._look_at(placed, filled_id, view, beside, True)
@@ -1013,9 +1079,29 @@ class _Assembler:
             self._verdict(verdict)
             if verdict.ok:
                 self.filled[filled_id] = BlockPose(placed.id, verdict.pose, placed.spec)
+            elif verdict.hidden:
+                self._noticed("covered", filled_id, placed.id, verdict.reason)
+                hidden.append(filled_id)
             else:
                 self._noticed("knocked", filled_id, placed.id, verdict.reason)
                 del self.filled[filled_id]
+        return hidden
+
+    def _uncover(self, hidden: Sequence[str]) -> None:
+        """Look at the build from over it and set aside each loose block seen resting on
+        something above one of the `hidden` slots' blocks."""
+        view = look_views(self.config.layout, self.backend)[-1]  # the one over the build
+        perception = self._look_once(view, recovery=True)
+        if perception.failure is not None:
+            return  # the looks again at the slots tell
+        slots = [self.config.structure.slot(s) for s in hidden]
+        others = [(b.pose, b.spec) for b in (*self.filled.values(), *self.loose.values())]
+        for block in self._loose_in(perception):
+            resting = block.pose.z - block.spec.size[2] / 2 > RESTING_ON
+            if resting and any(self._lies_in(block, slot) for slot in slots):
+                detail = f"block {block.id} rests on the build, {block.pose.z * 1000:.0f} mm up"
+                self._noticed("stacked", None, block.id, detail)
+                self._set_aside_flat(block, others)
 
 
 #: a block lying on a side whose centre is this much (m) above half its width rests on
@@ -1029,8 +1115,10 @@ GLANCE_TURN = 2.0
 #: it go
 SET_DOWN_DESCENT = 2
 SET_DOWN_RELEASE = 7
-#: the closed fingers' descent behind a block `skills.slide_along` slides
+#: the closed fingers' descent behind a block `skills.slide_along` slides (the push follows)
 SLIDE_DESCENT = 2
+#: the closed fingers' descent beside a block `skills.tip_over` pushes over (the push follows)
+PUSH_DESCENT = 2
 #: the pick-and-place's descent to the block (`skills.pick_place`)
 DESCENT = 2
 #: a grip moved off a block's centre, after a blocked descent: this fraction of its length
@@ -1084,11 +1172,32 @@ MAX_SLIDES = 2
 SLIDE_FINGER_ROOM = 0.001
 
 
-def _slide_plan(block: BlockPose, standing, others, hand: Hand, on_side: bool = True):
+@dataclass(frozen=True)
+class SlidePlan:
+    """A slide `_slide_plan` chose: which way along the block's length, how far (m), which
+    way across it the fingers overhang (away from what it lies against), and its waypoints
+    (`skills.slide_along`)."""
+
+    direction: int
+    distance: float
+    away: tuple[float, float]
+    waypoints: tuple[Waypoint, ...]
+
+
+def _slide_plan(
+    block: BlockPose,
+    standing,
+    others,
+    hand: Hand,
+    clear_z: float,
+    reaches=lambda pose: True,
+    on_side: bool = True,
+) -> SlidePlan | None:
     """How to slide `block` (on its side, or flat) clear of the `standing` blocks it lies
-    against: (direction along its length, distance, unit vector across it away from them),
-    the shorter way whose start has room for the closed fingers and whose end lands clear of
-    `others`; None if neither way does."""
+    against: the shorter way along its length whose start has room for the closed fingers,
+    whose end lands clear of `others`, and where the arm `reaches` every pose of the slide and
+    the tool over the block where it ends (it is handled there next: gripped, or pushed over);
+    None if neither way does."""
     length, thickness, stand = slide_shape(block.spec, on_side)
     lying = (block.pose, BlockSpec((length, thickness, stand), block.spec.mass))
     near = [o for o in standing if footprint_gap(lying, o) < SLIDE_NEAR]
@@ -1100,7 +1209,7 @@ def _slide_plan(block: BlockPose, standing, others, hand: Hand, on_side: bool = 
     points = np.concatenate([corners(*o) for o in near]) - here
     along = points @ axis
     side = float(np.mean((np.asarray([o[0].position[:2] for o in near]) - here) @ across))
-    away = tuple(-across if side > 0 else across)
+    away = tuple(float(v) for v in (-across if side > 0 else across))
     # its trailing end goes `SLIDE_ROOM` past their far extent along it, one way or the other
     ways = sorted(
         (
@@ -1117,20 +1226,24 @@ def _slide_plan(block: BlockPose, standing, others, hand: Hand, on_side: bool = 
     for direction, distance in ways:
         if distance > SLIDE_MAX:
             continue
-        step = direction * axis
-        # where the closed fingers come down, as `skills.slide_along` puts them
-        closed = hand.thickness((1 - SLIDE_HEIGHT) * stand)
-        behind = here - step * (length / 2 + closed + SLIDE_CLEARANCE)
-        behind = behind + np.asarray(away) * max(0.0, (hand.finger_width - thickness) / 2)
-        start = (Pose(*behind, stand / 2, block.pose.yaw), finger)
-        end = Pose(*(here + step * distance), block.pose.z, block.pose.yaw)
+        waypoints = tuple(
+            slide_along(
+                block.id, block.pose, block.spec, direction, distance, away, hand, clear_z, on_side
+            )
+        )
+        down = waypoints[SLIDE_DESCENT].pose  # where the closed fingers come down
+        start = (Pose(down.x, down.y, stand / 2, block.pose.yaw), finger)
+        end = Pose(*(here + direction * distance * axis), block.pose.z, block.pose.yaw)
         if any(footprint_gap(start, o) < SLIDE_FINGER_ROOM for o in standing):
             continue
         if any(
             footprint_gap((end, lying[1]), o) < LAND_ROOM for o in others if o[0] is not block.pose
         ):
             continue
-        return direction, distance, away
+        poses = [w.pose for w in waypoints if w.pose is not None]
+        if not all(map(reaches, [*poses, Pose(end.x, end.y, clear_z, down.yaw)])):
+            continue
+        return SlidePlan(direction, distance, away, waypoints)
     return None
 
 

@@ -414,6 +414,21 @@ def test_a_block_on_its_side_beside_a_placed_one_is_not_pushed_over_onto_it():
     assert "no room beside it" in next(r.detail for r in done.recoveries if r.trigger == "fallen")
 
 
+def test_a_block_lying_turned_against_the_build_is_gripped_at_its_far_end():
+    # D2, dropped, lies turned 16 degrees against L1-a's block, 1 mm from it at its -x end:
+    # the open fingers come down clear of that block only a third of its length toward +x
+    turned = BlockPose("D2", Pose(-0.18, 0.089, 0.0075, math.radians(-16)))
+    arm = FakeArm(drops=(1,))
+    sent = logged_moves(arm)
+    done, *_ = run(arm=arm, eyes=FakeEyes([blocks("D1", "D2"), [turned]]))
+    assert done.failure is None and [r.trigger for r in done.recoveries] == ["dropped"]
+    (descent,) = [w.pose for w in sent if w.label == "descend to block D2/2"]
+    third = 0.075 / 3
+    c, s = math.cos(turned.pose.yaw), math.sin(turned.pose.yaw)
+    assert descent.x == pytest.approx(turned.pose.x + third * c)
+    assert descent.y == pytest.approx(turned.pose.y + third * s)
+
+
 def test_a_block_gripped_beside_the_build_is_followed_by_a_look_at_the_build():
     # D2, dropped, lies flat 2.5 mm from L1-a's block, along it: the open fingers cannot come
     # down clear of that block, and this arm (reaching no nearer its base than 0.36 m) cannot

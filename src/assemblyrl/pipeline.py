@@ -769,13 +769,15 @@ class _Assembler:
 
     def _grasp_offsets(self, block: BlockPose) -> list[float]:
         """Where along its long axis to grip `block`, in the order to try: at its centre, then
-        a quarter of its length from the centre either way; where a descent was blocked at it,
-        first a quarter away from the nearest block known beside it (the other way on each
-        try after)."""
-        quarter = GRASP_SHIFT * max(block.spec.size[:2])
+        a quarter of its length from the centre either way, then a third (the fingers still
+        wholly on it: for a block lying turned against the build, its far end); where a
+        descent was blocked at it, first a quarter away from the nearest block known beside it
+        (the other way on each try after)."""
+        length = max(block.spec.size[:2])
+        quarter, third = GRASP_SHIFT * length, GRASP_FAR * length
         tries = self._blocked_at(block)
         if not tries:
-            return [0.0, quarter, -quarter]
+            return [0.0, quarter, -quarter, third, -third]
         axis = np.array([math.cos(block.pose.yaw), math.sin(block.pose.yaw)])
         here = np.asarray(block.pose.position[:2])
         others = [b.pose.position[:2] for b in (*self.filled.values(), *self.loose.values())]
@@ -786,7 +788,7 @@ class _Assembler:
             side = -1.0 if float((np.asarray(nearest) - here) @ axis) > 0 else 1.0
         if tries % 2 == 0:
             side = -side
-        return [side * quarter, -side * quarter, 0.0]
+        return [side * quarter, -side * quarter, side * third, -side * third, 0.0]
 
     def _obstacles(self, block: BlockPose, also=()) -> list[tuple[Pose, BlockSpec]]:
         """The blocks known besides `block`: those placed, the other loose ones and `also`."""
@@ -1121,8 +1123,10 @@ SLIDE_DESCENT = 2
 PUSH_DESCENT = 2
 #: the pick-and-place's descent to the block (`skills.pick_place`)
 DESCENT = 2
-#: a grip moved off a block's centre, after a blocked descent: this fraction of its length
+#: a grip moved off a block's centre: this fraction of its length, then this (the Panda's
+#: 22 mm fingers then span 14-36 mm of a Jenga block's 37.5 mm half)
 GRASP_SHIFT = 0.25
+GRASP_FAR = 1 / 3
 
 
 def _blocked_release(waypoint: Waypoint | None) -> bool:

@@ -16,7 +16,7 @@ import pytest
 
 import assemblyrl.pipeline as pipeline
 from assemblyrl.camera import Intrinsics, WristMount, camera_pose
-from assemblyrl.perception import Inspection, Leaned, Perception
+from assemblyrl.perception import Clutter, Inspection, Leaned, Perception
 from assemblyrl.pipeline import MAX_ATTEMPTS, Observers, RunConfig, assemble
 from assemblyrl.structures import resolve_structure
 from assemblyrl.structures.spec import Hand
@@ -157,6 +157,7 @@ class FakeEyes:
     offsets: list = field(default_factory=list)  # then each inspection sees the block this far off
     fallen: list = field(default_factory=list)  # each look the next list of blocks on a side
     leaning: list = field(default_factory=list)  # each look the next list of leaning blocks
+    clutter: list = field(default_factory=list)  # each look the next list of `Clutter`
     stable_ids = False
     seen: list = field(default_factory=list)
     then: list = field(default_factory=list)  # the move each view was told comes next
@@ -173,7 +174,15 @@ class FakeEyes:
         self.noisy_looks -= noisy
         fallen = tuple(self.fallen.pop(0)) if self.fallen else ()
         leaning = tuple(self.leaning.pop(0)) if self.leaning else ()
-        return Perception(tuple(blocks), noisy=noisy, timesteps=2, fallen=fallen, leaning=leaning)
+        clutter = tuple(self.clutter.pop(0)) if self.clutter else ()
+        return Perception(
+            tuple(blocks),
+            noisy=noisy,
+            timesteps=2,
+            fallen=fallen,
+            leaning=leaning,
+            clutter=clutter,
+        )
 
     def inspect(self, backend, view, target, spec, beside, then=None) -> Inspection:
         if view is not None:
@@ -622,6 +631,29 @@ def test_a_block_on_its_side_is_pushed_over_only_where_it_lands_clear():
     assert len(sides) == 1
     landed = pipeline.tipped_pose(near.pose, near.spec, sides[0])
     assert landed.y < near.pose.y  # the push that tips it away from the placed block
+
+
+def test_something_no_block_explains_standing_high_is_gripped_at_its_top_and_let_go_high():
+    # D2 is dropped and lands on its end: a look sees no block, but something 75 mm high and
+    # 15 mm wide at its top. It is gripped 10 mm below its top, lifted a block's length
+    # higher than a carry travels (it may hang by its whole length) and let go from that
+    # high over a clear spot, where it falls over; the next look finds it flat
+    standing = Clutter(Pose(-0.25, 0.0, 0.075, 0.3), 0.015, 0.004)
+    looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
+    eyes = FakeEyes(looks, clutter=[[], [standing], [standing], [standing]])
+    arm = FakeArm(drops=(1,))
+    sent = logged_moves(arm)
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    assert "clutter" in [r.trigger for r in done.recoveries]
+    (grip,) = [w.pose for w in sent if w.label == "descend to block clutter"]
+    assert grip.position[:2] == pytest.approx((-0.25, 0.0)) and grip.z < 0.075
+    (aside,) = [w.pose for w in sent if w.label == "carry block clutter aside"]
+    (carry,) = [w.pose for w in sent if w.label == "carry block D1 above slot L1-a"]
+    assert aside.z >= carry.z + 0.075
+    (let_go,) = [w.pose for w in sent if w.label == "lower block clutter"]
+    assert let_go.z > 0.075  # its lowest point may be a block's length below the fingers
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}
 
 
 def test_a_leaning_block_is_set_down_flat_where_there_is_room_and_looked_for_again():

@@ -22,6 +22,7 @@ SYMPTOMS = {
         "stacked",
         "knocked",
         "covered",
+        "clutter",
     ),
     "slip": ("misplaced", "missing", "dropped"),
     "nudge": ("misplaced", "missing", "knocked"),

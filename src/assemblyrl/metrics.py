@@ -60,7 +60,7 @@ class Recovery:
 
     Attributes:
         trigger: "empty grasp", "dropped", "misplaced", "missing", "knocked", "covered",
-            "fallen", "leaning", "stacked", "cramped", "blocked", "in slot", "no room",
+            "fallen", "leaning", "stacked", "clutter", "cramped", "blocked", "in slot", "no room",
             "too few blocks", "noisy image" or "release blocked".
         slot, block: what it concerned, where known.
         detail: what was seen, in words.

@@ -18,6 +18,7 @@ this module never imports it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -28,7 +29,7 @@ import numpy as np
 from assemblyrl.backends.base import Manipulator
 from assemblyrl.camera import Frame, back_project, camera_pose, frame_outline
 from assemblyrl.skills import Action, Motion, Waypoint
-from assemblyrl.types import ActionResult, BlockPose, BlockSpec, Detection, Pose
+from assemblyrl.types import ActionResult, BlockPose, BlockSpec, Detection, Pose, wrap_angle
 from assemblyrl.vision import DetectionResult, DetectParams, detect, world_yaw
 from assemblyrl.vision.calibrate import PixelModel
 from assemblyrl.vision.depth import (
@@ -99,6 +100,9 @@ class Perception:
             can be picked.
         leaning: blocks seen leaning on an end or against something (centre, long axis, and
             the tilt of their top face), to set down flat before they can be picked.
+        clutter: things no block's face explains that stand higher than a block lying flat
+            (a block on an end, propped up, leaning steeply), to be gripped at their top and
+            set down.
     """
 
     blocks: tuple[BlockPose, ...]
@@ -111,6 +115,18 @@ class Perception:
     cut: tuple[tuple[float, float], ...] = ()
     fallen: tuple[BlockPose, ...] = ()
     leaning: tuple[Leaned, ...] = ()
+    clutter: tuple[Clutter, ...] = ()
+
+
+@dataclass(frozen=True)
+class Clutter:
+    """Something seen that no block's face explains, standing higher than a flat block:
+    `top` is its top's centre (x, y), height and long axis in plan; `width` its extent across
+    that axis there, and `bottom` the height of its lowest point seen (m)."""
+
+    top: Pose
+    width: float
+    bottom: float
 
 
 @dataclass(frozen=True)
@@ -238,6 +254,7 @@ class VisionSource:
         result = detect(rgb, self.config.params, channels="rgb")
         detections = list(result.detections)
         leaning: list[Leaned] = []
+        clutter: list[Clutter] = []
         faces = [(max(s.size[:2]), min(s.size[:2]), s.size[2]) for s in specs]
         # and those of blocks on a side: as long, as wide as thick, as high as wide
         faces += [(max(s.size[:2]), s.size[2], min(s.size[:2])) for s in specs]
@@ -252,6 +269,8 @@ class VisionSource:
                 own | sides | {a + b for a in own for b in own} | {t + h for t in tops for h in own}
             )
             for outline, rejection in zip(result.rejected_outlines, result.rejected, strict=True):
+                if rejection.reason.startswith(TOO_SMALL):  # a block on its end shows its end
+                    clutter += self._clutter(outline, points, known, specs)
                 if rejection.reason.startswith(MERGED):
                     # one leaning on another: the tilted face is that block; the rest is seen
                     # again once it is set down
@@ -271,9 +290,12 @@ class VisionSource:
                         faces,
                         focal,
                     )
-                    detections += split or split_by_shape(
+                    split = split or split_by_shape(
                         outline, frame.depth, float(eye[2]), faces, focal
                     )
+                    detections += split
+                    if not split:
+                        clutter += self._clutter(outline, points, known, specs)
         blocks, unmatched, fallen = [], [], []
         i = 0
         while i < len(detections):
@@ -305,6 +327,8 @@ class VisionSource:
                     detections += parts  # judged in turn, after the others
                 else:
                     unmatched.append(block)
+                    if frame.depth is not None:
+                        clutter += self._clutter(outline, points, known, specs)
             elif isinstance(block, Fallen):
                 fallen.append(block.block)
             else:
@@ -322,7 +346,39 @@ class VisionSource:
             cut,
             tuple(fallen),
             tuple(leaning),
+            tuple(clutter),
         )
+
+    def _clutter(self, outline, points, known, specs) -> list[Clutter]:
+        """What stands inside `outline` (image points), from the depth's world points there
+        less those on `known` blocks, if it is something to grip (`Clutter`): enough points
+        above the table and near its top (`CLUTTER_POINTS`), its top higher than a flat
+        block's by `CLUTTER_RISE`, and that top narrow enough to grip across."""
+        mask = np.zeros(points.shape[:2], np.uint8)
+        hull = cv2.convexHull(np.round(np.asarray(outline, dtype=float)).astype(np.int32))
+        cv2.fillConvexPoly(mask, hull, 1)
+        inside = mask.astype(bool)
+        if known:
+            inside &= ~covered(points, known, margin=0.002)
+        seen = points[inside]
+        seen = seen[np.isfinite(seen).all(axis=1) & (seen[:, 2] > CLUTTER_ABOVE_TABLE)]
+        if len(seen) < CLUTTER_POINTS * self.config.params.min_area_px:
+            return []
+        top = float(np.percentile(seen[:, 2], 98))
+        if top < max(s.size[2] for s in specs) + CLUTTER_RISE:
+            return []
+        upper = seen[seen[:, 2] > top - CLUTTER_GRIP_DEPTH]
+        if len(upper) < CLUTTER_POINTS * self.config.params.min_area_px:
+            return []
+        (x, y), sides, angle = cv2.minAreaRect(upper[:, :2].astype(np.float32))
+        long_side, width = max(sides), min(sides)
+        yaw = math.radians(angle) + (0.0 if sides[0] >= sides[1] else math.pi / 2)
+        if width > CLUTTER_MAX_WIDTH or long_side <= 0.0:
+            return []
+        bottom = float(seen[:, 2].min())
+        return [
+            Clutter(Pose(float(x), float(y), top, wrap_angle(yaw, math.pi)), float(width), bottom)
+        ]
 
     def _leaning(self, block_id, outline, points, known, specs) -> Leaned | None:
         """The block leaning inside `outline` (image points), from the depth's world points
@@ -434,8 +490,9 @@ class VisionSource:
         return Inspection(estimate, steps, hidden=hidden_share(points, target, spec, beside))
 
 
-#: the detector's reasons for blobs that may be blocks run together
+#: the detector's reasons for blobs that may be blocks run together, or part of one
 MERGED = ("merged blocks", "not rectangular")
+TOO_SMALL = "too small"
 #: a blob this close (px) to the frame's edge is cut by it
 BORDER_PX = 2
 #: an inspection looks for the block this far (m) beyond its footprint
@@ -444,6 +501,16 @@ SEARCH_MARGIN = 0.035
 
 #: the table is where the depth image's points are this close (m) to z = 0
 TABLE_BAND = 0.002
+#: `Clutter` is made of the points this high (m) above the table, at least this share of the
+#: detector's smallest block area in all and within `CLUTTER_GRIP_DEPTH` of its top (a
+#: Jenga block's 25 x 15 mm end is a fifth of its broad face), if its top is this much
+#: higher than the tallest flat block's (a block on its side rises 10 mm higher), gripped
+#: across what lies within this depth (m) of its top, and no wider there than this (m)
+CLUTTER_ABOVE_TABLE = 0.003
+CLUTTER_POINTS = 0.15
+CLUTTER_RISE = 0.015
+CLUTTER_GRIP_DEPTH = 0.012
+CLUTTER_MAX_WIDTH = 0.06
 
 
 #: what is left beside the placed blocks once they are painted out, thinner than this (px),

@@ -55,6 +55,7 @@ from assemblyrl.feeding import Feeder, feed_batches
 from assemblyrl.judging import check_failure, judge  # noqa: F401  (check_failure: API)
 from assemblyrl.metrics import Recovery, StepRecord, Verdict
 from assemblyrl.perception import (
+    Clutter,
     Inspection,
     Leaned,
     Perception,
@@ -228,13 +229,15 @@ def assemble(
 @dataclass(frozen=True)
 class _Search:
     """What one search saw: the loose blocks, whether a frame was noisy, what is still
-    missing, in words ("" if nothing), and the blocks seen on a side or leaning."""
+    missing, in words ("" if nothing), the blocks seen on a side or leaning, and what stands
+    there that no block's face explains."""
 
     blocks: tuple[BlockPose, ...]
     noisy: bool
     problem: str
     fallen: tuple[BlockPose, ...]
     leaning: tuple[Leaned, ...]
+    clutter: tuple[Clutter, ...] = ()
 
     @property
     def stacked(self) -> tuple[BlockPose, ...]:
@@ -399,7 +402,7 @@ class _Assembler:
         for attempt in range(looks):
             search = self._search(recovery or attempt > 0)
             problem = search.problem
-            awkward = search.fallen or search.leaning or search.stacked
+            awkward = search.fallen or search.leaning or search.stacked or search.clutter
             if problem and awkward and attempt + 1 < looks and self.config.inspect:
                 self._straighten(search)
                 continue
@@ -418,6 +421,7 @@ class _Assembler:
         seen: list[BlockPose] = []
         fallen: list[BlockPose] = []
         leaning: list[Leaned] = []
+        clutter: list[Clutter] = []
         noisy, problem, unreachable = False, "", []
         views = list(look_views(self.config.layout, self.backend))
         tiles = len(pick_tiles(self.config.layout, self.backend))
@@ -445,6 +449,11 @@ class _Assembler:
             leaning += [
                 b for b in perception.leaning if not _seen(b.block, [x.block for x in leaning])
             ]
+            clutter += [
+                c
+                for c in perception.clutter
+                if not _near(c.top.position[:2], [x.top.position[:2] for x in clutter])
+            ]
             problem = self._shortfall(seen, perception)
             if not problem:
                 break
@@ -457,17 +466,22 @@ class _Assembler:
             problem += "; " + "; ".join(unreachable)
         if not seen and unreachable:
             problem = "; ".join(unreachable)
-        return _Search(tuple(seen), noisy, problem, tuple(fallen), tuple(leaning))
+        return _Search(tuple(seen), noisy, problem, tuple(fallen), tuple(leaning), tuple(clutter))
 
     def _straighten(self, search: _Search) -> None:
         """Make the awkward blocks of a search pickable, then it looks again: each leaning one
         is picked up and set down flat where there is room, as is each one resting on another
         (which may hide a block the search is short of); each one on a side is pushed over,
         or, with no room beside it, slid along clear of the build it lies against or set down
-        on its side where there is room (the next look pushes it over)."""
+        on its side where there is room (the next look pushes it over); and what no block's
+        face explains, standing higher than a flat block (one on an end, propped, leaning
+        steeply), is gripped at its top and let go over a clear spot, to fall flat or on a
+        side."""
         others = [(b.pose, b.spec) for b in (*self.filled.values(), *search.blocks)]
         others += [(b.pose, b.spec) for b in search.fallen]
         others += [(b.block.pose, b.block.spec) for b in search.leaning]
+        for thing in search.clutter:
+            self._clear_clutter(thing, others)
         for block in search.stacked:
             detail = f"block {block.id} rests on another, {block.pose.z * 1000:.0f} mm up"
             self._noticed("stacked", None, block.id, detail)
@@ -486,16 +500,39 @@ class _Assembler:
             self._set_aside(block, width, below, others)
         self._push_over(search.fallen, others)
 
+    def _clear_clutter(self, thing: Clutter, others: list[tuple[Pose, BlockSpec]]) -> None:
+        """Grip `thing` (`Clutter`) across its top, where the open fingers come down clear of
+        the placed blocks, lift it as high as the longest block hangs and let it go over a
+        clear spot (from that high it falls over)."""
+        x, y = thing.top.x, thing.top.y
+        where = f"at ({x:.3f}, {y:.3f}), {thing.top.z * 1000:.0f} mm high"
+        length = max(max(spec.size[:2]) for spec in self.specs)
+        grip = Pose(x, y, thing.top.z - CLUTTER_GRIP, thing.top.yaw)
+        tool = Pose(x, y, grip.z + self.config.skills.grasp_above_center, grip.yaw)
+        opening = thing.width + self.config.skills.pregrasp_margin
+        standing = [(b.pose, b.spec) for b in self.filled.values()]
+        if not fingers_clear(tool, opening, self.backend.hand, standing):
+            detail = f"something no block explains {where}, with no room to grip it"
+            self._noticed("clutter", None, None, detail)
+            return
+        self._noticed("clutter", None, None, f"something no block explains {where}")
+        spec = BlockSpec((length, thing.width, min(s.size[2] for s in self.specs)))
+        # it may hang from the fingers by its whole length once lifted
+        below = max(grip.z - thing.bottom, length)
+        self._set_aside(BlockPose("clutter", grip, spec), thing.width, below, others, length)
+
     def _set_aside(
         self,
         block: BlockPose,
         grip_width: float,
         below_centre: float,
         others: list[tuple[Pose, BlockSpec]],
+        lift: float = 0.0,
     ) -> None:
         """Pick `block` up across `grip_width` and let it go low where none of `others` lies
         (`skills.set_down`), and add it there to `others`; `below_centre` is how far its
-        lowest point is below its centre."""
+        lowest point is below its centre; it travels `lift` (m) higher than the usual
+        clearing height."""
         spot = _free_spot(self.config.layout, block, others)
         if spot is None:
             self._noticed(
@@ -504,7 +541,7 @@ class _Assembler:
             return
         grasp_z = block.pose.z + self.config.skills.grasp_above_center
         below_tool = self.config.skills.grasp_above_center + below_centre
-        clear = self._clear_z
+        clear = self._clear_z + lift
         waypoints = set_down(
             block.id, block.pose, grip_width, grasp_z, below_tool, spot, clear, self.config.skills
         )
@@ -1123,6 +1160,8 @@ SLIDE_DESCENT = 2
 PUSH_DESCENT = 2
 #: the pick-and-place's descent to the block (`skills.pick_place`)
 DESCENT = 2
+#: clutter is gripped this far (m) below its top
+CLUTTER_GRIP = 0.01
 #: a grip moved off a block's centre: this fraction of its length, then this (the Panda's
 #: 22 mm fingers then span 14-36 mm of a Jenga block's 37.5 mm half)
 GRASP_SHIFT = 0.25

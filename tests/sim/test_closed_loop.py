@@ -131,6 +131,28 @@ def test_a_block_dropped_across_the_top_of_a_placed_stack_is_seen_at_its_height(
         assert math.degrees(abs(math.remainder(block.pose.yaw - truth.yaw, math.pi))) < 3
 
 
+def test_a_block_standing_on_its_end_is_seen_as_clutter_to_grip_at_its_top(tower1):
+    # B1 stands on its 25 x 15 mm end: no block's face explains what the camera sees of it,
+    # and it stands 75 mm high; it is reported where its top is, as narrow as the block is
+    spec = BlockSpec()
+    with Cell() as cell:
+        cell.add_block("B1", spec, Pose(-0.25, -0.2, 0.0075, 0.3))
+        body = cell.sim._bodies_idx["block:B1"]
+        upright = pybullet.getQuaternionFromEuler((0.0, math.pi / 2, 0.3))
+        cell.client.resetBasePositionAndOrientation(body, (-0.25, -0.2, 0.0375), upright)
+        cell.clock.run(50)
+        truth, tilt = cell.block_state("B1")
+        assert math.degrees(tilt) > 80 and truth.z > 0.03  # it still stands
+        arm = SimManipulator(cell)
+        view = look_views(tower1.layout, arm)[0]
+        seen = VisionSource(tower1.vision).look(arm, view, [spec] * 2)
+        assert seen.blocks == () and seen.leaning == ()
+        (thing,) = seen.clutter
+        assert thing.top.position[:2] == pytest.approx((-0.25, -0.2), abs=0.006)
+        assert thing.top.z == pytest.approx(0.075, abs=0.004)
+        assert thing.width == pytest.approx(0.015, abs=0.005)
+
+
 def test_a_placement_draws_one_nudge_after_its_retreat_however_often_its_release_is_made():
     # a release that caught is made again after a 3 mm lift: that lift is no retreat, and
     # draws no nudge; the retreat does, once

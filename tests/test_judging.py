@@ -24,7 +24,7 @@ def verdict(inspection: Inspection):
     return judge("C3-2", "D1", inspection, TARGET, SPEC, Tolerances())
 
 
-def test_a_block_in_place_seen_whole_is_ok_whatever_rests_beside_it():
+def test_a_block_in_place_seen_whole_is_ok_even_with_something_over_part_of_it():
     assert verdict(seen(0.002)).ok
     assert verdict(seen(0.002, hidden=0.3)).ok
 

@@ -460,6 +460,14 @@ def test_a_block_gripped_beside_the_build_is_followed_by_a_look_at_the_build():
     assert done.failure is None
     assert [r.trigger for r in done.recoveries] == ["dropped", "cramped", "knocked"]
     assert [s for _, s in done.order] == ["L1-a", "L1-b", "L1-a"]
+    # the fingers come down on something there and stop: they rise, and L1-a is looked at
+    # again before the next look for the blocks
+    eyes = FakeEyes([blocks("D1", "D2"), [near], [near], [near]])
+    arm = FakeArm(drops=(1,), min_reach=0.36, blocked_descents=(2,))
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["dropped", "blocked", "cramped"]
+    assert eyes.seen[:3] == [l1a, l1a, l1a]  # after the drop; after the blocked descent
 
 
 def test_a_block_on_its_side_the_arm_cannot_push_over_is_not_pushed():
@@ -636,8 +644,8 @@ def test_a_block_on_its_side_is_pushed_over_only_where_it_lands_clear():
 def test_something_no_block_explains_standing_high_is_gripped_at_its_top_and_let_go_high():
     # D2 is dropped and lands on its end: a look sees no block, but something 75 mm high and
     # 15 mm wide at its top. It is gripped 10 mm below its top, lifted a block's length
-    # higher than a carry travels (it may hang by its whole length) and let go from that
-    # high over a clear spot, where it falls over; the next look finds it flat
+    # higher than a carry travels (it may hang by its whole length) and let go half a
+    # length higher than low over a clear spot, so it falls over; the next look finds it flat
     standing = Clutter(Pose(-0.25, 0.0, 0.075, 0.3), 0.015, 0.004)
     looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
     eyes = FakeEyes(looks, clutter=[[], [standing], [standing], [standing]])
@@ -652,7 +660,8 @@ def test_something_no_block_explains_standing_high_is_gripped_at_its_top_and_let
     (carry,) = [w.pose for w in sent if w.label == "carry block D1 above slot L1-a"]
     assert aside.z >= carry.z + 0.075
     (let_go,) = [w.pose for w in sent if w.label == "lower block clutter"]
-    assert let_go.z > 0.075  # its lowest point may be a block's length below the fingers
+    # its lowest point may be a block's length below the fingers: let go half a length up
+    assert let_go.z >= 0.075 + 0.075 / 2
     assert {s for _, s in done.order} == {"L1-a", "L1-b"}
 
 
@@ -900,6 +909,23 @@ def test_a_block_hidden_by_one_fallen_on_it_stays_placed_until_that_one_is_set_a
     assert [r.trigger for r in done.recoveries] == ["dropped", "covered", "stacked"]
     assert "carry block R/2 aside" in arm.log
     assert [s for _, s in done.order] == ["L1-a", "L1-b", "L2-a", "L2-b"]
+    # the look over the build finds nothing to take off, and L2-a is still hidden: it is
+    # emptied as a knocked one is (then L1-a and L1-b are looked at), not believed placed
+    eyes = FakeEyes(
+        [loose, [], [aside, BlockPose("K", Pose(-0.1, -0.25, 0.0075, 0.0))]],
+        offsets=[0.0] * 3 + [0.03, 0.03],
+        hidden=[0.0] * 3 + [0.3, 0.3],
+    )
+    done, _, _, verdicts = run(arm=FakeArm(drops=(3,)), eyes=eyes, structure=structure)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries][:3] == ["dropped", "covered", "knocked"]
+    assert [(v.slot, v.hidden) for v in verdicts][3:7] == [
+        ("L2-a", True),
+        ("L2-a", True),
+        ("L1-a", False),
+        ("L1-b", False),
+    ]
+    assert [s for _, s in done.order][3:] == ["L2-a", "L2-b"]
 
 
 def test_with_the_closed_loop_the_retreat_rises_clear_of_the_build_before_the_next_travel():

@@ -487,7 +487,9 @@ class VisionSource:
             outline = frame_outline(camera, eye, rotation, top)
             pixel_area = ((float(eye[2]) - top) / camera.focal_px) ** 2
             estimate = fit_cut_top(found[0], outline, pixel_area, target, spec) or estimate
-        return Inspection(estimate, steps, hidden=hidden_share(points, target, spec, beside))
+        face = None if found is None else found[0]
+        hidden = hidden_share(points, target, spec, beside, face)
+        return Inspection(estimate, steps, hidden=hidden)
 
 
 #: the detector's reasons for blobs that may be blocks run together, or part of one
@@ -504,11 +506,12 @@ TABLE_BAND = 0.002
 #: `Clutter` is made of the points this high (m) above the table, at least this share of the
 #: detector's smallest block area in all and within `CLUTTER_GRIP_DEPTH` of its top (a
 #: Jenga block's 25 x 15 mm end is a fifth of its broad face), if its top is this much
-#: higher than the tallest flat block's (a block on its side rises 10 mm higher), gripped
+#: higher than the tallest flat block's (higher than two flat blocks, one on the other, or
+#: one on its side: those are told apart and handled as such), gripped
 #: across what lies within this depth (m) of its top, and no wider there than this (m)
 CLUTTER_ABOVE_TABLE = 0.003
 CLUTTER_POINTS = 0.15
-CLUTTER_RISE = 0.015
+CLUTTER_RISE = 0.025
 CLUTTER_GRIP_DEPTH = 0.012
 CLUTTER_MAX_WIDTH = 0.06
 

@@ -466,6 +466,9 @@ class _Assembler:
             problem += "; " + "; ".join(unreachable)
         if not seen and unreachable:
             problem = "; ".join(unreachable)
+        # what one view could not explain, another may have seen as a block
+        explained = [b.pose.position[:2] for b in (*seen, *fallen, *(x.block for x in leaning))]
+        clutter = [c for c in clutter if not _near(c.top.position[:2], explained)]
         return _Search(tuple(seen), noisy, problem, tuple(fallen), tuple(leaning), tuple(clutter))
 
     def _straighten(self, search: _Search) -> None:
@@ -516,10 +519,13 @@ class _Assembler:
             self._noticed("clutter", None, None, detail)
             return
         self._noticed("clutter", None, None, f"something no block explains {where}")
-        spec = BlockSpec((length, thing.width, min(s.size[2] for s in self.specs)))
-        # it may hang from the fingers by its whole length once lifted
+        # a spot with room for it to fall over whichever way: a block's length all round
+        spec = BlockSpec((2 * length, thing.width, min(s.size[2] for s in self.specs)))
+        # it may hang from the fingers by its whole length once lifted; let go with its
+        # lowest point half a length up, it falls over rather than stand on its end
         below = max(grip.z - thing.bottom, length)
-        self._set_aside(BlockPose("clutter", grip, spec), thing.width, below, others, length)
+        block = BlockPose("clutter", grip, spec)
+        self._set_aside(block, thing.width, below, others, lift=length, drop=length / 2)
 
     def _set_aside(
         self,
@@ -528,11 +534,12 @@ class _Assembler:
         below_centre: float,
         others: list[tuple[Pose, BlockSpec]],
         lift: float = 0.0,
+        drop: float = 0.0,
     ) -> None:
         """Pick `block` up across `grip_width` and let it go low where none of `others` lies
         (`skills.set_down`), and add it there to `others`; `below_centre` is how far its
         lowest point is below its centre; it travels `lift` (m) higher than the usual
-        clearing height."""
+        clearing height and is let go `drop` (m) higher than low."""
         spot = _free_spot(self.config.layout, block, others)
         if spot is None:
             self._noticed(
@@ -543,7 +550,14 @@ class _Assembler:
         below_tool = self.config.skills.grasp_above_center + below_centre
         clear = self._clear_z + lift
         waypoints = set_down(
-            block.id, block.pose, grip_width, grasp_z, below_tool, spot, clear, self.config.skills
+            block.id,
+            block.pose,
+            grip_width,
+            grasp_z,
+            below_tool + drop,
+            spot,
+            clear,
+            self.config.skills,
         )
         done = run_waypoints(self.backend, waypoints)
         self._record(StepRecord(block.id, "", done.timesteps, done.failure, "carry", True))
@@ -835,13 +849,20 @@ class _Assembler:
     def _waypoints(self, block: BlockPose, slot_id: str, start: Pose, also=()) -> list[Waypoint]:
         """The carry of `block` into `slot_id` with the tool at `start`: gripped at the first
         of `_grasp_offsets` where the open fingers come down clear of the blocks known beside
-        it (`clearance.fingers_clear`; the first if none is), and reached no lower than
+        it (`clearance.fingers_clear`; else the first clear of the placed ones, else the
+        first), and reached no lower than
         clears the blocks known near the way there (`clearance.reach_height`); `also`: blocks
         about to be there, ``(pose, spec)``."""
         others = self._obstacles(block, also)
         offsets = self._grasp_offsets(block)
+        standing = [(b.pose, b.spec) for b in self.filled.values()]
+        # where none is clear of every block, the first clear of the placed ones
         offset = next(
-            (o for o in offsets if self._fingers_clear(block, slot_id, o, others)), offsets[0]
+            (o for o in offsets if self._fingers_clear(block, slot_id, o, others)),
+            next(
+                (o for o in offsets if self._fingers_clear(block, slot_id, o, standing)),
+                offsets[0],
+            ),
         )
         pick = self.carrier.waypoints(block, slot_id, offset)[DESCENT].pose
         reach = reach_height(start, pick, others, self.backend.fingertip_depth)
@@ -950,6 +971,8 @@ class _Assembler:
             self._noticed("blocked", slot_id, block.id, done.failure)
             self.blocked.append(block.pose.position[:2])
             self._rise(slot_id, block.id)
+            if knocks:
+                self._recheck()
             self._look(recovery=True)
             raise _Replan
         elif failed:
@@ -958,8 +981,8 @@ class _Assembler:
             trigger = "empty grasp" if done.failed_at.action is Action.GRIP else "dropped"
             self._noticed(trigger, slot_id, block.id, done.failure)
             self._rise(slot_id, block.id)
-            if trigger == "dropped":  # it may have fallen on the build
-                self._recheck()
+            if trigger == "dropped" or knocks:  # it may have fallen on the build, or the
+                self._recheck()  # fingers knocked it
             self._look(recovery=True)
             raise _Replan
         self.order.append((block.id, slot_id))
@@ -1080,7 +1103,7 @@ class _Assembler:
         have moved the one under it). A slot whose block is out of tolerance is emptied: its
         block is loose again, for the next look to find. One whose block something unknown
         rests on (one that fell onto it) stays filled: what rests there is looked for and set
-        aside (`_uncover`), and the slot looked at again, once."""
+        aside (`_uncover`), once, and the slot looked at again (emptied if still hidden)."""
         supports = self.config.structure.supports
         yaw = self.backend.tool_pose().yaw
         # a knocked block is still about the build until a look finds it: every view clears
@@ -1101,11 +1124,15 @@ class _Assembler:
             if not due:
                 return
             checked.update(due)
-            hidden += self._recheck_slots(due, yaw, standing)
+            hidden += self._recheck_slots(due, yaw, standing, uncovered)
 
-    def _recheck_slots(self, slots: Sequence[str], yaw: float, standing: Sequence[str]):
+    def _recheck_slots(
+        self, slots: Sequence[str], yaw: float, standing: Sequence[str], uncovered: bool
+    ) -> list[str]:
         """Look again at each of `slots` (the views clear the blocks of `standing`): the
-        slots whose blocks something unknown rests on, hiding them."""
+        slots whose blocks something unknown rests on, hiding them, until a look for what
+        rests there has been made (`uncovered`); after it, one still hidden is emptied as a
+        knocked one is (the robot cannot tell where its block is)."""
         hidden = []
         for filled_id in slots:
             placed = self.filled[filled_id]
@@ -1118,7 +1145,7 @@ class _Assembler:
             self._verdict(verdict)
             if verdict.ok:
                 self.filled[filled_id] = BlockPose(placed.id, verdict.pose, placed.spec)
-            elif verdict.hidden:
+            elif verdict.hidden and not uncovered:
                 self._noticed("covered", filled_id, placed.id, verdict.reason)
                 hidden.append(filled_id)
             else:
@@ -1126,9 +1153,13 @@ class _Assembler:
                 del self.filled[filled_id]
         return hidden
 
+    def _top(self, slot) -> float:
+        """The height of the top of `slot`'s block, placed, less `SAME_LEVEL`."""
+        return self.config.layout.slot_pose(slot).z + slot.block.size[2] / 2 - SAME_LEVEL
+
     def _uncover(self, hidden: Sequence[str]) -> None:
-        """Look at the build from over it and set aside each loose block seen resting on
-        something above one of the `hidden` slots' blocks."""
+        """Look at the build from over it and set aside each loose block seen lying flat on
+        one of the `hidden` slots' blocks (over its footprint, its bottom at its top)."""
         view = look_views(self.config.layout, self.backend)[-1]  # the one over the build
         perception = self._look_once(view, recovery=True)
         if perception.failure is not None:
@@ -1136,8 +1167,8 @@ class _Assembler:
         slots = [self.config.structure.slot(s) for s in hidden]
         others = [(b.pose, b.spec) for b in (*self.filled.values(), *self.loose.values())]
         for block in self._loose_in(perception):
-            resting = block.pose.z - block.spec.size[2] / 2 > RESTING_ON
-            if resting and any(self._lies_in(block, slot) for slot in slots):
+            bottom = block.pose.z - block.spec.size[2] / 2
+            if any(self._lies_in(block, slot) and bottom >= self._top(slot) for slot in slots):
                 detail = f"block {block.id} rests on the build, {block.pose.z * 1000:.0f} mm up"
                 self._noticed("stacked", None, block.id, detail)
                 self._set_aside_flat(block, others)

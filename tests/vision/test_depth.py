@@ -127,16 +127,26 @@ def test_find_top_sees_a_tilt_and_leaves_known_neighbours_out():
 
 def test_a_block_resting_on_the_slots_block_hides_part_of_it_a_known_one_does_not():
     target = Pose(0.0, 0.0, 0.0075, 0.0)
-    assert hidden_share(box_points([(target, JENGA, 0.0)]), target, JENGA) == 0.0
+
+    def hidden(points, beside=()):
+        face = face_points(points, target, JENGA, 0.035, beside)
+        return hidden_share(points, target, JENGA, beside, None if face is None else face[0])
+
+    assert hidden(box_points([(target, JENGA, 0.0)])) == 0.0
     # one fallen across it, turned 90 degrees: its 25 mm width over the 75 mm length
     fallen = Pose(0.0, 0.0, 0.0225, math.pi / 2)
     points = box_points([(target, JENGA, 0.0), (fallen, JENGA, 0.0)])
-    assert hidden_share(points, target, JENGA) == pytest.approx(1 / 3, abs=0.03)
+    assert hidden(points) == pytest.approx(1 / 3, abs=0.03)
     # ... unless it is known (a placed block, or a loose one seen)
-    assert hidden_share(points, target, JENGA, beside=[(fallen, JENGA)]) == 0.0
-    # the slot's own block, tilted 8 degrees, rises no higher than the band of its face
-    tilted = box_points([(target, JENGA, math.radians(8))])
-    assert hidden_share(tilted, target, JENGA) == 0.0
+    assert hidden(points, beside=[(fallen, JENGA)]) == 0.0
+    # the slot's own block, tilted 9 degrees with its low end where its top should be and its
+    # far end propped 12 mm higher, does not hide itself
+    tilt = math.radians(9)
+    propped = Pose(0.0, 0.0, 0.0075 + 0.0375 * math.tan(tilt), 0.0)
+    assert hidden(box_points([(propped, JENGA, tilt)])) == 0.0
+    # with no face seen, what stands over the slot's top hides it
+    gone = box_points([(Pose(0.0, 0.0, 0.0225, 0.0), JENGA, 0.0)])  # one a course up
+    assert hidden_share(gone, target, JENGA) == pytest.approx(1.0)
 
 
 def test_blocks_of_two_heights_touching_are_told_apart_by_depth():

@@ -215,21 +215,37 @@ def hidden_share(
     target: Pose,
     spec: BlockSpec,
     beside: Sequence[tuple[Pose, BlockSpec]] = (),
+    face: np.ndarray | None = None,
 ) -> float:
-    """How much of the footprint of a block at `target` the camera sees something above its
-    top face on (a block resting on it), not on any of the `beside` blocks: 0 to 1."""
+    """How much of the footprint of a block at `target` the camera sees something resting
+    above its top on (a block that fell onto it), not on any of the `beside` blocks: 0 to 1.
+
+    Above its top is more than `HIDDEN_ABOVE` over the plane fitted to its `face` points
+    (`face_points`), so a block that tilts, its far end propped up, does not hide itself; with
+    no face, over the level of the slot's top.
+    """
     top = target.z + spec.size[2] / 2
-    # every point over the footprint, whatever its height
     c, s = math.cos(target.yaw), math.sin(target.yaw)
     dx, dy = points[..., 0] - target.x, points[..., 1] - target.y
+    # every point over the footprint, whatever its height
     over = (np.abs(c * dx + s * dy) <= spec.size[0] / 2) & (
         np.abs(-s * dx + c * dy) <= spec.size[1] / 2
     )
-    # above the band `face_points` takes the face from
-    above = over & (points[..., 2] > top + 0.45 * spec.size[2])
+    if face is not None and len(face) >= 3:
+        design = np.c_[face[:, 0], face[:, 1], np.ones(len(face))]
+        (a, b, z0), *_ = np.linalg.lstsq(design, face[:, 2], rcond=None)
+        level = a * points[..., 0] + b * points[..., 1] + z0
+    else:
+        level = np.full(points.shape[:-1], top)
+    above = over & (points[..., 2] - level > HIDDEN_ABOVE)
     above &= ~covered(points, beside, margin=0.0015)
     total = int(over.sum())
     return float(above.sum()) / total if total else 0.0
+
+
+#: a point more than this (m) over a placed block's own top is on something resting on it
+#: (a block lying on it is a block height, 15 mm or more, over it)
+HIDDEN_ABOVE = 0.008
 
 
 def _plane(face: np.ndarray, x: float, y: float) -> tuple[float, float]:

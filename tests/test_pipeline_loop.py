@@ -969,3 +969,20 @@ def test_blocks_the_open_fingers_cannot_come_down_beside_wait_while_others_fill_
     done, *_ = run(eyes=FakeEyes([side + clear]))
     assert done.failure is None and done.recoveries == ()
     assert sorted(block for block, _ in done.order) == ["D3", "D4"]
+
+
+def test_a_block_is_set_aside_where_the_arm_reaches():
+    # the spot farthest from the one other block is in the pick area's corner nearest the
+    # arm's base, 0.39 m from it; an arm that reaches no nearer than 0.42 m sets it down
+    # elsewhere, clear too
+    layout = CellLayout()
+    block = BlockPose("D2", Pose(-0.2, 0.1, 0.0125, 0.0))
+    others = [(Pose(*layout.pick_center, 0.0075, 0.0), BlockSpec())]
+    anywhere = pipeline._free_spot(layout, block, others)
+    base = FakeArm().base_position[:2]
+    assert math.dist(anywhere, base) < 0.42
+    reaches = lambda xy: math.dist(xy, base) >= 0.42  # noqa: E731
+    spot = pipeline._free_spot(layout, block, others, reaches)
+    assert math.dist(spot, base) >= 0.42
+    assert math.dist(spot, layout.pick_center) - 0.075 >= pipeline.ASIDE_CLEARANCE
+    assert pipeline._free_spot(layout, block, others, lambda xy: False) is None

@@ -540,7 +540,15 @@ class _Assembler:
         (`skills.set_down`), and add it there to `others`; `below_centre` is how far its
         lowest point is below its centre; it travels `lift` (m) higher than the usual
         clearing height and is let go `drop` (m) higher than low."""
-        spot = _free_spot(self.config.layout, block, others)
+        clear = self._clear_z + lift
+        # where the arm reaches at the travel's height: one set down on its side is pushed
+        # over there next, and near the arm's base the rise from it takes a joint past its limit
+        spot = _free_spot(
+            self.config.layout,
+            block,
+            others,
+            lambda xy: self.backend.reaches(Pose(*xy, clear, block.pose.yaw)),
+        )
         if spot is None:
             self._noticed(
                 "no room", None, block.id, f"no room in the pick area for block {block.id}"
@@ -548,7 +556,6 @@ class _Assembler:
             return
         grasp_z = block.pose.z + self.config.skills.grasp_above_center
         below_tool = self.config.skills.grasp_above_center + below_centre
-        clear = self._clear_z + lift
         waypoints = set_down(
             block.id,
             block.pose,
@@ -1337,15 +1344,18 @@ ASIDE_GRID = 0.01
 
 
 def _free_spot(
-    layout: CellLayout, block: BlockPose, others: Sequence[tuple[Pose, BlockSpec]]
+    layout: CellLayout,
+    block: BlockPose,
+    others: Sequence[tuple[Pose, BlockSpec]],
+    reaches: Callable[[tuple[float, float]], bool] = lambda xy: True,
 ) -> tuple[float, float] | None:
-    """The point of the pick area farthest from every other block, if it is far enough that
-    `block` set down there, at any yaw, touches none (None otherwise)."""
+    """The point of the pick area farthest from every other block that the arm `reaches`, if
+    it is far enough that `block` set down there, at any yaw, touches none (None otherwise)."""
     half = max(block.spec.size[:2]) / 2
     (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
     xs = np.arange(cx - sx / 2 + half, cx + sx / 2 - half + 1e-9, ASIDE_GRID)
     ys = np.arange(cy - sy / 2 + half, cy + sy / 2 - half + 1e-9, ASIDE_GRID)
-    best, best_gap = None, -math.inf
+    spots = []
     for x in xs:
         for y in ys:
             gap = min(
@@ -1356,9 +1366,10 @@ def _free_spot(
                 ),
                 default=math.inf,
             )
-            if gap > best_gap:
-                best, best_gap = (float(x), float(y)), gap
-    return best if best_gap >= ASIDE_CLEARANCE else None
+            if gap >= ASIDE_CLEARANCE:
+                spots.append((gap, (float(x), float(y))))
+    spots.sort(key=lambda spot: -spot[0])
+    return next((xy for _, xy in spots if reaches(xy)), None)
 
 
 def _near(xy: tuple[float, float], others) -> bool:

@@ -75,6 +75,7 @@ from assemblyrl.skills import (
     Action,
     SkillParams,
     Waypoint,
+    grip_yaw,
     push_start,
     set_down,
     slide_along,
@@ -540,14 +541,14 @@ class _Assembler:
         (`skills.set_down`), and add it there to `others`; `below_centre` is how far its
         lowest point is below its centre; it travels `lift` (m) higher than the usual
         clearing height and is let go `drop` (m) higher than low."""
-        clear = self._clear_z + lift
+        clear, yaw = self._clear_z + lift, grip_yaw(block.pose.yaw, math.pi)  # as set_down
         # where the arm reaches at the travel's height: one set down on its side is pushed
         # over there next, and near the arm's base the rise from it takes a joint past its limit
         spot = _free_spot(
             self.config.layout,
             block,
             others,
-            lambda xy: self.backend.reaches(Pose(*xy, clear, block.pose.yaw)),
+            lambda xy: self.backend.reaches(Pose(*xy, clear, yaw)),
         )
         if spot is None:
             self._noticed(

@@ -926,6 +926,22 @@ def test_a_block_hidden_by_one_fallen_on_it_stays_placed_until_that_one_is_set_a
         ("L1-b", False),
     ]
     assert [s for _, s in done.order][3:] == ["L2-a", "L2-b"]
+    # the block that fell lies on its side on L2-a's: it is set aside, gripped across its
+    # thickness, and L2-a, looked at again, is in place
+    on_side = BlockPose("S", Pose(-0.2, 0.15, 0.0425, 0.4))  # its 25 mm width standing
+    eyes = FakeEyes(
+        [loose, [], [aside]],
+        offsets=[0.0] * 3 + [0.03],
+        hidden=[0.0] * 3 + [0.3],
+        fallen=[[], [on_side], []],
+    )
+    arm = FakeArm(drops=(3,))
+    done, _, _, verdicts = run(arm=arm, eyes=eyes, structure=structure)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["dropped", "covered", "fallen"]
+    assert "lies on a side on the build" in done.recoveries[2].detail
+    assert "carry block S aside" in arm.log
+    assert [(v.slot, v.ok) for v in verdicts][3:5] == [("L2-a", False), ("L2-a", True)]
 
 
 def test_with_the_closed_loop_the_retreat_rises_clear_of_the_build_before_the_next_travel():

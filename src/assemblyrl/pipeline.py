@@ -1166,20 +1166,33 @@ class _Assembler:
         return self.config.layout.slot_pose(slot).z + slot.block.size[2] / 2 - SAME_LEVEL
 
     def _uncover(self, hidden: Sequence[str]) -> None:
-        """Look at the build from over it and set aside each loose block seen lying flat on
-        one of the `hidden` slots' blocks (over its footprint, its bottom at its top)."""
+        """Look at the build from over it and set aside each loose block seen lying on one
+        of the `hidden` slots' blocks (over its footprint, its bottom at its top), flat or
+        on a side (gripped across its thickness, as `_push_over` sets one down)."""
         view = look_views(self.config.layout, self.backend)[-1]  # the one over the build
         perception = self._look_once(view, recovery=True)
         if perception.failure is not None:
             return  # the looks again at the slots tell
         slots = [self.config.structure.slot(s) for s in hidden]
         others = [(b.pose, b.spec) for b in (*self.filled.values(), *self.loose.values())]
+
+        def on_hidden(block: BlockPose, height: float) -> bool:
+            bottom = block.pose.z - height / 2
+            return any(self._lies_in(block, slot) and bottom >= self._top(slot) for slot in slots)
+
         for block in self._loose_in(perception):
-            bottom = block.pose.z - block.spec.size[2] / 2
-            if any(self._lies_in(block, slot) and bottom >= self._top(slot) for slot in slots):
+            if on_hidden(block, block.spec.size[2]):
                 detail = f"block {block.id} rests on the build, {block.pose.z * 1000:.0f} mm up"
                 self._noticed("stacked", None, block.id, detail)
                 self._set_aside_flat(block, others)
+        for block in perception.fallen:
+            width, thickness = min(block.spec.size[:2]), block.spec.size[2]
+            if on_hidden(block, width):
+                detail = (
+                    f"block {block.id} lies on a side on the build, {block.pose.z * 1000:.0f} mm up"
+                )
+                self._noticed("fallen", None, block.id, detail)
+                self._set_aside(block, thickness, width / 2, others)
 
 
 #: a block lying on a side whose centre is this much (m) above half its width rests on

@@ -354,13 +354,7 @@ class VisionSource:
         less those on `known` blocks, if it is something to grip (`Clutter`): enough points
         above the table and near its top (`CLUTTER_POINTS`), its top higher than a flat
         block's by `CLUTTER_RISE`, and that top narrow enough to grip across."""
-        mask = np.zeros(points.shape[:2], np.uint8)
-        hull = cv2.convexHull(np.round(np.asarray(outline, dtype=float)).astype(np.int32))
-        cv2.fillConvexPoly(mask, hull, 1)
-        inside = mask.astype(bool)
-        if known:
-            inside &= ~covered(points, known, margin=0.002)
-        seen = points[inside]
+        seen = _outline_points(outline, points, known)
         seen = seen[np.isfinite(seen).all(axis=1) & (seen[:, 2] > CLUTTER_ABOVE_TABLE)]
         if len(seen) < CLUTTER_POINTS * self.config.params.min_area_px:
             return []
@@ -385,13 +379,9 @@ class VisionSource:
         there less those on `known` blocks; None if none fits (`leaning_block`)."""
         if points is None:
             return None
-        mask = np.zeros(points.shape[:2], np.uint8)
-        hull = cv2.convexHull(np.round(np.asarray(outline, dtype=float)).astype(np.int32))
-        cv2.fillConvexPoly(mask, hull, 1)
-        inside = mask.astype(bool)
-        if known:
-            inside &= ~covered(points, known, margin=0.002)
-        seen = leaning_block(points[inside], specs, self.config.size_tolerance)
+        seen = leaning_block(
+            _outline_points(outline, points, known), specs, self.config.size_tolerance
+        )
         if seen is None:
             return None
         return Leaned(BlockPose(block_id, seen.pose, seen.spec), seen.tilt)
@@ -520,6 +510,18 @@ CLUTTER_MAX_WIDTH = 0.06
 #: is painted out too: slivers of their sides and edges, which would run a loose block
 #: touching the build into a blob no block's outline fits
 SLIVER_PX = 7
+
+
+def _outline_points(outline, points: np.ndarray, known) -> np.ndarray:
+    """The depth's world points (N, 3) inside `outline`'s hull (image points), less those on
+    the `known` blocks (grown by 2 mm)."""
+    mask = np.zeros(points.shape[:2], np.uint8)
+    hull = cv2.convexHull(np.round(np.asarray(outline, dtype=float)).astype(np.int32))
+    cv2.fillConvexPoly(mask, hull, 1)
+    inside = mask.astype(bool)
+    if known:
+        inside &= ~covered(points, known, margin=0.002)
+    return points[inside]
 
 
 def _painted_out(rgb: np.ndarray, points: np.ndarray, known) -> np.ndarray:

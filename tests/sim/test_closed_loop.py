@@ -178,3 +178,23 @@ def test_a_placement_draws_one_nudge_after_its_retreat_however_often_its_release
         assert [i.kind for i in arm.injected] == ["nudge"]
         up(f"{RETREAT} L1-a", 0.02)  # nothing let go since
         assert len(arm.injected) == 1
+
+
+def test_a_drop_whose_block_the_closing_fingers_catch_again_had_no_effect():
+    # white box: the dropper has let go (noted the drop); as it finishes, the block is still
+    # between the fingers (caught again as they closed): the fault changed nothing
+    from assemblyrl.sim.faults import FaultyManipulator, _Dropper
+
+    with Cell() as cell:
+        cell.add_block("B1", BlockSpec(), Pose(-0.2, -0.2, 0.0075, 0.0))
+        for caught, effective in (("B1", False), (None, True)):
+            arm = FaultyManipulator(cell, {"drop"}, 1.0, np.random.default_rng(0))
+            arm._between_fingers = lambda caught=caught: caught
+            dropper = _Dropper(arm, "B1", np.zeros(3), np.ones(3), 0.5)
+            dropper.released = True
+            arm._note("drop", "block B1 let go 50% of the way")
+            dropper.noted = 0
+            dropper.finish()
+            (injected,) = arm.injected
+            assert injected.effective is effective
+            assert ("caught again" in injected.detail) is not effective

@@ -5,7 +5,8 @@ fault kind has, it happens with probability `rate`. The robot is not told; the p
 notice what follows from it.
 
 - ``drop``: halfway through a carry (at a random 25-75 % of the way), the grip gives way:
-  the fingers open for a moment, the block falls, and they close again on nothing.
+  the fingers open for a moment, the block falls, and they close again on nothing (one they
+  close on again before it falls out was not dropped: that fault has no effect).
 - ``slip``: as the fingers close, the block shifts 12-25 mm along them (the fingers keep it),
   so it is placed that far off.
 - ``nudge``: after the retreat from a slot, the block just placed there is pushed 10-30 mm or
@@ -21,7 +22,7 @@ disturbance from outside the robot; misses and noise change only the frame.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -258,6 +259,7 @@ class _Dropper:
         self.released = False
         self.after = 0  # physics steps since the fingers opened
         self.closed = False
+        self.noted: int | None = None  # the drop's place in the injected faults
 
     def step(self) -> None:
         cell = self.arm.cell
@@ -269,6 +271,7 @@ class _Dropper:
                 cell.gripper.command(min(spec.size[:2]) + DROP_OPENING)
                 self.released = True
                 self.arm._note("drop", f"block {self.block} let go {self.fraction:.0%} of the way")
+                self.noted = len(self.arm.injected) - 1
             return
         if self.closed:
             return
@@ -283,8 +286,14 @@ class _Dropper:
             self.arm._held = None
 
     def finish(self) -> None:
-        """Stop driving (after the carry): the fingers are closed again whatever came."""
+        """Stop driving (after the carry): the fingers are closed again whatever came. A
+        block they closed on again before it fell out was not dropped: that fault had no
+        effect."""
         drivers = self.arm.cell.clock.drivers
         if self.step in drivers:
             drivers.remove(self.step)
         self._close()
+        if self.noted is not None and self.arm._between_fingers() == self.block:
+            injected = self.arm.injected[self.noted]
+            detail = f"{injected.detail}, and caught again as the fingers closed"
+            self.arm.injected[self.noted] = replace(injected, detail=detail, effective=False)

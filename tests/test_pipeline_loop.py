@@ -665,6 +665,19 @@ def test_something_no_block_explains_standing_high_is_gripped_at_its_top_and_let
     assert {s for _, s in done.order} == {"L1-a", "L1-b"}
 
 
+def test_a_block_that_falls_on_its_way_aside_is_noticed_and_looked_for_where_it_fell():
+    # as below, D2 leans after a drop and is carried aside; on that carry too it slips out:
+    # the robot notices (a fault it would otherwise not be matched to) and looks again
+    leaning = Leaned(BlockPose("D2", Pose(-0.2, 0.08, 0.02, 1.5)), math.radians(30))
+    looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
+    arm = FakeArm(drops=(1, 2))
+    done, *_ = run(arm=arm, eyes=FakeEyes(looks, leaning=[[], [leaning], [leaning], [leaning]]))
+    assert done.failure is None
+    dropped = [(r.slot, r.block) for r in done.recoveries if r.trigger == "dropped"]
+    assert dropped == [("L1-b", "D2"), (None, "D2")]
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}
+
+
 def test_a_leaning_block_is_set_down_flat_where_there_is_room_and_looked_for_again():
     # D2 leans 30 degrees against L1-a's block after a drop
     leaning = Leaned(BlockPose("D2", Pose(-0.2, 0.08, 0.02, 1.5)), math.radians(30))

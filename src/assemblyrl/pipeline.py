@@ -591,6 +591,8 @@ class _Assembler:
             return
         if done.failure is not None and not done.lost_hold:
             raise _GiveUp(done.failure)
+        if done.lost_hold:  # it fell on the way aside: the next look finds it where it lies
+            self._noticed("dropped", None, block.id, done.failure)
         others.append(down)
 
     def _set_aside_flat(self, block: BlockPose, others: list[tuple[Pose, BlockSpec]]) -> None:

@@ -324,6 +324,11 @@ class _Assembler:
         self._look(recovery=False)
 
     @property
+    def _standing(self) -> list[tuple[Pose, BlockSpec]]:
+        """The placed blocks, as (pose, size): what every move must keep clear of."""
+        return [(b.pose, b.spec) for b in self.filled.values()]
+
+    @property
     def _clear_z(self) -> float:
         """A tool height that clears everything around: the highest of the carries' travels."""
         return max(self.carrier.pick_z, *self.carrier.travel_z.values())
@@ -514,7 +519,7 @@ class _Assembler:
         grip = Pose(x, y, thing.top.z - CLUTTER_GRIP, thing.top.yaw)
         tool = Pose(x, y, grip.z + self.config.skills.grasp_above_center, grip.yaw)
         opening = thing.width + self.config.skills.pregrasp_margin
-        standing = [(b.pose, b.spec) for b in self.filled.values()]
+        standing = self._standing
         if not fingers_clear(tool, opening, self.backend.hand, standing):
             detail = f"something no block explains {where}, with no room to grip it"
             self._noticed("clutter", None, None, detail)
@@ -608,7 +613,7 @@ class _Assembler:
         along clear of the build it lies against (`_slide_lying_clear`) or, where it can be
         gripped or there is no way, set it down on its side where there is room."""
         clear = self._clear_z
-        known = [(b.pose, b.spec) for b in self.filled.values()]
+        known = self._standing
         for block in fallen:
             # a block on its side on top of something (fallen onto the build) is not pushed:
             # it would fall on
@@ -667,7 +672,7 @@ class _Assembler:
         on_table = block.pose.z <= block.spec.size[2] / 2 + ON_TABLE
         if not on_table or self._in_slots(block) or self._graspable(block, [slot_id]):
             return False  # one on the build, or in a slot's place, is gripped as it is
-        standing = [(b.pose, b.spec) for b in self.filled.values()]
+        standing = self._standing
         plan = _slide_plan(
             block,
             standing,
@@ -713,22 +718,19 @@ class _Assembler:
             self._noticed("blocked", None, block.id, done.failure)
             self._rise("", block.id)
             return block.pose
-        c, s = math.cos(block.pose.yaw), math.sin(block.pose.yaw)
-        step = plan.direction * plan.distance
-        end = Pose(block.pose.x + step * c, block.pose.y + step * s, block.pose.z, block.pose.yaw)
         if done.failure is not None and done.failed_at is plan.waypoints[SLIDE_DESCENT + 1]:
             # the push stopped short (the block, or the fingers, met something): up, and the
             # next look tells where it went
             self._noticed("blocked", None, block.id, done.failure)
             self._rise("", block.id)
-            return end
+            return plan.end
         if done.failure is not None:
             raise _GiveUp(done.failure)
-        return end
+        return plan.end
 
     def _look_once(self, view: Pose, recovery: bool) -> Perception:
         self.looks += 1
-        known = [(b.pose, b.spec) for b in self.filled.values()]
+        known = self._standing
         perception = self.source.look(self.backend, view, self.specs, known)
         self._record(StepRecord("", "", perception.timesteps, perception.failure, "look", recovery))
         if self.observers.on_perceived is not None:
@@ -865,7 +867,7 @@ class _Assembler:
         about to be there, ``(pose, spec)``."""
         others = self._obstacles(block, also)
         offsets = self._grasp_offsets(block)
-        standing = [(b.pose, b.spec) for b in self.filled.values()]
+        standing = self._standing
         # where none is clear of every block, the first clear of the placed ones
         offset = next(
             (o for o in offsets if self._fingers_clear(block, slot_id, o, others)),
@@ -885,12 +887,13 @@ class _Assembler:
 
     def _on_build(self, waypoints: Sequence[Waypoint]) -> bool:
         """Whether a carry's open fingers come down on a placed block."""
-        grasp, opening = waypoints[DESCENT].pose, waypoints[0].width
-        standing = [(b.pose, b.spec) for b in self.filled.values()]
-        return not fingers_clear(grasp, opening, self.backend.hand, standing)
+        return not self._clear_of(waypoints, self._standing)
 
     def _fingers_clear(self, block: BlockPose, slot_id: str, offset: float, others) -> bool:
-        waypoints = self.carrier.waypoints(block, slot_id, offset)
+        return self._clear_of(self.carrier.waypoints(block, slot_id, offset), others)
+
+    def _clear_of(self, waypoints: Sequence[Waypoint], others) -> bool:
+        """Whether a carry's open fingers come down to its grasp clear of `others`."""
         grasp, opening = waypoints[DESCENT].pose, waypoints[0].width
         return fingers_clear(grasp, opening, self.backend.hand, others)
 
@@ -1279,6 +1282,8 @@ class SlidePlan:
     distance: float
     away: tuple[float, float]
     waypoints: tuple[Waypoint, ...]
+    #: where the block lies once slid
+    end: Pose
 
 
 def _slide_plan(
@@ -1340,7 +1345,7 @@ def _slide_plan(
         poses = [w.pose for w in waypoints if w.pose is not None]
         if not all(map(reaches, [*poses, Pose(end.x, end.y, clear_z, down.yaw)])):
             continue
-        return SlidePlan(direction, distance, away, waypoints)
+        return SlidePlan(direction, distance, away, waypoints, end)
     return None
 
 

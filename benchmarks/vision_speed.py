@@ -29,12 +29,13 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from assemblyrl.vision.accuracy import TruthScene as Scene
+from assemblyrl.vision.accuracy import accuracy
 from assemblyrl.vision.detect import DetectParams, detect
 from assemblyrl.vision.image import load_image
 
@@ -45,14 +46,6 @@ CONFIGS: dict[str, DetectParams] = {
     "fast/min_area_rect": DetectParams(method="fast", corner_rule="min_area_rect"),
 }
 PALETTE_BGR = ((40, 70, 100), (170, 215, 235), (40, 40, 200), (200, 60, 30), (20, 20, 20))
-
-
-@dataclass(frozen=True)
-class Scene:
-    """An image and the true blocks in it: (centre x, centre y, yaw) in pixels and radians."""
-
-    image: np.ndarray
-    blocks: tuple[tuple[float, float, float], ...]
 
 
 def _draw_block(image, centre, yaw, size, colour, k: int = 4) -> None:
@@ -90,16 +83,7 @@ def rendered_scenes(n: int, seed: int) -> list[Scene]:
     """Scenes rendered by the simulator's wrist camera (3-8 blocks, noise, colours, light)."""
     from assemblyrl.experiments.scenes import render_scenes
 
-    return [
-        Scene(
-            np.ascontiguousarray(s.rgb[..., ::-1]),
-            tuple(
-                (float(x), float(y), float(a))
-                for (x, y), a in zip(s.centers_px, s.yaws_px, strict=True)
-            ),
-        )
-        for s in render_scenes(n, seed)
-    ]
+    return [s.truth() for s in render_scenes(n, seed)]
 
 
 def load_scenes(directory: Path) -> list[Scene]:
@@ -113,49 +97,6 @@ def load_scenes(directory: Path) -> list[Scene]:
         )
         scenes.append(Scene(load_image(directory / entry["image"]), blocks))
     return scenes
-
-
-def _axis_error_deg(a: float, b: float) -> float:
-    d = (a - b) % math.pi
-    return math.degrees(min(d, math.pi - d))
-
-
-def _match(detections, blocks, max_dist: float) -> list[tuple[float, float]]:
-    """Greedy nearest-centre matching; (centre error px, angle error deg) per match."""
-    pairs = sorted(
-        (math.dist(d.center_px, b[:2]), i, j)
-        for i, d in enumerate(detections)
-        for j, b in enumerate(blocks)
-    )
-    used_d, used_b, out = set(), set(), []
-    for dist, i, j in pairs:
-        if dist <= max_dist and i not in used_d and j not in used_b:
-            used_d.add(i)
-            used_b.add(j)
-            out.append((dist, _axis_error_deg(detections[i].yaw, blocks[j][2])))
-    return out
-
-
-def accuracy(params: DetectParams, scenes: list[Scene], max_dist: float = 10.0) -> dict:
-    """Recall, precision and centre / angle errors of one configuration over the scenes."""
-    n_true = n_det = 0
-    errors: list[tuple[float, float]] = []
-    for scene in scenes:
-        result = detect(scene.image, params)
-        n_true += len(scene.blocks)
-        n_det += len(result.detections)
-        errors += _match(result.detections, scene.blocks, max_dist)
-    centre = [e[0] for e in errors] or [math.nan]
-    angle = [e[1] for e in errors] or [math.nan]
-    return {
-        "recall": len(errors) / max(n_true, 1),
-        "precision": len(errors) / max(n_det, 1),
-        "median_centre_error_px": statistics.median(centre),
-        "max_centre_error_px": max(centre),
-        "median_angle_error_deg": statistics.median(angle),
-        "p95_angle_error_deg": float(np.percentile(angle, 95)),
-        "max_angle_error_deg": max(angle),
-    }
 
 
 def median_ms(fn: Callable[[], object], repeats: int) -> float:
@@ -187,10 +128,7 @@ def run(scenes: list[Scene], repeats: int) -> dict:
         "fast_vs_nlm_ratio": round(fast_ms / nlm_ms, 4),
         "scenes": len(scenes),
         "blocks": sum(len(s.blocks) for s in scenes),
-        "accuracy": {
-            name: {k: round(v, 4) for k, v in accuracy(p, scenes).items()}
-            for name, p in CONFIGS.items()
-        },
+        "accuracy": {name: accuracy(p, scenes).rounded() for name, p in CONFIGS.items()},
     }
 
 

@@ -761,6 +761,49 @@ def _compare_text(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _add_bench(sub) -> None:
+    from assemblyrl.experiments.bench import BACKENDS
+
+    bench = sub.add_parser(
+        "bench", help="the paper's tables from real runs, here or on a Ray cluster"
+    )
+    bench.add_argument(
+        "--quick", action="store_true", help="the small grid (minutes), not the full one (hours)"
+    )
+    bench.add_argument(
+        "--out",
+        type=Path,
+        help="the bench folder (default runs/bench, or runs/bench-quick); a rerun goes on there",
+    )
+    bench.add_argument("--backend", default="local", help=f"one of: {_names(BACKENDS)}")
+    bench.add_argument("--ray-address", help="a running Ray cluster (default: a local Ray)")
+    bench.add_argument(
+        "--workers", type=int, help="jobs at once (default: every CPU here or in the cluster)"
+    )
+    bench.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    bench.set_defaults(handler=cmd_bench)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from assemblyrl.experiments.bench import BenchRequest, BenchSummary, bench
+
+    request = BenchRequest(
+        quick=args.quick,
+        out=args.out,
+        backend=args.backend,
+        ray_address=args.ray_address,
+        workers=args.workers,
+    )
+    finished: list[BenchSummary] = []
+
+    def work() -> dict:
+        finished.append(bench(request))
+        return finished[0].to_json()
+
+    _report(args, work, lambda report: BenchSummary(**report).text())
+    return 1 if finished[0].failed else 0  # failed jobs are listed in RESULTS.md
+
+
 COMMANDS: list[Callable] = [
     _add_run,
     _add_detect,
@@ -769,6 +812,7 @@ COMMANDS: list[Callable] = [
     _add_train,
     _add_compare,
     _add_baseline,
+    _add_bench,
 ]
 
 

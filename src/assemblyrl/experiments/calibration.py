@@ -195,13 +195,19 @@ def cached_model(
         if model is not None:
             return model
     _, models, _ = calibrate(setup, on_sample)
+    keep_models(setup, models)
+    return models[kind]
+
+
+def keep_models(setup: CalibrationSetup, models: dict[str, PixelModel]) -> None:
+    """Cache the models fitted for `setup`; a cache that cannot be written is warned about
+    (the models are used in this run only)."""
     for name, model in models.items():
         try:
             save_model(model, cache_path(setup, name))
         except CalibrationError as exc:
             warn(f"{exc}; the calibration is used in this run only")
-            break
-    return models[kind]
+            return
 
 
 def _read_cached(path: Path, kind: str) -> PixelModel | None:

@@ -43,6 +43,18 @@ class Scene:
     yaws_px: np.ndarray
     noise_sigma: float
 
+    def truth(self):
+        """The scene as the detector's accuracy takes it (a BGR image, blocks in pixels)."""
+        from assemblyrl.vision.accuracy import TruthScene
+
+        return TruthScene(
+            np.ascontiguousarray(self.rgb[..., ::-1]),
+            tuple(
+                (float(x), float(y), float(a))
+                for (x, y), a in zip(self.centers_px, self.yaws_px, strict=True)
+            ),
+        )
+
 
 def _truth(cell: Cell, view, poses: list[Pose], spec: BlockSpec):
     top = spec.size[2]

@@ -129,7 +129,7 @@ def _rounded(timesteps: float | None) -> float | None:
     return None if timesteps is None else round(timesteps, 3)
 
 
-def _optimal(problem) -> float | None:
+def optimum_or_none(problem) -> float | None:
     try:
         return solve(problem).plan.cost
     except PlanningError:  # too many states to solve exactly
@@ -196,7 +196,7 @@ def plan_report(request: PlanRequest) -> dict:
                 config, blocks, rng, at, lambda b, s: cost_model(config, b, s), slots, k > 0
             )
             took = time.perf_counter() - began  # the optimum's search is not the plan's time
-            parts.append((slots, plan, took, _optimal(problem)))
+            parts.append((slots, plan, took, optimum_or_none(problem)))
             failures += getattr(problem.cost, "failures", ())
             problem.cost.close()
     seconds = sum(took for _, _, took, _ in parts)
@@ -281,7 +281,7 @@ def train(request: TrainRequest) -> dict:
     with Progress(console=Console(stderr=True), transient=True) as progress:
         task = progress.add_task("Q-learning", total=request.episodes)
         result = learner.train(problem, rng, on_episode=lambda _: progress.advance(task))
-    optimal = _optimal(problem)
+    optimal = optimum_or_none(problem)
     cost.close()
     report = {
         "structure": structure.name,

@@ -1,0 +1,245 @@
+"""`assemblyrl bench`: the paper's tables, and ours, from real runs on one machine or on Ray.
+
+The grid (`grid.py`) is a list of independent jobs (`jobs.py`): executed episodes of every
+high-level planner, trained low-level baselines, calibrations, the detector's accuracy,
+Q-learning's convergence and the planners' scaling. The runner (`runner.py`) runs them in local
+processes or as Ray tasks and keeps each finished one on disk, so a rerun of the same command
+goes on where the last one stopped. The report (`tables.py`, `report.py`, `plots.py`) is made
+from whatever is finished: `RESULTS.md`, CSV files and PNG plots in the output folder, written
+again after an interruption too.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from assemblyrl.errors import ConfigError, Interrupted
+from assemblyrl.experiments.bench import plots, report
+from assemblyrl.experiments.bench.grid import GRIDS, Grid
+from assemblyrl.experiments.bench.runner import (
+    JobStore,
+    LocalBackend,
+    Outcome,
+    RayBackend,
+    machine,
+    run_jobs,
+)
+from assemblyrl.outputs import atomic_write_json, atomic_write_text, check_output_dir
+from assemblyrl.validation import require_choice, require_int
+
+BACKENDS = {"local": "processes on this machine", "ray": "Ray tasks (the `ray` extra)"}
+MAX_WORKERS = 4096
+#: the file that marks a folder as a bench's (and says which grid it holds)
+MARKER = "bench.json"
+
+
+@dataclass(frozen=True)
+class BenchRequest:
+    """The options of `assemblyrl bench`, checked when made (the folder and extras too).
+
+    Attributes:
+        quick: the small grid (minutes) instead of the full one (hours).
+        out: the folder; None: runs/bench (runs/bench-quick). A folder a bench of the same
+            grid wrote is gone on with; any other folder must be empty or new.
+        backend: "local" or "ray".
+        ray_address: a running Ray cluster's address; None: a local Ray (ray only).
+        workers: jobs at once; None: every CPU here (local) or in the cluster (ray).
+        grid: a grid of one's own instead of the named one (tests).
+    """
+
+    quick: bool = False
+    out: Path | None = None
+    backend: str = "local"
+    ray_address: str | None = None
+    workers: int | None = None
+    grid: Grid | None = None
+
+    def __post_init__(self) -> None:
+        require_choice("backend", self.backend, BACKENDS)
+        if self.ray_address is not None and self.backend != "ray":
+            raise ConfigError("--ray-address needs --backend ray")
+        if self.workers is not None:
+            require_int("--workers", self.workers, 1, MAX_WORKERS)
+        if self.backend == "ray":
+            from assemblyrl.experiments.bench.runner import _import_ray
+
+            _import_ray()
+        from assemblyrl.baselines.sb3 import require_extra
+
+        require_extra()  # the baselines and the policy planner need torch and SB3
+        self._check_folder()
+
+    @property
+    def the_grid(self) -> Grid:
+        return self.grid or GRIDS["quick" if self.quick else "full"]
+
+    @property
+    def folder(self) -> Path:
+        if self.out is not None:
+            return Path(self.out)
+        return Path("runs") / ("bench-quick" if self.quick else "bench")
+
+    @property
+    def command(self) -> str:
+        parts = ["assemblyrl bench"] + (["--quick"] if self.quick else [])
+        parts += ["--out", str(self.folder), "--backend", self.backend]
+        if self.ray_address is not None:
+            parts += ["--ray-address", self.ray_address]
+        if self.workers is not None:
+            parts += ["--workers", str(self.workers)]
+        return " ".join(parts)
+
+    def _check_folder(self) -> None:
+        folder = check_output_dir(self.folder, "--out")
+        if not folder.is_dir() or not any(folder.iterdir()):
+            return
+        marker = folder / MARKER
+        try:
+            grid = json.loads(marker.read_text(encoding="utf-8"))["grid"]
+        except (OSError, ValueError, KeyError, TypeError):
+            raise ConfigError(
+                f"--out {folder} holds files and no bench ({MARKER}); name a new or empty folder"
+            ) from None
+        if grid != self.the_grid.name:
+            raise ConfigError(
+                f"--out {folder} holds the {grid} grid's jobs, not the {self.the_grid.name} "
+                "one; name another folder"
+            )
+
+
+@dataclass(frozen=True)
+class BenchSummary:
+    """What a bench invocation did and where its report is."""
+
+    out: str
+    grid: str
+    backend: str
+    workers: int
+    jobs: int
+    done: int
+    resumed: int
+    failed: int
+    wall_s: float
+    files: tuple[str, ...]
+
+    def to_json(self) -> dict:
+        from dataclasses import asdict
+
+        return asdict(self)
+
+    def text(self) -> str:
+        state = "complete" if self.done == self.jobs else f"{self.done} of {self.jobs} jobs"
+        failed = f", {self.failed} failed (listed in RESULTS.md)" if self.failed else ""
+        return (
+            f"bench {self.grid}: {state}{failed}; {self.resumed} found done on disk; "
+            f"{self.wall_s / 60:.1f} min on {self.workers} {self.backend} workers; "
+            f"report: {Path(self.out) / 'RESULTS.md'}"
+        )
+
+
+def _commit() -> str | None:
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
+
+
+def bench(request: BenchRequest) -> BenchSummary:
+    """Run what the grid still lacks, then write the report from every finished job.
+
+    An interruption (Ctrl-C, SIGTERM) stops the jobs in flight; the finished ones stay on disk
+    and the report is written from them before `Interrupted` goes on.
+    """
+    grid, folder = request.the_grid, request.folder
+    folder.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(folder / MARKER, {"grid": grid.name})
+    stages = grid.stages()
+    planned = sum(len(s) for s in stages)
+    store = JobStore(folder, _commit())
+    start = time.monotonic()
+    if request.backend == "ray":
+        backend = RayBackend(request.workers, request.ray_address)
+    else:
+        backend = LocalBackend(request.workers or _cpus(), folder / "logs")
+    outcome = Outcome()
+    try:
+        with _progress() as progress:
+            task = progress.add_task(f"bench {grid.name}", total=planned, running=0, failed=0)
+
+            def on_change(done: int, running: int, failed: int) -> None:
+                progress.update(task, completed=done, running=running, failed=failed)
+
+            run_jobs(stages, store, backend, on_change, outcome)
+    except KeyboardInterrupt:
+        _write(request, grid, outcome, backend, planned, start)
+        raise Interrupted(
+            f"interrupted with {len(outcome.results)} of {planned} jobs done; they are kept in "
+            f"{folder / 'jobs'} and RESULTS.md shows them; run the same command to go on"
+        ) from None
+    finally:
+        backend.close()
+    files = _write(request, grid, outcome, backend, planned, start)
+    return BenchSummary(
+        str(folder),
+        grid.name,
+        backend.name,
+        backend.workers,
+        planned,
+        len(outcome.results),
+        outcome.resumed,
+        len(outcome.failed),
+        round(time.monotonic() - start, 1),
+        files,
+    )
+
+
+def _cpus() -> int:
+    import os
+
+    return os.cpu_count() or 1
+
+
+def _progress() -> Progress:
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("done · {task.fields[running]} running · {task.fields[failed]} failed"),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+    )
+
+
+def _write(request, grid: Grid, outcome: Outcome, backend, planned: int, start) -> tuple:
+    folder = request.folder
+    written = report.write_csvs(folder, grid, outcome)
+    drawn = plots.draw(folder, grid, outcome)
+    commits = tuple(sorted({s.commit for s in outcome.results.values() if s.commit}))
+    header = report.Header(
+        request.command,
+        backend.name,
+        backend.workers,
+        time.monotonic() - start,
+        machine(),
+        commits,
+        planned,
+    )
+    text = report.markdown(header, grid, outcome, drawn)
+    atomic_write_text(folder / "RESULTS.md", text)
+    return tuple(str(p) for p in [folder / "RESULTS.md", *written, *(folder / d for d in drawn)])

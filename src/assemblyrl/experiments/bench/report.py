@@ -1,0 +1,447 @@
+"""`RESULTS.md` and the CSV files of a bench, from its tables.
+
+Every CSV holds only numbers that the same seeds reproduce on any backend; the wall-clock
+seconds (planners, training, each job) are in `timing.csv` alone.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from assemblyrl.experiments.bench import tables as t
+from assemblyrl.experiments.bench.grid import FAULT_PLANNER, Grid
+from assemblyrl.experiments.bench.jobs import SCALING_PLANNERS
+from assemblyrl.experiments.bench.runner import Outcome
+from assemblyrl.outputs import atomic_write_text
+
+#: every script in benchmarks/, what it measures, and the file its committed run wrote
+BENCHMARKS = (
+    (
+        "baselines.py",
+        "the HER baselines, 150k steps each, trained and evaluated",
+        "docs/baselines/summary.json",
+    ),
+    (
+        "closed_loop.py",
+        "faults recovered, the looks' cost, verdicts against the truth",
+        "docs/closed_loop/results.json",
+    ),
+    ("ik.py", "IK success and speed per arm and solver", None),
+    ("motion.py", "constant-speed against time-optimal (Ruckig) motion", None),
+    (
+        "plan_sweep.py",
+        "certified plans for built-ins up to 20 blocks",
+        "docs/planning/plan_sweep.json",
+    ),
+    ("planner_speed.py", "exact DP against Q-learning; planners up to 50 blocks", None),
+    ("policy_quality.py", "the neural policy zero-shot on 20-30 blocks", None),
+    ("sim_overhead.py", "framework time over the bare physics it steps", None),
+    ("vision_speed.py", "detector speed and accuracy (synthetic or rendered frames)", None),
+)
+
+
+@dataclass(frozen=True)
+class Header:
+    """What the report says about the run itself."""
+
+    command: str
+    backend: str
+    workers: int
+    wall_s: float
+    machine: dict
+    commits: tuple[str, ...]
+    planned: int
+
+
+def _fmt(value, digits: int = 2, percent: bool = False) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if percent:
+        return f"{100 * value:.0f} %"
+    if isinstance(value, int):
+        return str(value)
+    return f"{value:.{digits}f}"
+
+
+def _table(head: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _csv(path: Path, rows: list[dict]) -> None:
+    buffer = io.StringIO()
+    if rows:
+        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+    atomic_write_text(path, buffer.getvalue())
+
+
+def write_csvs(folder: Path, grid: Grid, outcome: Outcome) -> list[Path]:
+    """The tables as CSV (reproducible numbers) and timing.csv (wall-clock seconds)."""
+    rows = t.method_rows(grid, outcome)
+    files = {
+        "methods.csv": [asdict(r) for r in rows],
+        "gen3_time.csv": [asdict(r) for r in t.lab_rows(grid, rows)],
+        "robustness.csv": [asdict(r) for r in t.fault_rows(grid, outcome)],
+        "vision.csv": _vision_rows(t.vision(grid, outcome)),
+        "convergence.csv": [
+            {
+                "robot": c.robot,
+                "structure": c.structure,
+                "seed": c.seed,
+                **(
+                    {}
+                    if c.result is None
+                    else {
+                        k: getattr(c.result, k)
+                        for k in ("episodes", "stop_reason", "final_cost", "optimal_cost")
+                    }
+                ),
+            }
+            for c in t.convergence_rows(grid, outcome)
+        ],
+        "scaling.csv": [
+            {
+                "structure": s.structure,
+                "blocks": s.result.blocks,
+                "lower_bound": s.result.lower_bound,
+                "proven_optimal": s.result.proven_optimal,
+                "planner": name,
+                "cost": cost,
+                "gap_percent": gap,
+            }
+            for s in t.scaling_rows(grid, outcome)
+            if s.result is not None
+            for name, cost, gap in s.result.costs
+        ],
+        "timing.csv": _timing_rows(grid, outcome),
+    }
+    for name, content in files.items():
+        _csv(folder / name, content)
+    return [folder / name for name in files]
+
+
+def _vision_rows(v: t.Vision) -> list[dict]:
+    rows = []
+    if v.detection is not None:
+        rows += [
+            {"what": "detection", "name": k, "value": val}
+            for k, val in v.detection.to_json().items()
+        ]
+    for robot, c in v.calibrations:
+        if c is not None:
+            rows += [
+                {"what": f"calibration-{robot}", "name": k, "value": val}
+                for k, val in c.to_json().items()
+            ]
+    return rows
+
+
+def _timing_rows(grid: Grid, outcome: Outcome) -> list[dict]:
+    rows = [
+        {"job": key, "seconds": round(s.seconds, 3), "host": s.host, "planner": ""}
+        for key, s in sorted(outcome.results.items())
+    ]
+    for s in t.scaling_rows(grid, outcome):
+        if s.result is not None:
+            rows += [
+                {"job": f"scaling-{s.structure}", "seconds": sec, "host": "", "planner": name}
+                for name, sec in s.result.seconds
+            ]
+    return rows
+
+
+def markdown(header: Header, grid: Grid, outcome: Outcome, plots: list[str]) -> str:
+    rows = t.method_rows(grid, outcome)
+    done, failed = len(outcome.results), len(outcome.failed)
+    parts = [_preamble(header, grid, done, failed)]
+    for robot in grid.robots:
+        for number, structure in enumerate(grid.structures, start=1):
+            parts.append(_method_table(robot, structure, number, rows))
+    parts += [
+        _lab_table(t.lab_rows(grid, rows)),
+        _fault_table(t.fault_rows(grid, outcome), grid),
+        _vision_section(t.vision(grid, outcome)),
+        _convergence_table(t.convergence_rows(grid, outcome)),
+        _scaling_table(t.scaling_rows(grid, outcome), grid),
+        _plots(plots),
+        _benchmarks(),
+        _failures(outcome),
+    ]
+    return "\n\n".join(p for p in parts if p) + "\n"
+
+
+def _preamble(h: Header, grid: Grid, done: int, failed: int) -> str:
+    m = h.machine
+    state = (
+        "complete"
+        if done == h.planned
+        else f"**incomplete: {done} of {h.planned} jobs done, {failed} failed** (run the "
+        "same command again to go on)"
+    )
+    return "\n".join(
+        [
+            "# assemblyrl bench: results",
+            "",
+            f"- command: `{h.command}`",
+            f"- grid: {grid.name} ({grid.layouts} layouts per robot, structure and planner; "
+            f"baselines {grid.baseline_timesteps:,} steps, {grid.baseline_eval} held-out layouts)",
+            f"- state: {state}",
+            f"- backend: {h.backend}, {h.workers} workers; this invocation's wall time "
+            f"{h.wall_s / 60:.1f} min",
+            f"- machine: {m['cpus']} CPUs, {m['processor']}, {m['platform']}, Python {m['python']}",
+            f"- commits: {', '.join(h.commits) or 'unknown'}",
+            "",
+            "Numbers marked *paper* are the paper's own, copied from its tables, not measured "
+            "here. Rewards are minus the total control timesteps (1/25 s each), as the paper "
+            "counts them; assembly times are means over the runs that built the structure. The "
+            "high-level planners see the blocks through the wrist camera (vision state) and "
+            "every plan is executed in full PyBullet physics; success is the simulator's check "
+            "of every block.",
+        ]
+    )
+
+
+def _method_table(robot: str, structure: str, number: int, rows) -> str:
+    mine = [r for r in rows if r.robot == robot and r.structure == structure]
+    label = t.ROBOT_LABEL[robot]
+    title = f"## Table {number} analogue: {structure}, {label}"
+    body = _table(
+        [
+            "method",
+            "runs",
+            "reward",
+            "success",
+            "assembly time (s)",
+            "paper reward",
+            "paper success",
+        ],
+        [
+            [
+                r.method,
+                f"{r.runs}/{r.planned}",
+                _fmt(r.reward, 1),
+                _fmt(r.success, 3),
+                _fmt(r.time_s, 1),
+                _fmt(r.paper_reward, 0),
+                _fmt(r.paper_success, 3),
+            ]
+            for r in mine
+        ],
+    )
+    note = (
+        "The paper's rows are its Panda simulation; its *proposed deterministic* method "
+        "is listed beside ours on the qlearning row."
+        if robot == "panda"
+        else "The paper has no simulated Gen3 table."
+    )
+    return f"{title}\n\n{body}\n\n{note}"
+
+
+def _lab_table(rows) -> str:
+    body = _table(
+        [
+            "structure",
+            "planner",
+            "runs",
+            "success",
+            "simulated Gen3 time (s)",
+            "paper, lab Gen3 (s)",
+        ],
+        [
+            [
+                r.structure,
+                r.method,
+                str(r.runs),
+                _fmt(r.success, 3),
+                _fmt(r.time_s, 1),
+                _fmt(r.paper_lab_s, 0),
+            ]
+            for r in rows
+        ],
+    )
+    return (
+        "## Table 3 analogue: Gen3 assembly time\n\n" + body + "\n\nThe paper's times "
+        "are from its lab's arm (Kortex API motion); ours from the simulated Gen3 "
+        "moving on time-optimal trajectories at its published joint limits."
+    )
+
+
+def _fault_table(rows, grid: Grid) -> str:
+    body = _table(
+        [
+            "structure",
+            "fault",
+            "runs",
+            "success",
+            "same layouts, no faults",
+            "extra time (s)",
+            "faults took effect / noticed",
+        ],
+        [
+            [
+                r.structure,
+                r.fault,
+                f"{r.runs}/{r.planned}",
+                _fmt(r.success, 3),
+                _fmt(r.clean_success, 3),
+                _fmt(r.extra_time_s, 1),
+                f"{r.faults_effective} / {r.faults_detected}",
+            ]
+            for r in rows
+        ],
+    )
+    return (
+        f"## Robustness: each injected fault alone\n\n{t.ROBOT_LABEL[grid.robots[0]]}, planner "
+        f"{FAULT_PLANNER}, vision, fault rate 0.2; extra time is against the same "
+        f"layouts without faults.\n\n{body}"
+    )
+
+
+def _vision_section(v: t.Vision) -> str:
+    out = ["## Vision and calibration"]
+    d = v.detection
+    if d is not None:
+        out.append(
+            f"The paper's detector on {d.scenes} rendered wrist-camera scenes ({d.blocks} "
+            "blocks, random light and noise):\n\n"
+            + _table(
+                [
+                    "recall",
+                    "precision",
+                    "centre error median / max (px)",
+                    "angle error median / max (deg)",
+                ],
+                [
+                    [
+                        _fmt(d.recall, 3),
+                        _fmt(d.precision, 3),
+                        f"{d.median_centre_error_px:.2f} / {d.max_centre_error_px:.2f}",
+                        f"{d.median_angle_error_deg:.2f} / {d.max_angle_error_deg:.2f}",
+                    ]
+                ],
+            )
+        )
+    rows = [
+        [
+            t.ROBOT_LABEL[robot],
+            f"{c.samples} / {c.holdout_samples}",
+            f"{c.r2_x:.4f}",
+            f"{c.r2_y:.4f}",
+            f"{c.holdout_mean_error_mm:.2f} / {c.holdout_max_error_mm:.2f}",
+        ]
+        for robot, c in v.calibrations
+        if c is not None
+    ]
+    rows.append(["*paper* (lab Gen3)", "50 / —", f"{t.PAPER_R2[0]}", f"{t.PAPER_R2[1]}", "—"])
+    out.append(
+        "The linear grasp-point regression, fitted on simulated demonstrations:\n\n"
+        + _table(
+            ["arm", "demonstrations / held out", "R² x", "R² y", "held-out error mean / max (mm)"],
+            rows,
+        )
+    )
+    return "\n\n".join(out)
+
+
+def _convergence_table(rows) -> str:
+    body = _table(
+        [
+            "robot",
+            "structure",
+            "episodes",
+            "stopped by",
+            "final plan (timesteps)",
+            "optimum",
+            "gap",
+        ],
+        [
+            [
+                t.ROBOT_LABEL[c.robot],
+                c.structure,
+                _fmt(c.result.episodes),
+                c.result.stop_reason,
+                _fmt(c.result.final_cost, 1),
+                _fmt(c.result.optimal_cost, 1),
+                _fmt(c.gap_percent, 2) + " %",
+            ]
+            for c in rows
+            if c.result is not None
+        ],
+    )
+    return (
+        "## Q-learning convergence\n\nThe paper's settings (epsilon 1.0 → 0.01, decay "
+        "0.999, gamma 0.95, learning rate 0.8) on one scene's measured cost table; the "
+        "optimum is the exact dynamic programme's.\n\n" + body
+    )
+
+
+def _scaling_table(rows, grid: Grid) -> str:
+    names = sorted(
+        {n for s in rows if s.result for n, _, _ in s.result.costs},
+        key=list(SCALING_PLANNERS).index,
+    )
+    body = _table(
+        [
+            "structure",
+            "blocks",
+            "proven optimal",
+            *[f"{n} gap %" for n in names],
+            *[f"{n} s" for n in names],
+        ],
+        [
+            [
+                s.structure,
+                str(s.result.blocks),
+                _fmt(s.result.proven_optimal),
+                *[_fmt(dict((n, g) for n, _, g in s.result.costs).get(n), 2) for n in names],
+                *[_fmt(dict(s.result.seconds).get(n), 3) for n in names],
+            ]
+            for s in rows
+            if s.result is not None
+        ],
+    )
+    return (
+        "## Planners against structure size\n\nSynthetic scenes on the geometric cost "
+        f"(no simulator); gaps are to the certified planner's proven lower bound "
+        f"(budget {grid.scaling_time_limit:g} s); seconds are wall-clock on this "
+        "machine and vary from run to run.\n\n" + body
+    )
+
+
+def _plots(plots: list[str]) -> str:
+    if not plots:
+        return ""
+    return "## Plots\n\n" + "\n\n".join(f"![{Path(p).stem}]({p})" for p in plots)
+
+
+def _benchmarks() -> str:
+    rows = [
+        [f"`benchmarks/{script}`", what, f"`{out}`" if out else "stdout (`--json`)"]
+        for script, what, out in BENCHMARKS
+    ]
+    return (
+        "## benchmarks/\n\nEach script runs alone (`python benchmarks/NAME.py --help`) and "
+        "writes JSON; the committed runs' numbers are in the README.\n\n"
+        + _table(["script", "measures", "committed run"], rows)
+    )
+
+
+def _failures(outcome: Outcome) -> str:
+    if not outcome.failed:
+        return ""
+    rows = [
+        [f"`{key}`", error.replace("|", "\\|")[:300]]
+        for key, error in sorted(outcome.failed.items())
+    ]
+    return (
+        "## Failed jobs\n\nEach was run twice and failed both times; a rerun tries "
+        "again.\n\n" + _table(["job", "error"], rows)
+    )

@@ -1,0 +1,317 @@
+"""Run the bench's jobs in local processes or as Ray tasks, keep each on disk as it finishes.
+
+The job store is a folder of JSON files, one per finished job (`jobs/<key>.json`), written
+atomically by the driver when the job's result comes back; a rerun loads them and runs only
+the rest. A job that raises, or whose worker dies, is run once more; if it fails again its
+error goes to `jobs/failed/<key>.json` and into the report, and a later rerun tries it again
+(a failure is never kept as if it were a result).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import socket
+import time
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from assemblyrl.errors import ConfigError, MissingDependencyError, warn
+from assemblyrl.experiments.bench.jobs import Job, Result
+from assemblyrl.outputs import atomic_write_json
+
+#: how many times a job is run before it is reported as failed
+ATTEMPTS = 2
+
+
+@dataclass(frozen=True)
+class Finished:
+    """What a worker sends back: the result (or the error) and where and how long it ran."""
+
+    key: str
+    result: dict | None
+    error: str | None
+    seconds: float
+    host: str
+
+
+def execute(job: Job, work: str) -> Finished:
+    """Run one job where it lands (a worker process or a Ray task); never raises."""
+    start = time.perf_counter()
+    try:
+        result, error = job.run(Path(work)).to_json(), None
+    except Exception as exc:  # reported to the driver, which retries once, then records it
+        tail = traceback.format_exc(limit=-3).strip().splitlines()
+        result, error = None, f"{type(exc).__name__}: {exc} [{' | '.join(tail[-3:])}]"
+    return Finished(job.key, result, error, time.perf_counter() - start, socket.gethostname())
+
+
+@dataclass(frozen=True)
+class Stored:
+    """A finished job as the store keeps it: its result, and where, when and how long."""
+
+    result: Result
+    seconds: float
+    host: str
+    commit: str | None
+
+
+class JobStore:
+    """Finished jobs on disk (`root/jobs`), and the last failure of each failed one."""
+
+    def __init__(self, root: Path, commit: str | None) -> None:
+        self.done = root / "jobs"
+        self.failed = self.done / "failed"
+        self.work = root / "work"
+        self.commit = commit
+
+    def load(self, job: Job) -> Stored | None:
+        path = self.done / f"{job.key}.json"
+        if not path.exists():
+            return None
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+            result = type(job).returns.from_json(data["result"])
+            return Stored(result, float(data["seconds"]), str(data["host"]), data["commit"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            warn(f"{path}: unreadable ({exc}); the job is run again")
+            return None
+
+    def keep(self, job: Job, done: Finished, attempts: int) -> Stored:
+        atomic_write_json(
+            self.done / f"{job.key}.json",
+            {
+                "key": job.key,
+                "kind": job.kind,
+                "job": _fields(job),
+                "result": done.result,
+                "seconds": round(done.seconds, 3),
+                "host": done.host,
+                "attempts": attempts,
+                "commit": self.commit,
+            },
+        )
+        (self.failed / f"{job.key}.json").unlink(missing_ok=True)
+        result = type(job).returns.from_json(done.result)
+        return Stored(result, done.seconds, done.host, self.commit)
+
+    def fail(self, job: Job, error: str, attempts: int) -> None:
+        atomic_write_json(
+            self.failed / f"{job.key}.json",
+            {
+                "key": job.key,
+                "kind": job.kind,
+                "job": _fields(job),
+                "error": error,
+                "attempts": attempts,
+                "commit": self.commit,
+            },
+        )
+
+
+def _fields(job: Job) -> dict:
+    from dataclasses import asdict
+
+    return asdict(job)
+
+
+@dataclass
+class Outcome:
+    """What a bench run has: every result (found on disk or run now), every failure."""
+
+    results: dict[str, Stored] = field(default_factory=dict)
+    failed: dict[str, str] = field(default_factory=dict)
+    resumed: int = 0  # found finished on disk
+
+    def result(self, job: Job) -> Result | None:
+        stored = self.results.get(job.key)
+        return None if stored is None else stored.result
+
+
+class Backend:
+    """Where jobs run: `submit` one, `wait` for at least one to finish, `close`."""
+
+    workers: int
+    name: str
+
+    def submit(self, job: Job, work: Path): ...
+
+    def wait(self, handles: Sequence) -> list[tuple[object, Finished]]: ...
+
+    def close(self) -> None: ...
+
+
+class LocalBackend(Backend):
+    """A pool of `workers` processes (spawned: each builds its own simulator)."""
+
+    name = "local"
+
+    def __init__(self, workers: int, logs: Path) -> None:
+        self.workers = workers
+        self.logs = logs
+        self._pool = self._new_pool()
+
+    def _new_pool(self):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.logs.mkdir(parents=True, exist_ok=True)
+        self._current: set = set()  # the futures of this pool (an old pool's fail with it)
+        return ProcessPoolExecutor(
+            self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_quiet_worker,
+            initargs=(str(self.logs),),
+        )
+
+    def submit(self, job: Job, work: Path):
+        future = self._pool.submit(execute, job, str(work))
+        self._current.add(future)
+        return future
+
+    def wait(self, handles):
+        from concurrent.futures import FIRST_COMPLETED
+        from concurrent.futures import wait as wait_futures
+        from concurrent.futures.process import BrokenProcessPool
+
+        done, _ = wait_futures(handles, return_when=FIRST_COMPLETED)
+        out, broken = [], False
+        for future in done:
+            try:
+                out.append((future, future.result()))
+            except BrokenProcessPool as exc:  # a worker died (killed, out of memory)
+                broken = broken or future in self._current
+                out.append((future, Finished("", None, f"worker died: {exc}", 0.0, "")))
+            self._current.discard(future)
+        if broken:  # the jobs in flight fail with the pool (and are run again); a new pool
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = self._new_pool()
+        return out
+
+    def close(self) -> None:
+        # the workers of jobs still running (an interruption) are stopped, not waited for
+        processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+
+
+def _quiet_worker(logs: str) -> None:
+    """A worker writes its output (PyBullet's included) to its own log, not the terminal."""
+    import sys
+
+    path = Path(logs) / f"worker-{os.getpid()}.log"
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    for stream in (1, 2):
+        os.dup2(fd, stream)
+    sys.stdout = sys.stderr = open(fd, "w", buffering=1, closefd=False)  # noqa: SIM115
+
+
+class RayBackend(Backend):
+    """Ray tasks on the cluster at `address`, or on a local Ray started here (None)."""
+
+    name = "ray"
+
+    def __init__(self, workers: int | None, address: str | None) -> None:
+        ray = _import_ray()
+        self._ray = ray
+        if not ray.is_initialized():
+            options = {"log_to_driver": False, "include_dashboard": False}
+            if address is None:
+                options["num_cpus"] = workers or os.cpu_count() or 1
+            try:
+                ray.init(address=address, **options)
+            except ConnectionError as exc:
+                raise ConfigError(f"--ray-address {address}: cannot reach it ({exc})") from None
+        cluster = int(ray.cluster_resources().get("CPU", 1))
+        self.workers = workers or cluster
+        # a worker crash is the driver's to retry (once), like a local worker's
+        self._remote = ray.remote(num_cpus=1, max_retries=0)(execute)
+
+    def submit(self, job: Job, work: Path):
+        return self._remote.remote(job, str(work))
+
+    def wait(self, handles):
+        ready, _ = self._ray.wait(list(handles), num_returns=1)
+        out = []
+        for ref in ready:
+            try:
+                out.append((ref, self._ray.get(ref)))
+            except Exception as exc:  # the task's worker died: RayTaskError, WorkerCrashedError
+                out.append((ref, Finished("", None, f"ray task lost: {exc}", 0.0, "")))
+        return out
+
+    def close(self) -> None:
+        self._ray.shutdown()
+
+
+def _import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise MissingDependencyError("ray", "ray") from None
+    return ray
+
+
+def run_jobs(
+    stages: Iterable[Sequence[Job]],
+    store: JobStore,
+    backend: Backend,
+    on_change: Callable[[int, int, int], None] = lambda done, running, failed: None,
+    outcome: Outcome | None = None,
+) -> Outcome:
+    """Run every job not in the store, stage after stage, at most `backend.workers` at once.
+
+    `on_change(done, running, failed)` is called as jobs start and finish (progress). The
+    results go into `outcome` as they come (a new one if None), so a caller interrupted
+    midway still has every finished job.
+    """
+    outcome = Outcome() if outcome is None else outcome
+    for stage in stages:
+        pending = []
+        for job in stage:
+            found = store.load(job)
+            if found is None:
+                pending.append(job)
+            else:
+                outcome.results[job.key] = found
+                outcome.resumed += 1
+        on_change(len(outcome.results), 0, len(outcome.failed))
+        _run_stage(pending, store, backend, outcome, on_change)
+    return outcome
+
+
+def _run_stage(pending, store, backend, outcome, on_change) -> None:
+    queue = list(reversed(pending))  # popped from the end: the stage's order
+    attempts: dict[str, int] = {}
+    flight: dict[object, Job] = {}
+    while queue or flight:
+        while queue and len(flight) < backend.workers:
+            job = queue.pop()
+            attempts[job.key] = attempts.get(job.key, 0) + 1
+            flight[backend.submit(job, store.work)] = job
+        on_change(len(outcome.results), len(flight), len(outcome.failed))
+        for handle, done in backend.wait(list(flight)):
+            job = flight.pop(handle)
+            if done.error is None:
+                outcome.results[job.key] = store.keep(job, done, attempts[job.key])
+            elif attempts[job.key] < ATTEMPTS:
+                queue.append(job)  # run again next
+            else:
+                store.fail(job, done.error, attempts[job.key])
+                outcome.failed[job.key] = done.error
+    on_change(len(outcome.results), 0, len(outcome.failed))
+
+
+def machine() -> dict:
+    """The machine the driver runs on, for the report."""
+    return {
+        "host": socket.gethostname(),
+        "cpus": os.cpu_count(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+    }

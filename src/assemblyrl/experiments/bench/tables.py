@@ -1,0 +1,233 @@
+"""The bench's tables, computed from the finished jobs (a partial run gives partial tables).
+
+Every row says how many runs it averages and how many the grid asks for, so a table made
+while the bench is still going is never mistaken for a finished one.
+"""
+
+from __future__ import annotations
+
+import statistics
+from dataclasses import dataclass
+
+from assemblyrl.experiments.bench.grid import FAULT_PLANNER, Grid
+from assemblyrl.experiments.bench.jobs import (
+    BaselineJob,
+    CalibrationJob,
+    ConvergenceJob,
+    DetectionJob,
+    EpisodeJob,
+    ScalingJob,
+)
+from assemblyrl.experiments.bench.runner import Outcome
+
+#: the paper's Tables 1 and 2 (simulation, Panda): method -> (reward, success rate); theirs
+PAPER_SIM = {
+    "tower": {
+        "ddpg": (-350, 0.01),
+        "sac": (-349, 0.02),
+        "td3": (-350, 0.01),
+        "qlearning": (-315, 1.00),
+    },
+    "wall": {
+        "ddpg": (-498, 0.015),
+        "sac": (-500, 0.010),
+        "td3": (-500, 0.010),
+        "qlearning": (-494, 1.000),
+    },
+}
+#: the paper's Table 3: assembly time on the lab's Kinova Gen3 (s); theirs
+PAPER_LAB_S = {"tower": 195.0, "wall": 180.0}
+#: the paper's grasp-point regression (its section 3.2): R^2 for x and y; theirs
+PAPER_R2 = (0.9865, 0.9985)
+ROBOT_LABEL = {"panda": "Panda", "kinova": "Gen3"}
+#: seconds per control timestep (panda-gym's 25 Hz, as every episode and environment counts)
+DT = 1 / 25
+
+
+def _mean(values) -> float | None:
+    values = [v for v in values if v is not None]
+    return statistics.fmean(values) if values else None
+
+
+@dataclass(frozen=True)
+class MethodRow:
+    """One method on one robot and structure (Tables 1 and 2).
+
+    `reward` is minus the mean total timesteps (the paper's -1 per step); `time_s` is the
+    mean assembly time of the runs that built the structure.
+    """
+
+    robot: str
+    structure: str
+    method: str
+    family: str  # "high-level" (vision state, executed in simulation) or "low-level"
+    runs: int
+    planned: int
+    reward: float | None
+    success: float | None
+    time_s: float | None
+    paper_reward: float | None
+    paper_success: float | None
+
+
+def method_rows(grid: Grid, outcome: Outcome) -> list[MethodRow]:
+    rows = []
+    for robot in grid.robots:
+        for structure in grid.structures:
+            paper = PAPER_SIM[structure] if robot == "panda" else {}
+            for planner in grid.planners:
+                jobs = [EpisodeJob(structure, robot, planner, s) for s in range(grid.layouts)]
+                results = [r for j in jobs if (r := outcome.result(j)) is not None]
+                rows.append(
+                    MethodRow(
+                        robot,
+                        structure,
+                        planner,
+                        "high-level",
+                        len(results),
+                        len(jobs),
+                        _mean(-r.timesteps for r in results),
+                        _mean(float(r.success) for r in results),
+                        _mean(r.assembly_time_s for r in results if r.success),
+                        *paper.get(planner, (None, None)),
+                    )
+                )
+            for algo in grid.algorithms:
+                job = BaselineJob(
+                    algo, structure, robot, grid.baseline_timesteps, grid.baseline_eval
+                )
+                r = outcome.result(job)
+                length = None if r is None else r.mean_success_length
+                rows.append(
+                    MethodRow(
+                        robot,
+                        structure,
+                        f"{algo}+her",
+                        "low-level",
+                        0 if r is None else r.eval_episodes,
+                        grid.baseline_eval,
+                        None if r is None else r.mean_reward,
+                        None if r is None else r.success_rate,
+                        None if length is None else round(length * DT, 3),
+                        *paper.get(algo, (None, None)),
+                    )
+                )
+    return rows
+
+
+@dataclass(frozen=True)
+class LabRow:
+    """Table 3: the simulated Gen3's assembly time beside the paper's lab figure."""
+
+    structure: str
+    method: str
+    runs: int
+    success: float | None
+    time_s: float | None
+    paper_lab_s: float
+
+
+def lab_rows(grid: Grid, rows: list[MethodRow]) -> list[LabRow]:
+    return [
+        LabRow(r.structure, r.method, r.runs, r.success, r.time_s, PAPER_LAB_S[r.structure])
+        for r in rows
+        if r.robot == "kinova" and r.method in ("qlearning", "optimal", "fixed")
+    ]
+
+
+@dataclass(frozen=True)
+class FaultRow:
+    """One fault kind on one structure: success, time lost against the same layouts
+    without faults, and how many faults took effect and were noticed."""
+
+    structure: str
+    fault: str
+    runs: int
+    planned: int
+    success: float | None
+    clean_success: float | None
+    extra_time_s: float | None
+    faults_effective: int
+    faults_detected: int
+
+
+def fault_rows(grid: Grid, outcome: Outcome) -> list[FaultRow]:
+    robot, rows = grid.robots[0], []
+    for structure in grid.structures:
+        for kind in grid.fault_kinds:
+            pairs, faulty = [], []
+            for seed in grid.fault_seeds():
+                f = outcome.result(EpisodeJob(structure, robot, FAULT_PLANNER, seed, (kind,)))
+                c = outcome.result(EpisodeJob(structure, robot, FAULT_PLANNER, seed))
+                if f is not None:
+                    faulty.append(f)
+                    if c is not None:
+                        pairs.append((f, c))
+            rows.append(
+                FaultRow(
+                    structure,
+                    kind,
+                    len(faulty),
+                    len(grid.fault_seeds()),
+                    _mean(float(f.success) for f in faulty),
+                    _mean(float(c.success) for _, c in pairs),
+                    _mean((f.timesteps - c.timesteps) * DT for f, c in pairs),
+                    sum(f.faults_effective for f in faulty),
+                    sum(f.faults_detected for f in faulty),
+                )
+            )
+    return rows
+
+
+@dataclass(frozen=True)
+class Vision:
+    """The detector's accuracy and each robot's calibration (None: not run yet)."""
+
+    detection: object | None
+    calibrations: tuple[tuple[str, object | None], ...]
+
+
+def vision(grid: Grid, outcome: Outcome) -> Vision:
+    return Vision(
+        outcome.result(DetectionJob(grid.detection_scenes)),
+        tuple((robot, outcome.result(CalibrationJob(robot))) for robot in grid.robots),
+    )
+
+
+@dataclass(frozen=True)
+class ConvergenceRow:
+    robot: str
+    structure: str
+    seed: int
+    result: object | None
+
+    @property
+    def gap_percent(self) -> float | None:
+        r = self.result
+        if r is None or r.optimal_cost is None or r.optimal_cost <= 0:
+            return None
+        return 100 * (r.final_cost - r.optimal_cost) / r.optimal_cost
+
+
+def convergence_rows(grid: Grid, outcome: Outcome) -> list[ConvergenceRow]:
+    return [
+        ConvergenceRow(
+            robot, structure, seed, outcome.result(ConvergenceJob(structure, robot, seed))
+        )
+        for seed in range(grid.convergence_seeds)
+        for robot in grid.robots
+        for structure in grid.structures
+    ]
+
+
+@dataclass(frozen=True)
+class ScalingRow:
+    structure: str
+    result: object | None
+
+
+def scaling_rows(grid: Grid, outcome: Outcome) -> list[ScalingRow]:
+    return [
+        ScalingRow(name, outcome.result(ScalingJob(name, 0, grid.scaling_time_limit)))
+        for name in grid.scaling
+    ]

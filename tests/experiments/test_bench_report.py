@@ -1,0 +1,155 @@
+"""The bench's grid, tables and report, from made-up results (no simulator)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from assemblyrl.experiments.bench import report, tables
+from assemblyrl.experiments.bench.grid import FULL, QUICK, Grid
+from assemblyrl.experiments.bench.jobs import (
+    BaselineJob,
+    BaselineResult,
+    EpisodeJob,
+    EpisodeResult,
+)
+from assemblyrl.experiments.bench.runner import Outcome, Stored, machine
+
+GRID = Grid(
+    name="test",
+    layouts=2,
+    baseline_timesteps=100,
+    baseline_eval=4,
+    fault_layouts=2,
+    detection_scenes=1,
+    convergence_seeds=1,
+    scaling=(),
+    scaling_time_limit=1.0,
+    robots=("panda",),
+    structures=("tower",),
+    planners=("qlearning", "fixed"),
+    algorithms=("ddpg",),
+    fault_kinds=("drop",),
+)
+
+
+def _episode(success: bool, timesteps: int, effective: int = 0, detected: int = 0):
+    return EpisodeResult(
+        success,
+        timesteps,
+        timesteps / 25,
+        6 if success else 5,
+        6,
+        0,
+        effective,
+        detected,
+        None if success else "B3 fell",
+    )
+
+
+def _outcome(entries) -> Outcome:
+    outcome = Outcome()
+    for job, result in entries:
+        outcome.results[job.key] = Stored(result, 1.0, "here", "abc")
+    return outcome
+
+
+def test_the_full_grid_has_every_table_of_the_issue():
+    jobs = [job for stage in FULL.stages() for job in stage]
+    assert len({j.key for j in jobs}) == len(jobs)  # no two jobs share a record
+    episodes = [j for j in jobs if isinstance(j, EpisodeJob) and not j.faults]
+    for robot in ("panda", "kinova"):
+        for structure in ("tower", "wall"):
+            for planner in (
+                "qlearning",
+                "certified",
+                "policy",
+                "optimal",
+                "greedy",
+                "fixed",
+                "random",
+            ):
+                mine = [
+                    e
+                    for e in episodes
+                    if (e.robot, e.structure, e.planner) == (robot, structure, planner)
+                ]
+                assert len(mine) >= 100 and all(e.state == "vision" for e in mine)
+    algos = {(j.algo, j.structure, j.robot) for j in jobs if isinstance(j, BaselineJob)}
+    assert len(algos) == 16
+    faults = {(j.structure, j.faults) for j in jobs if isinstance(j, EpisodeJob) and j.faults}
+    assert {f for _, (f,) in faults} == {"drop", "slip", "nudge", "miss", "noise"}
+    # every calibration runs before any episode (they load it from the cache)
+    assert {j.kind for j in FULL.stages()[0]} == {"calibration"}
+
+
+def test_the_quick_grid_has_the_full_ones_shape():
+    quick = {j.kind for stage in QUICK.stages() for j in stage}
+    assert quick == {j.kind for stage in FULL.stages() for j in stage}
+    assert (QUICK.robots, QUICK.planners, QUICK.algorithms) == (
+        FULL.robots,
+        FULL.planners,
+        FULL.algorithms,
+    )
+
+
+def test_method_rows_average_what_ran_and_say_how_much_that_is():
+    outcome = _outcome(
+        [
+            (EpisodeJob("tower", "panda", "qlearning", 0), _episode(True, 300)),
+            (EpisodeJob("tower", "panda", "qlearning", 1), _episode(False, 400)),
+            (EpisodeJob("tower", "panda", "fixed", 0), _episode(True, 350)),
+            (
+                BaselineJob("ddpg", "tower", "panda", 100, 4),
+                BaselineResult(0.25, -320.0, 320.0, 230.0, 1.5, 4, 9, ((100.0, -350.0, 0.0),), 3.0),
+            ),
+        ]
+    )
+    rows = {r.method: r for r in tables.method_rows(GRID, outcome)}
+    q = rows["qlearning"]
+    assert (q.runs, q.planned, q.reward, q.success) == (2, 2, -350.0, 0.5)
+    assert q.time_s == pytest.approx(12.0)  # the run that built it: 300 / 25 s
+    assert (q.paper_reward, q.paper_success) == (-315, 1.0)
+    assert (rows["fixed"].runs, rows["fixed"].paper_reward) == (1, None)
+    d = rows["ddpg+her"]
+    assert (d.reward, d.success, d.runs) == (-320.0, 0.25, 4)
+    assert d.time_s == pytest.approx(230 / 25) and d.paper_success == 0.01
+
+
+def test_fault_rows_compare_with_the_same_layout_without_faults():
+    outcome = _outcome(
+        [
+            (EpisodeJob("tower", "panda", "qlearning", 0), _episode(True, 300)),
+            (EpisodeJob("tower", "panda", "qlearning", 1), _episode(True, 310)),
+            (EpisodeJob("tower", "panda", "qlearning", 0, ("drop",)), _episode(True, 400, 2, 2)),
+            (EpisodeJob("tower", "panda", "qlearning", 1, ("drop",)), _episode(False, 360, 1, 0)),
+        ]
+    )
+    (row,) = tables.fault_rows(GRID, outcome)
+    assert (row.runs, row.success, row.clean_success) == (2, 0.5, 1.0)
+    assert row.extra_time_s == pytest.approx((100 + 50) / 2 / 25)
+    assert (row.faults_effective, row.faults_detected) == (3, 2)
+
+
+def test_the_report_says_it_is_incomplete_and_keeps_wall_clock_out_of_the_tables(tmp_path):
+    outcome = _outcome([(EpisodeJob("tower", "panda", "qlearning", 0), _episode(True, 300))])
+    outcome.failed["episode-x"] = "RuntimeError: it broke | twice"
+    header = report.Header("assemblyrl bench", "local", 2, 60.0, machine(), ("abc",), 9)
+    text = report.markdown(header, GRID, outcome, [])
+    assert "incomplete: 1 of 9 jobs done, 1 failed" in text
+    assert "| `episode-x` | RuntimeError: it broke \\| twice |" in text
+    assert "| qlearning | 1/2 | -300.0 | 1.000 | 12.0 | -315 | 1.000 |" in text
+    files = report.write_csvs(tmp_path, GRID, outcome)
+    for path in files:
+        head = next(csv.reader(path.open()), [])
+        if path.name == "timing.csv":
+            assert "seconds" in head
+        else:
+            assert not {"seconds", "train_seconds", "planner_seconds"} & set(head), path
+
+
+def test_every_benchmark_script_is_summarised():
+    scripts = {p.name for p in (Path(__file__).parents[2] / "benchmarks").glob("*.py")}
+    assert scripts == {script for script, _, _ in report.BENCHMARKS}

@@ -152,4 +152,7 @@ def test_the_report_says_it_is_incomplete_and_keeps_wall_clock_out_of_the_tables
 
 def test_every_benchmark_script_is_summarised():
     scripts = {p.name for p in (Path(__file__).parents[2] / "benchmarks").glob("*.py")}
-    assert scripts == {script for script, _, _ in report.BENCHMARKS}
+    assert scripts == {entry[0] for entry in report.BENCHMARKS}
+    text = report._benchmarks()
+    assert "not in this installation" not in text  # every committed file read, every headline
+    assert "verdicts agree" in text and "structures, all proven optimal" in text

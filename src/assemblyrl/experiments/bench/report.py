@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -17,30 +18,61 @@ from assemblyrl.experiments.bench.jobs import SCALING_PLANNERS
 from assemblyrl.experiments.bench.runner import Outcome
 from assemblyrl.outputs import atomic_write_text
 
-#: every script in benchmarks/, what it measures, and the file its committed run wrote
+
+def _baselines_headline(d: dict) -> str:
+    rates = [r["success_rate"] for r in d["reports"]]
+    steps = {r["timesteps"] for r in d["reports"]}
+    return (
+        f"{len(rates)} runs at {', '.join(f'{n:,}' for n in sorted(steps))} steps: "
+        f"success {min(rates):.2f}-{max(rates):.2f}"
+    )
+
+
+def _closed_loop_headline(d: dict) -> str:
+    g = d["groups"]
+    return (
+        f"drop,nudge: tower {g['faults/tower']['success_rate']:.2f}, wall "
+        f"{g['faults/wall']['success_rate']:.2f} built; looks cost "
+        f"+{100 * d['view_cost/tower']:.1f} % / +{100 * d['view_cost/wall']:.1f} %; "
+        f"verdicts agree {100 * d['verdicts']['agreement']:.1f} %"
+    )
+
+
+def _plan_sweep_headline(d: dict) -> str:
+    proven = "all proven optimal" if d["all_proven_optimal"] else "not all proven optimal"
+    return f"{d['structures']} structures, {proven}, slowest plan {d['max_plan_seconds']:.2f} s"
+
+
+#: every script in benchmarks/: what it measures, the file its committed run wrote, and that
+#: file's headline
 BENCHMARKS = (
     (
         "baselines.py",
-        "the HER baselines, 150k steps each, trained and evaluated",
+        "the HER baselines trained and evaluated",
         "docs/baselines/summary.json",
+        _baselines_headline,
     ),
     (
         "closed_loop.py",
         "faults recovered, the looks' cost, verdicts against the truth",
         "docs/closed_loop/results.json",
+        _closed_loop_headline,
     ),
-    ("ik.py", "IK success and speed per arm and solver", None),
-    ("motion.py", "constant-speed against time-optimal (Ruckig) motion", None),
+    ("ik.py", "IK success and speed per arm and solver", None, None),
+    ("motion.py", "constant-speed against time-optimal (Ruckig) motion", None, None),
     (
         "plan_sweep.py",
         "certified plans for built-ins up to 20 blocks",
         "docs/planning/plan_sweep.json",
+        _plan_sweep_headline,
     ),
-    ("planner_speed.py", "exact DP against Q-learning; planners up to 50 blocks", None),
-    ("policy_quality.py", "the neural policy zero-shot on 20-30 blocks", None),
-    ("sim_overhead.py", "framework time over the bare physics it steps", None),
-    ("vision_speed.py", "detector speed and accuracy (synthetic or rendered frames)", None),
+    ("planner_speed.py", "exact DP against Q-learning; planners up to 50 blocks", None, None),
+    ("policy_quality.py", "the neural policy zero-shot on 20-30 blocks", None, None),
+    ("sim_overhead.py", "framework time over the bare physics it steps", None, None),
+    ("vision_speed.py", "detector speed and accuracy (synthetic or rendered frames)", None, None),
 )
+#: the source checkout the committed benchmark files are read from (absent in a wheel)
+CHECKOUT = Path(__file__).resolve().parents[4]
 
 
 @dataclass(frozen=True)
@@ -423,14 +455,20 @@ def _plots(plots: list[str]) -> str:
 
 
 def _benchmarks() -> str:
-    rows = [
-        [f"`benchmarks/{script}`", what, f"`{out}`" if out else "stdout (`--json`)"]
-        for script, what, out in BENCHMARKS
-    ]
+    rows = []
+    for script, what, out, headline in BENCHMARKS:
+        committed, numbers = "stdout (`--json`)", "—"
+        if out is not None:
+            committed = f"`{out}`"
+            try:
+                numbers = headline(json.loads((CHECKOUT / out).read_text(encoding="utf-8")))
+            except (OSError, ValueError, KeyError, TypeError):
+                numbers = "(not in this installation)"
+        rows.append([f"`benchmarks/{script}`", what, committed, numbers])
     return (
         "## benchmarks/\n\nEach script runs alone (`python benchmarks/NAME.py --help`) and "
-        "writes JSON; the committed runs' numbers are in the README.\n\n"
-        + _table(["script", "measures", "committed run"], rows)
+        "writes JSON; the README has each one's command and numbers.\n\n"
+        + _table(["script", "measures", "committed run", "its numbers"], rows)
     )
 
 

@@ -11,7 +11,7 @@ from assemblyrl.experiments.bench.grid import Grid
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
-#: one of every kind of job, as small as each can be
+#: one job of every kind, as small as each can be (fault runs are episodes: none here)
 TINY = Grid(
     name="tiny",
     layouts=1,
@@ -26,7 +26,7 @@ TINY = Grid(
     structures=("tower",),
     planners=("fixed", "greedy"),
     algorithms=("ddpg",),
-    fault_kinds=("nudge",),
+    fault_kinds=(),
 )
 
 

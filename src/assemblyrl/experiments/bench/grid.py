@@ -69,7 +69,7 @@ class Grid:
             for robot in self.robots:
                 for structure in self.structures:
                     jobs += [EpisodeJob(structure, robot, p, seed) for p in self.planners]
-            if seed < self.fault_layouts:
+            if seed < self.fault_layouts and self.fault_kinds:
                 jobs += self._faulty(seed)
         return jobs
 

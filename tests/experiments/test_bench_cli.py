@@ -56,3 +56,16 @@ def test_ray_missing_is_a_clear_error(tmp_path, monkeypatch, capsys):
     assert main(["bench", "--quick", "--backend", "ray", "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err
     assert "ray" in err and "pip install" in err
+
+
+def test_a_second_bench_in_a_running_ones_folder_is_refused(tmp_path, capsys):
+    import fcntl
+
+    folder = tmp_path / "b"
+    folder.mkdir()
+    (folder / "bench.json").write_text('{"grid": "quick"}')
+    with open(folder / ".lock", "a") as held:  # as the running bench holds it
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        assert main(["bench", "--quick", "--out", str(folder)]) == 2
+    assert "another bench is running there" in capsys.readouterr().err
+    assert not (folder / "jobs").exists()

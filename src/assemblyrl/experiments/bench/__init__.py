@@ -11,9 +11,11 @@ again after an interruption too.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import subprocess
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,6 +40,10 @@ BACKENDS = {"local": "processes on this machine", "ray": "Ray tasks (the `ray` e
 MAX_WORKERS = 4096
 #: the file that marks a folder as a bench's (and says which grid it holds)
 MARKER = "bench.json"
+#: the file a running bench locks (one bench per folder)
+LOCK = ".lock"
+#: how often RESULTS.md is written while jobs run (and at the end, and on an interruption)
+REPORT_EVERY_S = 300.0
 
 
 @dataclass(frozen=True)
@@ -168,7 +174,30 @@ def bench(request: BenchRequest) -> BenchSummary:
     """
     grid, folder = request.the_grid, request.folder
     folder.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(folder / MARKER, {"grid": grid.name})
+    with _only_bench_in(folder):
+        atomic_write_json(folder / MARKER, {"grid": grid.name})
+        return _bench(request, grid, folder)
+
+
+@contextlib.contextmanager
+def _only_bench_in(folder: Path) -> Iterator[None]:
+    """Hold the folder's lock: two benches in one folder would run every job twice."""
+    import fcntl
+
+    with open(folder / LOCK, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ConfigError(
+                f"--out {folder}: another bench is running there; wait for it or stop it"
+            ) from None
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _bench(request: BenchRequest, grid: Grid, folder: Path) -> BenchSummary:
     stages = grid.stages()
     planned = sum(len(s) for s in stages)
     store = JobStore(folder, _commit())
@@ -182,8 +211,13 @@ def bench(request: BenchRequest) -> BenchSummary:
         with _progress() as progress:
             task = progress.add_task(f"bench {grid.name}", total=planned, running=0, failed=0)
 
+            written = [time.monotonic()]
+
             def on_change(done: int, running: int, failed: int) -> None:
                 progress.update(task, completed=done, running=running, failed=failed)
+                if time.monotonic() - written[0] >= REPORT_EVERY_S:  # a report to look at
+                    _write(request, grid, outcome, backend, planned, start)
+                    written[0] = time.monotonic()
 
             run_jobs(stages, store, backend, on_change, outcome)
     except KeyboardInterrupt:

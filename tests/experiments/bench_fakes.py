@@ -4,6 +4,7 @@ processes), fail or die on the attempts they are told to, and return a known num
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
@@ -18,8 +19,8 @@ class Squared(Result):
 
 @dataclass(frozen=True)
 class SquareJob:
-    """n squared; raises on the attempts in `fail_on`, exits its worker on those in `die_on`
-    (attempts counted from 1 in `tally`)."""
+    """n squared after `sleep` s; raises on the attempts in `fail_on`, exits its worker on
+    those in `die_on` (attempts counted from 1 in `tally`)."""
 
     kind: ClassVar[str] = "square"
     returns: ClassVar[type[Result]] = Squared
@@ -27,6 +28,8 @@ class SquareJob:
     tally: str
     fail_on: tuple[int, ...] = ()
     die_on: tuple[int, ...] = ()
+    sleep: float = 0.0  # seconds of work before the result
+    wait_for: int | None = None  # on its first attempt, start work once job `wait_for` has
 
     @property
     def key(self) -> str:
@@ -36,8 +39,14 @@ class SquareJob:
         attempt = attempts(self.tally, self.n) + 1
         with open(Path(self.tally) / f"{self.n}-{attempt}", "w"):
             pass
+        deadline = time.monotonic() + 60
+        while attempt == 1 and self.wait_for is not None and time.monotonic() < deadline:
+            if attempts(self.tally, self.wait_for):
+                break
+            time.sleep(0.05)
         if attempt in self.die_on:
             os._exit(3)  # the worker process dies, as one killed or out of memory would
+        time.sleep(self.sleep)
         if attempt in self.fail_on:
             raise RuntimeError(f"attempt {attempt} of {self.n} fails")
         return Squared(self.n * self.n)

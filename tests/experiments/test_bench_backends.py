@@ -15,7 +15,7 @@ pytestmark = [pytest.mark.sim, pytest.mark.slow]
 TINY = Grid(
     name="tiny",
     layouts=1,
-    baseline_timesteps=300,
+    baseline_timesteps=400,  # past the first 350-step episode: the learner trains
     baseline_eval=1,
     fault_layouts=1,
     detection_scenes=2,
@@ -24,7 +24,7 @@ TINY = Grid(
     scaling_time_limit=5.0,
     robots=("panda",),
     structures=("tower",),
-    planners=("fixed", "greedy"),
+    planners=("random", "greedy"),  # random: its draws are seeded the same on both
     algorithms=("ddpg",),
     fault_kinds=(),
 )
@@ -49,6 +49,6 @@ def test_local_and_ray_give_the_same_numbers(tmp_path, monkeypatch):
     for name in csvs:
         if name != "timing.csv":
             assert (local / name).read_text() == (ray / name).read_text(), name
-    assert "| fixed | 1/1 |" in (local / "RESULTS.md").read_text()
+    assert "| random | 1/1 |" in (local / "RESULTS.md").read_text()
     assert _tables((local / "RESULTS.md").read_text()) == _tables((ray / "RESULTS.md").read_text())
     assert len(list(local.glob("*.png"))) >= 2 and len(list(ray.glob("*.png"))) >= 2

@@ -15,6 +15,8 @@ from assemblyrl.cli import main
     [
         (["--backend", "slurm"], "backend"),
         (["--ray-address", "10.0.0.1:6379"], "--ray-address needs --backend ray"),
+        (["--backend", "ray", "--ray-address", "head node"], "expected HOST:PORT"),
+        (["--backend", "ray", "--ray-address", "10.0.0.1"], "expected HOST:PORT"),
         (["--workers", "0"], "--workers"),
         (["--workers=-2"], "--workers"),
     ],
@@ -69,3 +71,43 @@ def test_a_second_bench_in_a_running_ones_folder_is_refused(tmp_path, capsys):
         assert main(["bench", "--quick", "--out", str(folder)]) == 2
     assert "another bench is running there" in capsys.readouterr().err
     assert not (folder / "jobs").exists()
+
+
+@pytest.mark.parametrize("address", ["auto", "10.0.0.1:6379", "ray://head.lab:10001", "[::1]:6379"])
+def test_ray_addresses_of_every_form_pass_the_check(address, tmp_path):
+    pytest.importorskip("ray")
+    from assemblyrl.experiments.bench import BenchRequest
+
+    request = BenchRequest(quick=True, out=tmp_path / "b", backend="ray", ray_address=address)
+    assert f"--ray-address {address}" in request.command
+
+
+def test_an_error_of_the_run_still_writes_the_report_and_counts_the_invocation(
+    tmp_path, monkeypatch
+):
+    import json
+
+    from assemblyrl.experiments import bench as bench_module
+    from assemblyrl.experiments.bench import BenchRequest, bench
+
+    def broken(stages, store, backend, on_change, outcome):
+        raise RuntimeError("the disk is on fire")
+
+    monkeypatch.setattr(bench_module, "run_jobs", broken)
+    folder = tmp_path / "b"
+    for times in (1, 2):
+        with pytest.raises(RuntimeError, match="on fire"):
+            bench(BenchRequest(quick=True, out=folder))
+        assert "incomplete: 0 of" in (folder / "RESULTS.md").read_text()
+        marker = json.loads((folder / "bench.json").read_text())
+        assert marker["grid"] == "quick" and len(marker["invocations"]) == times
+    assert "in 2 invocations" in (folder / "RESULTS.md").read_text()
+
+
+def test_a_folder_left_with_only_the_lock_is_gone_on_with(tmp_path):
+    from assemblyrl.experiments.bench import LOCK, BenchRequest
+
+    folder = tmp_path / "b"
+    folder.mkdir()
+    (folder / LOCK).touch()  # a bench whose backend could not start leaves only this
+    assert BenchRequest(quick=True, out=folder).folder == folder

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -35,14 +36,14 @@ GRID = Grid(
 )
 
 
-def _episode(success: bool, timesteps: int, effective: int = 0, detected: int = 0):
+def _episode(success: bool, timesteps: int, effective: int = 0, detected: int = 0, extra=0):
     return EpisodeResult(
         success,
         timesteps,
         timesteps / 25,
         6 if success else 5,
         6,
-        0,
+        extra,
         effective,
         detected,
         None if success else "B3 fell",
@@ -109,8 +110,9 @@ def test_method_rows_average_what_ran_and_say_how_much_that_is():
     )
     rows = {r.method: r for r in tables.method_rows(GRID, outcome)}
     q = rows["qlearning"]
-    assert (q.runs, q.planned, q.reward, q.success) == (2, 2, -350.0, 0.5)
-    assert q.time_s == pytest.approx(12.0)  # the run that built it: 300 / 25 s
+    # the reward and time of the run that built it (the failed one stopped early)
+    assert (q.runs, q.planned, q.reward, q.success) == (2, 2, -300.0, 0.5)
+    assert q.time_s == pytest.approx(12.0)  # 300 / 25 s
     assert (q.paper_reward, q.paper_success) == (-315, 1.0)
     assert (rows["fixed"].runs, rows["fixed"].paper_reward) == (1, None)
     d = rows["ddpg+her"]
@@ -123,22 +125,38 @@ def test_fault_rows_compare_with_the_same_layout_without_faults():
         [
             (EpisodeJob("tower", "panda", "qlearning", 0), _episode(True, 300)),
             (EpisodeJob("tower", "panda", "qlearning", 1), _episode(True, 310)),
-            (EpisodeJob("tower", "panda", "qlearning", 0, ("drop",)), _episode(True, 400, 2, 2)),
-            (EpisodeJob("tower", "panda", "qlearning", 1, ("drop",)), _episode(False, 360, 1, 0)),
+            (
+                EpisodeJob("tower", "panda", "qlearning", 0, ("drop",)),
+                _episode(True, 400, 2, 2, 90),
+            ),
+            (
+                EpisodeJob("tower", "panda", "qlearning", 1, ("drop",)),
+                _episode(False, 250, 1, 0, 5),
+            ),
         ]
     )
     (row,) = tables.fault_rows(GRID, outcome)
     assert (row.runs, row.success, row.clean_success) == (2, 0.5, 1.0)
-    assert row.extra_time_s == pytest.approx((100 + 50) / 2 / 25)
+    # only layout 0 built both ways: the failed run's early stop is not time saved
+    assert row.pairs == 1 and row.extra_time_s == pytest.approx(100 / 25)
+    assert row.recovery_s == pytest.approx((90 + 5) / 2 / 25)  # every faulty run's own count
     assert (row.faults_effective, row.faults_detected) == (3, 2)
+    text = report._fault_table([row], GRID)
+    assert "| tower | drop | 2/2 | 0.500 | 1.000 | 4.0 (1 pairs) | 1.9 | 3 / 2 |" in text
 
 
 def test_the_report_says_it_is_incomplete_and_keeps_wall_clock_out_of_the_tables(tmp_path):
     outcome = _outcome([(EpisodeJob("tower", "panda", "qlearning", 0), _episode(True, 300))])
     outcome.failed["episode-x"] = "RuntimeError: it broke | twice"
-    header = report.Header("assemblyrl bench", "local", 2, 60.0, machine(), ("abc",), 9)
+    runs = (
+        report.Invocation("2026-12-18T07:00:48+00:00", 5400.0, "local", 2, "vm", 1),
+        report.Invocation("2026-12-23T15:12:00+00:00", 1800.0, "ray", 4, "vm", 0),
+    )
+    header = report.Header("assemblyrl bench", machine(), ("abc",), 9, runs)
     text = report.markdown(header, GRID, outcome, [])
     assert "incomplete: 1 of 9 jobs done, 1 failed" in text
+    # the wall time of every invocation that worked on the folder, not only the last one's
+    assert "- wall time: 2.00 h in 2 invocations (2026-12-18 07:00 UTC on vm, local × 2" in text
     assert "| `episode-x` | RuntimeError: it broke \\| twice |" in text
     assert "| qlearning | 1/2 | -300.0 | 1.000 | 12.0 | -315 | 1.000 |" in text
     files = report.write_csvs(tmp_path, GRID, outcome)
@@ -156,3 +174,43 @@ def test_every_benchmark_script_is_summarised():
     text = report._benchmarks()
     assert "not in this installation" not in text  # every committed file read, every headline
     assert "verdicts agree" in text and "structures, all proven optimal" in text
+
+
+def test_a_baselines_mean_success_length_follows_from_its_rate_and_mean_length(tmp_path):
+    from assemblyrl.experiments.bench.jobs import _success_lengths
+
+    path = tmp_path / "report.json"
+    # tower episodes are capped at 350 steps: 3 of 4 built in 250, one ran to the cap
+    path.write_text('{"structure": "tower", "success_rate": 0.75, "mean_episode_length": 275}')
+    assert _success_lengths(path) == pytest.approx(250.0)
+    path.write_text('{"structure": "wall", "success_rate": 0.0, "mean_episode_length": 500}')
+    assert _success_lengths(path) is None
+
+
+def test_resumed_baselines_are_named_under_the_tables():
+    result = BaselineResult(0.0, -350.0, 350.0, None, 1.0, 4, 9, (), 3.0, resumed_from=40_000)
+    job = BaselineJob("ddpg", "tower", "panda", 100, 4)
+    text = report._resumed(GRID, _outcome([(job, result)]))
+    assert f"{job.key} (from step 40,000)" in text
+    assert report._resumed(GRID, _outcome([(job, replace(result, resumed_from=None))])) == ""
+
+
+def test_a_detection_without_matches_reads_back_and_reports_dashes(tmp_path):
+    from assemblyrl.experiments.bench.jobs import DetectionJob, DetectionResult
+    from assemblyrl.experiments.bench.runner import Finished, JobStore
+
+    nan = float("nan")
+    job = DetectionJob(1)
+    done = Finished(
+        job.key,
+        DetectionResult(1, 6, 0.0, 0.0, nan, nan, nan, nan, nan).to_json(),
+        None,
+        1.0,
+        "here",
+        "abc",
+    )
+    stored = JobStore(tmp_path, "abc").keep(job, done, 1)
+    assert stored.result.median_centre_error_px is None  # what the record on disk says
+    assert JobStore(tmp_path, "abc").load(job).result == stored.result
+    text = report._vision_section(tables.Vision(stored.result, ()))
+    assert "| 0.000 | 0.000 | — / — | — / — |" in text

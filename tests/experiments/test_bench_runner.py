@@ -9,7 +9,13 @@ import pytest
 from bench_fakes import SquareJob, attempts
 
 from assemblyrl.errors import AssemblyWarning
-from assemblyrl.experiments.bench.runner import JobStore, LocalBackend, Outcome, run_jobs
+from assemblyrl.experiments.bench.runner import (
+    JobStore,
+    LocalBackend,
+    Outcome,
+    code_commit,
+    run_jobs,
+)
 
 
 @pytest.fixture
@@ -35,7 +41,8 @@ def test_results_are_kept_on_disk_and_a_rerun_runs_nothing(tmp_path, tally):
         f"square-{n}": n * n for n in range(4)
     }
     record = json.loads((tmp_path / "jobs" / "square-3.json").read_text())
-    assert record["result"] == {"value": 9} and record["commit"] == "abc"
+    # the commit is the worker's own code (here the same as the driver's), the store's if none
+    assert record["result"] == {"value": 9} and record["commit"] == (code_commit() or "abc")
     assert record["attempts"] == 1
     second = _run(tmp_path, jobs)
     assert second.resumed == 4 and second.results.keys() == first.results.keys()
@@ -71,6 +78,20 @@ def test_a_worker_that_dies_costs_an_attempt_not_the_run(tmp_path, tally):
         "square-3": 9,
     }
     assert not outcome.failed
+
+
+def test_a_dying_worker_does_not_charge_its_neighbour(tmp_path, tally):
+    # job 1 kills its worker every time; job 2 is at work beside it when it first does
+    killer = SquareJob(1, tally, die_on=(1, 2, 3), wait_for=2)
+    neighbour = SquareJob(2, tally, sleep=3.0)
+    outcome = _run(tmp_path, [killer, neighbour], workers=2)
+    assert outcome.results["square-2"].result.value == 4
+    assert json.loads((tmp_path / "jobs" / "square-2.json").read_text())["attempts"] == 1
+    # both came back lost (uncharged) and ran again alone, where job 1 died twice more
+    assert "worker died" in outcome.failed["square-1"]
+    failure = json.loads((tmp_path / "jobs" / "failed" / "square-1.json").read_text())
+    assert failure["attempts"] == 2
+    assert attempts(tally, 1) == 3 and attempts(tally, 2) == 2
 
 
 def test_progress_never_shows_more_running_than_workers(tmp_path, tally):

@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import contextlib
 import json
-import subprocess
+import re
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 
 from rich.console import Console
@@ -26,10 +27,12 @@ from assemblyrl.errors import ConfigError, Interrupted
 from assemblyrl.experiments.bench import plots, report
 from assemblyrl.experiments.bench.grid import GRIDS, Grid
 from assemblyrl.experiments.bench.runner import (
+    Backend,
     JobStore,
     LocalBackend,
     Outcome,
     RayBackend,
+    code_commit,
     machine,
     run_jobs,
 )
@@ -42,6 +45,10 @@ MAX_WORKERS = 4096
 MARKER = "bench.json"
 #: the file a running bench locks (one bench per folder)
 LOCK = ".lock"
+#: a Ray cluster's address: the head's GCS (HOST:PORT), a Ray Client one, or a running local one
+RAY_ADDRESS = re.compile(
+    r"auto|(ray://)?[A-Za-z0-9_.\-]+:[0-9]{1,5}|(ray://)?\[[0-9a-fA-F:.]+\]:[0-9]{1,5}"
+)
 #: how often RESULTS.md is written while jobs run (and at the end, and on an interruption)
 REPORT_EVERY_S = 300.0
 
@@ -69,8 +76,14 @@ class BenchRequest:
 
     def __post_init__(self) -> None:
         require_choice("backend", self.backend, BACKENDS)
-        if self.ray_address is not None and self.backend != "ray":
-            raise ConfigError("--ray-address needs --backend ray")
+        if self.ray_address is not None:
+            if self.backend != "ray":
+                raise ConfigError("--ray-address needs --backend ray")
+            if not RAY_ADDRESS.fullmatch(self.ray_address):
+                raise ConfigError(
+                    f"--ray-address {self.ray_address!r}: expected HOST:PORT, ray://HOST:PORT "
+                    "or auto"
+                )
         if self.workers is not None:
             require_int("--workers", self.workers, 1, MAX_WORKERS)
         if self.backend == "ray":
@@ -104,8 +117,8 @@ class BenchRequest:
 
     def _check_folder(self) -> None:
         folder = check_output_dir(self.folder, "--out")
-        if not folder.is_dir() or not any(folder.iterdir()):
-            return
+        if not folder.is_dir() or all(p.name == LOCK for p in folder.iterdir()):
+            return  # new, empty, or left with only the lock by a bench that could not start
         marker = folder / MARKER
         try:
             grid = json.loads(marker.read_text(encoding="utf-8"))["grid"]
@@ -150,33 +163,22 @@ class BenchSummary:
         )
 
 
-def _commit() -> str | None:
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(
-            ["git", "describe", "--always", "--dirty"],
-            cwd=here,
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None
-
-
 def bench(request: BenchRequest) -> BenchSummary:
     """Run what the grid still lacks, then write the report from every finished job.
 
     An interruption (Ctrl-C, SIGTERM) stops the jobs in flight; the finished ones stay on disk
-    and the report is written from them before `Interrupted` goes on.
+    and the report is written from them before `Interrupted` goes on. Any other error of the
+    run writes the report too before it goes on.
     """
     grid, folder = request.the_grid, request.folder
     folder.mkdir(parents=True, exist_ok=True)
     with _only_bench_in(folder):
-        atomic_write_json(folder / MARKER, {"grid": grid.name})
-        return _bench(request, grid, folder)
+        backend = _backend(request, folder)  # an unreachable cluster: nothing written
+        try:
+            earlier = _mark(folder, grid)
+            return _bench(request, grid, folder, backend, earlier)
+        finally:
+            backend.close()
 
 
 @contextlib.contextmanager
@@ -197,38 +199,55 @@ def _only_bench_in(folder: Path) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _bench(request: BenchRequest, grid: Grid, folder: Path) -> BenchSummary:
+def _backend(request: BenchRequest, folder: Path) -> Backend:
+    if request.backend == "ray":
+        return RayBackend(request.workers, request.ray_address)
+    return LocalBackend(request.workers or _cpus(), folder / "logs")
+
+
+def _mark(folder: Path, grid: Grid) -> tuple[report.Invocation, ...]:
+    """Mark the folder as this grid's; the invocations that worked on it before."""
+    path = folder / MARKER
+    try:
+        runs = json.loads(path.read_text(encoding="utf-8")).get("invocations", [])
+        earlier = tuple(report.Invocation.from_json(r) for r in runs)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        earlier = ()  # a new folder (or one an older bench marked)
+    _write_marker(folder, grid, earlier)
+    return earlier
+
+
+def _write_marker(folder: Path, grid: Grid, runs: tuple[report.Invocation, ...]) -> None:
+    marker = {"grid": grid.name, "invocations": [asdict(r) for r in runs]}
+    atomic_write_json(folder / MARKER, marker)
+
+
+def _bench(request, grid: Grid, folder: Path, backend: Backend, earlier) -> BenchSummary:
     stages = grid.stages()
     planned = sum(len(s) for s in stages)
-    store = JobStore(folder, _commit())
-    start = time.monotonic()
-    if request.backend == "ray":
-        backend = RayBackend(request.workers, request.ray_address)
-    else:
-        backend = LocalBackend(request.workers or _cpus(), folder / "logs")
-    outcome = Outcome()
+    store = JobStore(folder, code_commit())
+    run = _Run(request, grid, backend, planned, earlier)
+    outcome = run.outcome
     try:
         with _progress() as progress:
             task = progress.add_task(f"bench {grid.name}", total=planned, running=0, failed=0)
 
-            written = [time.monotonic()]
-
             def on_change(done: int, running: int, failed: int) -> None:
                 progress.update(task, completed=done, running=running, failed=failed)
-                if time.monotonic() - written[0] >= REPORT_EVERY_S:  # a report to look at
-                    _write(request, grid, outcome, backend, planned, start)
-                    written[0] = time.monotonic()
+                if time.monotonic() - run.written >= REPORT_EVERY_S:  # a report to look at
+                    run.write()
 
             run_jobs(stages, store, backend, on_change, outcome)
     except KeyboardInterrupt:
-        _write(request, grid, outcome, backend, planned, start)
+        run.write()
         raise Interrupted(
             f"interrupted with {len(outcome.results)} of {planned} jobs done; they are kept in "
             f"{folder / 'jobs'} and RESULTS.md shows them; run the same command to go on"
         ) from None
-    finally:
-        backend.close()
-    files = _write(request, grid, outcome, backend, planned, start)
+    except BaseException:
+        run.write()  # what finished is reported; the error goes on
+        raise
+    files = run.write()
     return BenchSummary(
         str(folder),
         grid.name,
@@ -238,9 +257,43 @@ def _bench(request: BenchRequest, grid: Grid, folder: Path) -> BenchSummary:
         len(outcome.results),
         outcome.resumed,
         len(outcome.failed),
-        round(time.monotonic() - start, 1),
+        round(time.monotonic() - run.start, 1),
         files,
     )
+
+
+class _Run:
+    """This invocation: its results so far, and the report written from them."""
+
+    def __init__(self, request, grid: Grid, backend: Backend, planned: int, earlier) -> None:
+        self.request, self.grid, self.backend, self.planned = request, grid, backend, planned
+        self.earlier = earlier
+        self.outcome = Outcome()
+        self.start = time.monotonic()
+        self.started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        self.written = self.start
+
+    def invocation(self) -> report.Invocation:
+        ran = len(self.outcome.results) - self.outcome.resumed
+        wall = round(time.monotonic() - self.start, 1)
+        host = machine()["host"]
+        return report.Invocation(
+            self.started, wall, self.backend.name, self.backend.workers, host, ran
+        )
+
+    def write(self) -> tuple[str, ...]:
+        folder, outcome = self.request.folder, self.outcome
+        invocations = (*self.earlier, self.invocation())
+        _write_marker(folder, self.grid, invocations)
+        written = report.write_csvs(folder, self.grid, outcome)
+        drawn = plots.draw(folder, self.grid, outcome)
+        commits = tuple(sorted({s.commit for s in outcome.results.values() if s.commit}))
+        header = report.Header(self.request.command, machine(), commits, self.planned, invocations)
+        atomic_write_text(folder / "RESULTS.md", report.markdown(header, self.grid, outcome, drawn))
+        self.written = time.monotonic()
+        return tuple(
+            str(p) for p in [folder / "RESULTS.md", *written, *(folder / d for d in drawn)]
+        )
 
 
 def _cpus() -> int:
@@ -258,22 +311,3 @@ def _progress() -> Progress:
         TimeElapsedColumn(),
         console=Console(stderr=True),
     )
-
-
-def _write(request, grid: Grid, outcome: Outcome, backend, planned: int, start) -> tuple:
-    folder = request.folder
-    written = report.write_csvs(folder, grid, outcome)
-    drawn = plots.draw(folder, grid, outcome)
-    commits = tuple(sorted({s.commit for s in outcome.results.values() if s.commit}))
-    header = report.Header(
-        request.command,
-        backend.name,
-        backend.workers,
-        time.monotonic() - start,
-        machine(),
-        commits,
-        planned,
-    )
-    text = report.markdown(header, grid, outcome, drawn)
-    atomic_write_text(folder / "RESULTS.md", text)
-    return tuple(str(p) for p in [folder / "RESULTS.md", *written, *(folder / d for d in drawn)])

@@ -124,6 +124,9 @@ class BaselineResult(Result):
     #: (timesteps, mean episode reward, success rate) per bin of training episodes
     curve: tuple[tuple[float, float, float], ...]
     train_seconds: float
+    #: the checkpoint's step count when an interrupted training was resumed (None: one go);
+    #: the resumed part draws its own seed, so such a run is not bit-for-bit repeatable
+    resumed_from: int | None = None
 
 
 @dataclass(frozen=True)
@@ -149,12 +152,14 @@ class BaselineJob:
     def run(self, work: Path) -> BaselineResult:
         import torch
 
+        from assemblyrl.baselines.sb3 import Checkpoints
         from assemblyrl.experiments.baseline import BaselineRequest, run_baseline
 
         # one thread per job on either backend: the same floating-point sums, the same agent
         torch.set_num_threads(1)
         folder = work / self.key
-        resume = (folder / "checkpoint.json").exists()
+        checkpoint = Checkpoints(folder).latest()  # an interrupted attempt's, to go on from
+        resume = checkpoint is not None
         request = BaselineRequest(
             algo=self.algo,
             structure=self.structure,
@@ -179,6 +184,7 @@ class BaselineJob:
             training_episodes=report.training_episodes,
             curve=_binned_curve(folder / "curve.csv"),
             train_seconds=report.train_seconds,
+            resumed_from=None if checkpoint is None else checkpoint.timesteps,
         )
 
 
@@ -264,15 +270,17 @@ class CalibrationJob:
 
 @dataclass(frozen=True)
 class DetectionResult(Result):
+    """The detector's scores; an error is None when nothing was matched (no NaN on disk)."""
+
     scenes: int
     blocks: int
     recall: float
     precision: float
-    median_centre_error_px: float
-    max_centre_error_px: float
-    median_angle_error_deg: float
-    p95_angle_error_deg: float
-    max_angle_error_deg: float
+    median_centre_error_px: float | None
+    max_centre_error_px: float | None
+    median_angle_error_deg: float | None
+    p95_angle_error_deg: float | None
+    max_angle_error_deg: float | None
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from assemblyrl.experiments.bench import tables as t
 from assemblyrl.experiments.bench.grid import FAULT_PLANNER, Grid
-from assemblyrl.experiments.bench.jobs import SCALING_PLANNERS
+from assemblyrl.experiments.bench.jobs import SCALING_PLANNERS, BaselineResult
 from assemblyrl.experiments.bench.runner import Outcome
 from assemblyrl.outputs import atomic_write_text
 
@@ -76,16 +76,43 @@ CHECKOUT = Path(__file__).resolve().parents[4]
 
 
 @dataclass(frozen=True)
-class Header:
-    """What the report says about the run itself."""
+class Invocation:
+    """One `assemblyrl bench` run on a folder: a grid may take several (each goes on where
+    the last stopped), and the report counts the wall time of them all."""
 
-    command: str
+    started: str  # UTC, ISO 8601
+    wall_s: float
     backend: str
     workers: int
-    wall_s: float
+    host: str
+    ran: int  # jobs it finished
+
+    @classmethod
+    def from_json(cls, data: dict) -> Invocation:
+        return cls(
+            str(data["started"]),
+            float(data["wall_s"]),
+            str(data["backend"]),
+            int(data["workers"]),
+            str(data["host"]),
+            int(data["ran"]),
+        )
+
+
+@dataclass(frozen=True)
+class Header:
+    """What the report says about the run itself: the command, the machine, and every
+    invocation that worked on the folder (this one last)."""
+
+    command: str
     machine: dict
     commits: tuple[str, ...]
     planned: int
+    invocations: tuple[Invocation, ...]
+
+    @property
+    def wall_s(self) -> float:
+        return sum(i.wall_s for i in self.invocations)
 
 
 def _fmt(value, digits: int = 2, percent: bool = False) -> str:
@@ -197,6 +224,7 @@ def markdown(header: Header, grid: Grid, outcome: Outcome, plots: list[str]) -> 
     for robot in grid.robots:
         for number, structure in enumerate(grid.structures, start=1):
             parts.append(_method_table(robot, structure, number, rows))
+    parts.append(_resumed(grid, outcome))
     parts += [
         _lab_table(t.lab_rows(grid, rows)),
         _fault_table(t.fault_rows(grid, outcome), grid),
@@ -226,19 +254,34 @@ def _preamble(h: Header, grid: Grid, done: int, failed: int) -> str:
             f"- grid: {grid.name} ({grid.layouts} layouts per robot, structure and planner; "
             f"baselines {grid.baseline_timesteps:,} steps, {grid.baseline_eval} held-out layouts)",
             f"- state: {state}",
-            f"- backend: {h.backend}, {h.workers} workers; this invocation's wall time "
-            f"{h.wall_s / 60:.1f} min",
+            f"- wall time: {_duration(h.wall_s)} in {_invocations(h.invocations)}",
             f"- machine: {m['cpus']} CPUs, {m['processor']}, {m['platform']}, Python {m['python']}",
             f"- commits: {', '.join(h.commits) or 'unknown'}",
             "",
             "Numbers marked *paper* are the paper's own, copied from its tables, not measured "
             "here. Rewards are minus the total control timesteps (1/25 s each), as the paper "
-            "counts them; assembly times are means over the runs that built the structure. The "
+            "counts them: for the high-level planners over the runs that built the structure "
+            "(a failed run stops early), for the baselines over every evaluation episode (a "
+            "failure runs to the step cap, as in the paper); assembly times are means over "
+            "the runs that built the structure. The "
             "high-level planners see the blocks through the wrist camera (vision state) and "
             "every plan is executed in full PyBullet physics; success is the simulator's check "
             "of every block.",
         ]
     )
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds / 60:.1f} min" if seconds < 5400 else f"{seconds / 3600:.2f} h"
+
+
+def _invocations(runs: tuple[Invocation, ...]) -> str:
+    each = "; ".join(
+        f"{r.started[:16].replace('T', ' ')} UTC on {r.host}, {r.backend} × {r.workers}: "
+        f"{_duration(r.wall_s)}, {r.ran} jobs"
+        for r in runs
+    )
+    return f"{len(runs)} invocation{'s' if len(runs) != 1 else ''} ({each})"
 
 
 def _method_table(robot: str, structure: str, number: int, rows) -> str:
@@ -275,6 +318,22 @@ def _method_table(robot: str, structure: str, number: int, rows) -> str:
         else "The paper has no simulated Gen3 table."
     )
     return f"{title}\n\n{body}\n\n{note}"
+
+
+def _resumed(grid: Grid, outcome: Outcome) -> str:
+    """The baselines whose training was interrupted and resumed (another seed from there)."""
+    resumed = [
+        (key, s.result.resumed_from)
+        for key, s in sorted(outcome.results.items())
+        if isinstance(s.result, BaselineResult) and s.result.resumed_from is not None
+    ]
+    if not resumed:
+        return ""
+    each = ", ".join(f"{key} (from step {steps:,})" for key, steps in resumed)
+    return (
+        f"Resumed baselines: {each}. Their training was stopped and went on from a "
+        "checkpoint with a seed of its own, so a run in one go would differ slightly."
+    )
 
 
 def _lab_table(rows) -> str:
@@ -314,7 +373,8 @@ def _fault_table(rows, grid: Grid) -> str:
             "runs",
             "success",
             "same layouts, no faults",
-            "extra time (s)",
+            "extra time (s), both built",
+            "recovery time (s)",
             "faults took effect / noticed",
         ],
         [
@@ -324,7 +384,8 @@ def _fault_table(rows, grid: Grid) -> str:
                 f"{r.runs}/{r.planned}",
                 _fmt(r.success, 3),
                 _fmt(r.clean_success, 3),
-                _fmt(r.extra_time_s, 1),
+                f"{_fmt(r.extra_time_s, 1)} ({r.pairs} pairs)",
+                _fmt(r.recovery_s, 1),
                 f"{r.faults_effective} / {r.faults_detected}",
             ]
             for r in rows
@@ -332,8 +393,10 @@ def _fault_table(rows, grid: Grid) -> str:
     )
     return (
         f"## Robustness: each injected fault alone\n\n{t.ROBOT_LABEL[grid.robots[0]]}, planner "
-        f"{FAULT_PLANNER}, vision, fault rate 0.2; extra time is against the same "
-        f"layouts without faults.\n\n{body}"
+        f"{FAULT_PLANNER}, vision, fault rate 0.2. Extra time is the assembly time "
+        "beyond the same layout's without faults, over the pairs where both runs built the "
+        "structure; recovery time is the episodes' own count of the time their faults cost "
+        f"(looking again, grasping again), over every faulty run.\n\n{body}"
     )
 
 
@@ -355,8 +418,8 @@ def _vision_section(v: t.Vision) -> str:
                     [
                         _fmt(d.recall, 3),
                         _fmt(d.precision, 3),
-                        f"{d.median_centre_error_px:.2f} / {d.max_centre_error_px:.2f}",
-                        f"{d.median_angle_error_deg:.2f} / {d.max_angle_error_deg:.2f}",
+                        f"{_fmt(d.median_centre_error_px)} / {_fmt(d.max_centre_error_px)}",
+                        f"{_fmt(d.median_angle_error_deg)} / {_fmt(d.max_angle_error_deg)}",
                     ]
                 ],
             )
@@ -365,9 +428,9 @@ def _vision_section(v: t.Vision) -> str:
         [
             t.ROBOT_LABEL[robot],
             f"{c.samples} / {c.holdout_samples}",
-            f"{c.r2_x:.4f}",
-            f"{c.r2_y:.4f}",
-            f"{c.holdout_mean_error_mm:.2f} / {c.holdout_max_error_mm:.2f}",
+            _fmt(c.r2_x, 4),
+            _fmt(c.r2_y, 4),
+            f"{_fmt(c.holdout_mean_error_mm)} / {_fmt(c.holdout_max_error_mm)}",
         ]
         for robot, c in v.calibrations
         if c is not None

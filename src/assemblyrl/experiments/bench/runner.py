@@ -4,15 +4,19 @@ The job store is a folder of JSON files, one per finished job (`jobs/<key>.json`
 atomically by the driver when the job's result comes back; a rerun loads them and runs only
 the rest. A job that raises, or whose worker dies, is run once more; if it fails again its
 error goes to `jobs/failed/<key>.json` and into the report, and a later rerun tries it again
-(a failure is never kept as if it were a result).
+(a failure is never kept as if it were a result). When a local worker dies with several jobs
+in flight, nobody knows whose it was: they all come back `lost`, uncharged, and are run again
+one at a time, where a death is the job's own.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import platform
 import socket
+import subprocess
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
@@ -21,7 +25,7 @@ from pathlib import Path
 
 from assemblyrl.errors import ConfigError, MissingDependencyError, warn
 from assemblyrl.experiments.bench.jobs import Job, Result
-from assemblyrl.outputs import atomic_write_json
+from assemblyrl.outputs import atomic_write_json, strict_json
 
 #: how many times a job is run before it is reported as failed
 ATTEMPTS = 2
@@ -29,13 +33,20 @@ ATTEMPTS = 2
 
 @dataclass(frozen=True)
 class Finished:
-    """What a worker sends back: the result (or the error) and where and how long it ran."""
+    """What a worker sends back: the result (or the error), where and how long it ran, and
+    the commit of the code it ran.
+
+    `lost`: the job's worker pool broke under it and several jobs were in flight, so the
+    failure may be a neighbour's; it is not charged as an attempt.
+    """
 
     key: str
     result: dict | None
     error: str | None
     seconds: float
     host: str
+    commit: str | None = None
+    lost: bool = False
 
 
 def execute(job: Job, work: str) -> Finished:
@@ -46,7 +57,27 @@ def execute(job: Job, work: str) -> Finished:
     except Exception as exc:  # reported to the driver, which retries once, then records it
         tail = traceback.format_exc(limit=-3).strip().splitlines()
         result, error = None, f"{type(exc).__name__}: {exc} [{' | '.join(tail[-3:])}]"
-    return Finished(job.key, result, error, time.perf_counter() - start, socket.gethostname())
+    seconds = time.perf_counter() - start
+    return Finished(job.key, result, error, seconds, socket.gethostname(), code_commit())
+
+
+@functools.cache
+def code_commit() -> str | None:
+    """The commit of the code this process runs (`git describe --dirty`), None outside git:
+    a Ray worker on another machine may run other code than the driver."""
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
 
 
 @dataclass(frozen=True)
@@ -65,8 +96,8 @@ class JobStore:
     def __init__(self, root: Path, commit: str | None) -> None:
         self.done = root / "jobs"
         self.failed = self.done / "failed"
-        self.work = root / "work"
-        self.commit = commit
+        self.work = (root / "work").resolve()  # workers may start in another folder
+        self.commit = commit  # the driver's; a record carries its worker's when known
 
     def load(self, job: Job) -> Stored | None:
         path = self.done / f"{job.key}.json"
@@ -81,22 +112,24 @@ class JobStore:
             return None
 
     def keep(self, job: Job, done: Finished, attempts: int) -> Stored:
+        """Write the record; the result read back is the one written (NaN as None)."""
+        result = strict_json(done.result)
+        commit = done.commit or self.commit
         atomic_write_json(
             self.done / f"{job.key}.json",
             {
                 "key": job.key,
                 "kind": job.kind,
                 "job": _fields(job),
-                "result": done.result,
+                "result": result,
                 "seconds": round(done.seconds, 3),
                 "host": done.host,
                 "attempts": attempts,
-                "commit": self.commit,
+                "commit": commit,
             },
         )
         (self.failed / f"{job.key}.json").unlink(missing_ok=True)
-        result = type(job).returns.from_json(done.result)
-        return Stored(result, done.seconds, done.host, self.commit)
+        return Stored(type(job).returns.from_json(result), done.seconds, done.host, commit)
 
     def fail(self, job: Job, error: str, attempts: int) -> None:
         atomic_write_json(
@@ -168,7 +201,13 @@ class LocalBackend(Backend):
         )
 
     def submit(self, job: Job, work: Path):
-        future = self._pool.submit(execute, job, str(work))
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            future = self._pool.submit(execute, job, str(work))
+        except BrokenProcessPool:  # broken since the last wait (a worker died idle)
+            self._renew()
+            future = self._pool.submit(execute, job, str(work))
         self._current.add(future)
         return future
 
@@ -178,18 +217,26 @@ class LocalBackend(Backend):
         from concurrent.futures.process import BrokenProcessPool
 
         done, _ = wait_futures(handles, return_when=FIRST_COMPLETED)
-        out, broken = [], False
+        out, broken = [], None
         for future in done:
             try:
                 out.append((future, future.result()))
+                self._current.discard(future)
             except BrokenProcessPool as exc:  # a worker died (killed, out of memory)
-                broken = broken or future in self._current
-                out.append((future, Finished("", None, f"worker died: {exc}", 0.0, "")))
-            self._current.discard(future)
-        if broken:  # the jobs in flight fail with the pool (and are run again); a new pool
-            self._pool.shutdown(wait=False, cancel_futures=True)
-            self._pool = self._new_pool()
+                broken = broken or exc
+        if broken is not None:
+            # every job in flight fails with the pool; which one's worker died is known only
+            # when it ran alone, so with several in flight they come back lost (uncharged)
+            victims = [h for h in handles if h in self._current]
+            lost = len(victims) > 1
+            error = f"worker died: {broken}"
+            out += [(h, Finished("", None, error, 0.0, "", lost=lost)) for h in victims]
+            self._renew()
         return out
+
+    def _renew(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
 
     def close(self) -> None:
         # the workers of jobs still running (an interruption) are stopped, not waited for
@@ -224,8 +271,10 @@ class RayBackend(Backend):
                 options["num_cpus"] = workers or os.cpu_count() or 1
             try:
                 ray.init(address=address, **options)
-            except ConnectionError as exc:
-                raise ConfigError(f"--ray-address {address}: cannot reach it ({exc})") from None
+            except (ConnectionError, ValueError, RuntimeError) as exc:
+                where = f"--ray-address {address}" if address else "a local Ray"
+                first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+                raise ConfigError(f"{where}: cannot start or reach it ({first})") from None
         cluster = int(ray.cluster_resources().get("CPU", 1))
         self.workers = workers or cluster
         # a worker crash is the driver's to retry (once), like a local worker's
@@ -286,24 +335,37 @@ def run_jobs(
 
 def _run_stage(pending, store, backend, outcome, on_change) -> None:
     queue = list(reversed(pending))  # popped from the end: the stage's order
+    alone: list[Job] = []  # lost with others: run one at a time, before anything else
+    solo: set[str] = set()  # every job that was lost: its retries run alone too
     attempts: dict[str, int] = {}
     flight: dict[object, Job] = {}
-    while queue or flight:
-        while queue and len(flight) < backend.workers:
-            job = queue.pop()
-            attempts[job.key] = attempts.get(job.key, 0) + 1
-            flight[backend.submit(job, store.work)] = job
+    while queue or alone or flight:
+        if alone:
+            if not flight:
+                _submit(alone.pop(), store, backend, attempts, flight)
+        else:
+            while queue and len(flight) < backend.workers:
+                _submit(queue.pop(), store, backend, attempts, flight)
         on_change(len(outcome.results), len(flight), len(outcome.failed))
         for handle, done in backend.wait(list(flight)):
             job = flight.pop(handle)
             if done.error is None:
                 outcome.results[job.key] = store.keep(job, done, attempts[job.key])
+            elif done.lost:
+                attempts[job.key] -= 1  # perhaps a neighbour's death: not this job's attempt
+                solo.add(job.key)
+                alone.insert(0, job)
             elif attempts[job.key] < ATTEMPTS:
-                queue.append(job)  # run again next
+                (alone if job.key in solo else queue).append(job)  # run again next
             else:
                 store.fail(job, done.error, attempts[job.key])
                 outcome.failed[job.key] = done.error
     on_change(len(outcome.results), 0, len(outcome.failed))
+
+
+def _submit(job: Job, store: JobStore, backend: Backend, attempts: dict, flight: dict) -> None:
+    attempts[job.key] = attempts.get(job.key, 0) + 1
+    flight[backend.submit(job, store.work)] = job
 
 
 def machine() -> dict:

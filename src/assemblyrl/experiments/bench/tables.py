@@ -53,8 +53,11 @@ def _mean(values) -> float | None:
 class MethodRow:
     """One method on one robot and structure (Tables 1 and 2).
 
-    `reward` is minus the mean total timesteps (the paper's -1 per step); `time_s` is the
-    mean assembly time of the runs that built the structure.
+    `reward` is minus the mean total timesteps (the paper's -1 per step): for a high-level
+    planner over the runs that built the structure (a run that failed stopped early, and its
+    short count would flatter the mean); for a baseline over every evaluation episode, as the
+    paper counts them (a failure runs to the step cap). `time_s` is the mean assembly time of
+    the runs that built the structure.
     """
 
     robot: str
@@ -86,7 +89,7 @@ def method_rows(grid: Grid, outcome: Outcome) -> list[MethodRow]:
                         "high-level",
                         len(results),
                         len(jobs),
-                        _mean(-r.timesteps for r in results),
+                        _mean(-r.timesteps for r in results if r.success),
                         _mean(float(r.success) for r in results),
                         _mean(r.assembly_time_s for r in results if r.success),
                         *paper.get(planner, (None, None)),
@@ -138,7 +141,13 @@ def lab_rows(grid: Grid, rows: list[MethodRow]) -> list[LabRow]:
 @dataclass(frozen=True)
 class FaultRow:
     """One fault kind on one structure: success, time lost against the same layouts
-    without faults, and how many faults took effect and were noticed."""
+    without faults, and how many faults took effect and were noticed.
+
+    `extra_time_s` is the mean difference in assembly time over the `pairs` of layouts where
+    both the faulty and the clean run built the structure (a failed run stops early, and
+    would count as time saved); `recovery_s` is the episodes' own count of the time spent
+    because of faults (re-looks, re-grasps), over every faulty run.
+    """
 
     structure: str
     fault: str
@@ -146,7 +155,9 @@ class FaultRow:
     planned: int
     success: float | None
     clean_success: float | None
+    pairs: int
     extra_time_s: float | None
+    recovery_s: float | None
     faults_effective: int
     faults_detected: int
 
@@ -155,14 +166,15 @@ def fault_rows(grid: Grid, outcome: Outcome) -> list[FaultRow]:
     robot, rows = grid.robots[0], []
     for structure in grid.structures:
         for kind in grid.fault_kinds:
-            pairs, faulty = [], []
+            compared, faulty = [], []
             for seed in grid.fault_seeds():
                 f = outcome.result(EpisodeJob(structure, robot, FAULT_PLANNER, seed, (kind,)))
                 c = outcome.result(EpisodeJob(structure, robot, FAULT_PLANNER, seed))
                 if f is not None:
                     faulty.append(f)
                     if c is not None:
-                        pairs.append((f, c))
+                        compared.append((f, c))
+            built = [(f, c) for f, c in compared if f.success and c.success]
             rows.append(
                 FaultRow(
                     structure,
@@ -170,8 +182,10 @@ def fault_rows(grid: Grid, outcome: Outcome) -> list[FaultRow]:
                     len(faulty),
                     len(grid.fault_seeds()),
                     _mean(float(f.success) for f in faulty),
-                    _mean(float(c.success) for _, c in pairs),
-                    _mean((f.timesteps - c.timesteps) * DT for f, c in pairs),
+                    _mean(float(c.success) for _, c in compared),
+                    len(built),
+                    _mean((f.timesteps - c.timesteps) * DT for f, c in built),
+                    _mean(f.extra_timesteps * DT for f in faulty),
                     sum(f.faults_effective for f in faulty),
                     sum(f.faults_detected for f in faulty),
                 )

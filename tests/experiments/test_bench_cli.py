@@ -17,6 +17,7 @@ from assemblyrl.cli import main
         (["--ray-address", "10.0.0.1:6379"], "--ray-address needs --backend ray"),
         (["--backend", "ray", "--ray-address", "head node"], "expected HOST:PORT"),
         (["--backend", "ray", "--ray-address", "10.0.0.1"], "expected HOST:PORT"),
+        (["--backend", "ray", "--ray-address", "10.0.0.1:65536"], "expected HOST:PORT"),
         (["--workers", "0"], "--workers"),
         (["--workers=-2"], "--workers"),
     ],
@@ -73,13 +74,22 @@ def test_a_second_bench_in_a_running_ones_folder_is_refused(tmp_path, capsys):
     assert not (folder / "jobs").exists()
 
 
-@pytest.mark.parametrize("address", ["auto", "10.0.0.1:6379", "ray://head.lab:10001", "[::1]:6379"])
-def test_ray_addresses_of_every_form_pass_the_check(address, tmp_path):
-    pytest.importorskip("ray")
-    from assemblyrl.experiments.bench import BenchRequest
+@pytest.mark.parametrize(
+    ("address", "valid"),
+    [
+        ("auto", True),
+        ("10.0.0.1:6379", True),
+        ("ray://head.lab:10001", True),
+        ("[::1]:6379", True),
+        ("head node:6379", False),
+        ("http://head:6379", False),
+        ("ray://head", False),
+    ],
+)
+def test_ray_addresses_of_every_form(address, valid):
+    from assemblyrl.experiments.bench import RAY_ADDRESS
 
-    request = BenchRequest(quick=True, out=tmp_path / "b", backend="ray", ray_address=address)
-    assert f"--ray-address {address}" in request.command
+    assert bool(RAY_ADDRESS.fullmatch(address)) is valid
 
 
 def test_an_error_of_the_run_still_writes_the_report_and_counts_the_invocation(

@@ -139,10 +139,10 @@ def test_fault_rows_compare_with_the_same_layout_without_faults():
     assert (row.runs, row.success, row.clean_success) == (2, 0.5, 1.0)
     # only layout 0 built both ways: the failed run's early stop is not time saved
     assert row.pairs == 1 and row.extra_time_s == pytest.approx(100 / 25)
-    assert row.recovery_s == pytest.approx((90 + 5) / 2 / 25)  # every faulty run's own count
+    assert row.recovery_s == pytest.approx(90 / 25)  # the built faulty run's own count
     assert (row.faults_effective, row.faults_detected) == (3, 2)
     text = report._fault_table([row], GRID)
-    assert "| tower | drop | 2/2 | 0.500 | 1.000 | 4.0 (1 pairs) | 1.9 | 3 / 2 |" in text
+    assert "| tower | drop | 2/2 | 0.500 | 1.000 | 4.0 (1 pair) | 3.6 | 3 / 2 |" in text
 
 
 def test_the_report_says_it_is_incomplete_and_keeps_wall_clock_out_of_the_tables(tmp_path):
@@ -157,6 +157,9 @@ def test_the_report_says_it_is_incomplete_and_keeps_wall_clock_out_of_the_tables
     assert "incomplete: 1 of 9 jobs done, 1 failed" in text
     # the wall time of every invocation that worked on the folder, not only the last one's
     assert "- wall time: 2.00 h in 2 invocations (2026-12-18 07:00 UTC on vm, local × 2" in text
+    assert "unrecorded" not in text
+    older = report.markdown(replace(header, unrecorded=7), GRID, outcome, [])
+    assert "plus the unrecorded time of earlier invocations that ran 7 of the jobs" in older
     assert "| `episode-x` | RuntimeError: it broke \\| twice |" in text
     assert "| qlearning | 1/2 | -300.0 | 1.000 | 12.0 | -315 | 1.000 |" in text
     files = report.write_csvs(tmp_path, GRID, outcome)
@@ -188,10 +191,13 @@ def test_a_baselines_mean_success_length_follows_from_its_rate_and_mean_length(t
 
 
 def test_resumed_baselines_are_named_under_the_tables():
-    result = BaselineResult(0.0, -350.0, 350.0, None, 1.0, 4, 9, (), 3.0, resumed_from=40_000)
+    result = BaselineResult(0.0, -350.0, 350.0, None, 1.0, 4, 9, (), 3.0, resumed_from=40)
     job = BaselineJob("ddpg", "tower", "panda", 100, 4)
     text = report._resumed(GRID, _outcome([(job, result)]))
-    assert f"{job.key} (from step 40,000)" in text
+    assert f"Resumed baselines: {job.key} (from step 40)" in text
+    # a checkpoint at the last step: only the evaluation ran again, no training was resumed
+    done = report._resumed(GRID, _outcome([(job, replace(result, resumed_from=100))]))
+    assert "Resumed baselines" not in done and "final checkpoint (training complete" in done
     assert report._resumed(GRID, _outcome([(job, replace(result, resumed_from=None))])) == ""
 
 

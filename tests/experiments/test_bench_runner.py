@@ -10,6 +10,8 @@ from bench_fakes import SquareJob, attempts
 
 from assemblyrl.errors import AssemblyWarning
 from assemblyrl.experiments.bench.runner import (
+    Backend,
+    Finished,
     JobStore,
     LocalBackend,
     Outcome,
@@ -41,8 +43,9 @@ def test_results_are_kept_on_disk_and_a_rerun_runs_nothing(tmp_path, tally):
         f"square-{n}": n * n for n in range(4)
     }
     record = json.loads((tmp_path / "jobs" / "square-3.json").read_text())
-    # the commit is the worker's own code (here the same as the driver's), the store's if none
-    assert record["result"] == {"value": 9} and record["commit"] == (code_commit() or "abc")
+    # the commit is the worker's own code (here the same as the driver's), beside the driver's
+    assert record["result"] == {"value": 9} and record["commit"] == code_commit()
+    assert record["driver_commit"] == "abc"
     assert record["attempts"] == 1
     second = _run(tmp_path, jobs)
     assert second.resumed == 4 and second.results.keys() == first.results.keys()
@@ -82,16 +85,74 @@ def test_a_worker_that_dies_costs_an_attempt_not_the_run(tmp_path, tally):
 
 def test_a_dying_worker_does_not_charge_its_neighbour(tmp_path, tally):
     # job 1 kills its worker every time; job 2 is at work beside it when it first does
-    killer = SquareJob(1, tally, die_on=(1, 2, 3), wait_for=2)
-    neighbour = SquareJob(2, tally, sleep=3.0)
+    killer = SquareJob(1, tally, die_on=(1, 2, 3, 4), wait_for=2)
+    neighbour = SquareJob(2, tally, sleep=10.0)
     outcome = _run(tmp_path, [killer, neighbour], workers=2)
     assert outcome.results["square-2"].result.value == 4
     assert json.loads((tmp_path / "jobs" / "square-2.json").read_text())["attempts"] == 1
-    # both came back lost (uncharged) and ran again alone, where job 1 died twice more
+    # lost together (uncharged) twice, then each alone, where job 1 died twice more
     assert "worker died" in outcome.failed["square-1"]
     failure = json.loads((tmp_path / "jobs" / "failed" / "square-1.json").read_text())
-    assert failure["attempts"] == 2
-    assert attempts(tally, 1) == 3 and attempts(tally, 2) == 2
+    assert failure["attempts"] == 2 and failure["commit"] is None
+    assert attempts(tally, 1) == 4 and attempts(tally, 2) >= 2
+
+
+class _Scripted(Backend):
+    """Two workers; a death of job 1 beside others loses them all, alone it is its own."""
+
+    name, workers = "scripted", 2
+
+    def __init__(self):
+        self.flights: list[tuple[int, ...]] = []  # the jobs in flight at each wait
+        self._flight: dict[int, SquareJob] = {}
+        self._next = 0
+
+    def submit(self, job, work):
+        self._next += 1
+        self._flight[self._next] = job
+        return self._next
+
+    def wait(self, handles):
+        jobs = {h: self._flight.pop(h) for h in handles}
+        self.flights.append(tuple(sorted(j.n for j in jobs.values())))
+        if any(j.n == 1 for j in jobs.values()):  # job 1's worker dies
+            lost = len(jobs) > 1
+            return [(h, Finished("", None, "worker died", 0.0, "", lost=lost)) for h in jobs]
+        return [
+            (h, Finished(j.key, {"value": j.n**2}, None, 0.0, "x", "c")) for h, j in jobs.items()
+        ]
+
+
+def test_lost_jobs_run_again_together_then_alone_and_only_a_lone_death_is_charged(tmp_path):
+    backend = _Scripted()
+    jobs = [SquareJob(n, "unused") for n in (1, 2, 3)]
+    outcome = run_jobs([jobs], JobStore(tmp_path, "abc"), backend)
+    # together, together again (uncharged both times), then job 1 alone twice (charged)
+    # and job 2 alone; job 3 waits for the lone runs, then runs
+    assert backend.flights[:2] == [(1, 2), (1, 2)]
+    assert sorted(backend.flights[2:5]) == [(1,), (1,), (2,)] and backend.flights[5:] == [(3,)]
+    assert outcome.failed.keys() == {"square-1"}
+    assert json.loads((tmp_path / "jobs" / "failed" / "square-1.json").read_text())["attempts"] == 2
+    for n in (2, 3):
+        assert json.loads((tmp_path / "jobs" / f"square-{n}.json").read_text())["attempts"] == 1
+
+
+def test_a_pool_broken_under_running_jobs_returns_them_all_and_serves_again(tmp_path, tally):
+    backend = LocalBackend(2, tmp_path / "logs")
+    try:
+        work = tmp_path / "work"
+        running = backend.submit(SquareJob(1, tally, sleep=30.0), work)
+        dying = backend.submit(SquareJob(2, tally, die_on=(1,), wait_for=1), work)
+        assert dying.exception(timeout=60) is not None  # the pool is broken now
+        late = backend.submit(SquareJob(3, tally), work)  # submitted to the broken pool
+        out = dict(backend.wait([running, dying, late]))
+        assert set(out) == {running, dying, late}  # none left behind to be waited on forever
+        assert all(f.lost and "worker died" in f.error for f in out.values())
+        again = backend.submit(SquareJob(4, tally), work)
+        ((handle, done),) = backend.wait([again])
+        assert handle is again and done.result == {"value": 16}
+    finally:
+        backend.close()
 
 
 def test_progress_never_shows_more_running_than_workers(tmp_path, tally):

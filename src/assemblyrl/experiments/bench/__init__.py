@@ -47,7 +47,7 @@ MARKER = "bench.json"
 LOCK = ".lock"
 #: a Ray cluster's address: the head's GCS (HOST:PORT), a Ray Client one, or a running local one
 RAY_ADDRESS = re.compile(
-    r"auto|(ray://)?[A-Za-z0-9_.\-]+:[0-9]{1,5}|(ray://)?\[[0-9a-fA-F:.]+\]:[0-9]{1,5}"
+    r"auto|(ray://)?([A-Za-z0-9_.\-]+|\[[0-9a-fA-F:.]+\]):(?P<port>[0-9]{1,5})"
 )
 #: how often RESULTS.md is written while jobs run (and at the end, and on an interruption)
 REPORT_EVERY_S = 300.0
@@ -79,10 +79,11 @@ class BenchRequest:
         if self.ray_address is not None:
             if self.backend != "ray":
                 raise ConfigError("--ray-address needs --backend ray")
-            if not RAY_ADDRESS.fullmatch(self.ray_address):
+            form = RAY_ADDRESS.fullmatch(self.ray_address)
+            if not form or (form.group("port") and int(form.group("port")) > 65535):
                 raise ConfigError(
-                    f"--ray-address {self.ray_address!r}: expected HOST:PORT, ray://HOST:PORT "
-                    "or auto"
+                    f"--ray-address {self.ray_address!r}: expected HOST:PORT, [IPv6]:PORT, "
+                    "ray://HOST:PORT or auto"
                 )
         if self.workers is not None:
             require_int("--workers", self.workers, 1, MAX_WORKERS)

@@ -124,8 +124,8 @@ class BaselineResult(Result):
     #: (timesteps, mean episode reward, success rate) per bin of training episodes
     curve: tuple[tuple[float, float, float], ...]
     train_seconds: float
-    #: the checkpoint's step count when an interrupted training was resumed (None: one go);
-    #: the resumed part draws its own seed, so such a run is not bit-for-bit repeatable
+    #: the checkpoint's step count when an interrupted job went on from one (None: one go);
+    #: resumed training draws its own seed, so such a run is not bit-for-bit repeatable
     resumed_from: int | None = None
 
 
@@ -158,8 +158,7 @@ class BaselineJob:
         # one thread per job on either backend: the same floating-point sums, the same agent
         torch.set_num_threads(1)
         folder = work / self.key
-        checkpoint = Checkpoints(folder).latest()  # an interrupted attempt's, to go on from
-        resume = checkpoint is not None
+        resume = Checkpoints(folder).latest() is not None  # an interrupted attempt's
         request = BaselineRequest(
             algo=self.algo,
             structure=self.structure,
@@ -184,7 +183,7 @@ class BaselineJob:
             training_episodes=report.training_episodes,
             curve=_binned_curve(folder / "curve.csv"),
             train_seconds=report.train_seconds,
-            resumed_from=None if checkpoint is None else checkpoint.timesteps,
+            resumed_from=report.resumed_from,
         )
 
 

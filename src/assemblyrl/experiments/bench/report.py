@@ -109,6 +109,7 @@ class Header:
     commits: tuple[str, ...]
     planned: int
     invocations: tuple[Invocation, ...]
+    unrecorded: int = 0  # jobs on disk that no listed invocation ran (an older bench's)
 
     @property
     def wall_s(self) -> float:
@@ -254,7 +255,13 @@ def _preamble(h: Header, grid: Grid, done: int, failed: int) -> str:
             f"- grid: {grid.name} ({grid.layouts} layouts per robot, structure and planner; "
             f"baselines {grid.baseline_timesteps:,} steps, {grid.baseline_eval} held-out layouts)",
             f"- state: {state}",
-            f"- wall time: {_duration(h.wall_s)} in {_invocations(h.invocations)}",
+            f"- wall time: {_duration(h.wall_s)} in {_invocations(h.invocations)}"
+            + (
+                f", plus the unrecorded time of earlier invocations that ran {h.unrecorded} "
+                "of the jobs"
+                if h.unrecorded
+                else ""
+            ),
             f"- machine: {m['cpus']} CPUs, {m['processor']}, {m['platform']}, Python {m['python']}",
             f"- commits: {', '.join(h.commits) or 'unknown'}",
             "",
@@ -322,18 +329,26 @@ def _method_table(robot: str, structure: str, number: int, rows) -> str:
 
 def _resumed(grid: Grid, outcome: Outcome) -> str:
     """The baselines whose training was interrupted and resumed (another seed from there)."""
-    resumed = [
-        (key, s.result.resumed_from)
-        for key, s in sorted(outcome.results.items())
-        if isinstance(s.result, BaselineResult) and s.result.resumed_from is not None
-    ]
-    if not resumed:
-        return ""
-    each = ", ".join(f"{key} (from step {steps:,})" for key, steps in resumed)
-    return (
-        f"Resumed baselines: {each}. Their training was stopped and went on from a "
-        "checkpoint with a seed of its own, so a run in one go would differ slightly."
-    )
+    trained, evaluated = [], []
+    for key, s in sorted(outcome.results.items()):
+        r = s.result
+        if isinstance(r, BaselineResult) and r.resumed_from is not None:
+            if r.resumed_from < grid.baseline_timesteps:
+                trained.append(f"{key} (from step {r.resumed_from:,})")
+            else:
+                evaluated.append(key)
+    out = []
+    if trained:
+        out.append(
+            f"Resumed baselines: {', '.join(trained)}. Their training was stopped and went on "
+            "from a checkpoint with a seed of its own, so a run in one go would differ slightly."
+        )
+    if evaluated:
+        out.append(
+            f"Evaluated again from their final checkpoint (training complete, the first "
+            f"evaluation stopped): {', '.join(evaluated)}."
+        )
+    return "\n\n".join(out)
 
 
 def _lab_table(rows) -> str:
@@ -384,7 +399,7 @@ def _fault_table(rows, grid: Grid) -> str:
                 f"{r.runs}/{r.planned}",
                 _fmt(r.success, 3),
                 _fmt(r.clean_success, 3),
-                f"{_fmt(r.extra_time_s, 1)} ({r.pairs} pairs)",
+                f"{_fmt(r.extra_time_s, 1)} ({r.pairs} pair{'' if r.pairs == 1 else 's'})",
                 _fmt(r.recovery_s, 1),
                 f"{r.faults_effective} / {r.faults_detected}",
             ]
@@ -396,7 +411,7 @@ def _fault_table(rows, grid: Grid) -> str:
         f"{FAULT_PLANNER}, vision, fault rate 0.2. Extra time is the assembly time "
         "beyond the same layout's without faults, over the pairs where both runs built the "
         "structure; recovery time is the episodes' own count of the time their faults cost "
-        f"(looking again, grasping again), over every faulty run.\n\n{body}"
+        f"(looking again, grasping again), over the faulty runs that built it.\n\n{body}"
     )
 
 

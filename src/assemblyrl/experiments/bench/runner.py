@@ -5,8 +5,9 @@ atomically by the driver when the job's result comes back; a rerun loads them an
 the rest. A job that raises, or whose worker dies, is run once more; if it fails again its
 error goes to `jobs/failed/<key>.json` and into the report, and a later rerun tries it again
 (a failure is never kept as if it were a result). When a local worker dies with several jobs
-in flight, nobody knows whose it was: they all come back `lost`, uncharged, and are run again
-one at a time, where a death is the job's own.
+in flight, nobody knows whose it was: they all come back `lost` and uncharged, and are run
+again beside each other; lost a second time, they run one at a time, where a death is the
+job's own.
 """
 
 from __future__ import annotations
@@ -63,21 +64,24 @@ def execute(job: Job, work: str) -> Finished:
 
 @functools.cache
 def code_commit() -> str | None:
-    """The commit of the code this process runs (`git describe --dirty`), None outside git:
-    a Ray worker on another machine may run other code than the driver."""
+    """The commit of the code this process runs, "-dirty" when the package's own files differ
+    from it (the bench's output, committed beside the code, does not count); None outside
+    git. A Ray worker on another machine may run other code than the driver."""
     here = Path(__file__).resolve().parent
-    try:
+
+    def git(*args: str) -> str:
         out = subprocess.run(
-            ["git", "describe", "--always", "--dirty"],
-            cwd=here,
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
+            ["git", *args], cwd=here, capture_output=True, text=True, timeout=10, check=True
         )
+        return out.stdout.strip()
+
+    try:
+        head = git("rev-parse", "--short", "HEAD")
+        top = Path(git("rev-parse", "--show-toplevel"))
+        changed = git("status", "--porcelain", "--", str(top / "src"), str(top / "pyproject.toml"))
     except (OSError, subprocess.SubprocessError):
         return None
-    return out.stdout.strip() or None
+    return f"{head}-dirty" if changed else head or None
 
 
 @dataclass(frozen=True)
@@ -112,9 +116,9 @@ class JobStore:
             return None
 
     def keep(self, job: Job, done: Finished, attempts: int) -> Stored:
-        """Write the record; the result read back is the one written (NaN as None)."""
+        """Write the record; the result read back is the one written (NaN as None). Its
+        `commit` is the worker's code (None: unknown), `driver_commit` the driver's."""
         result = strict_json(done.result)
-        commit = done.commit or self.commit
         atomic_write_json(
             self.done / f"{job.key}.json",
             {
@@ -125,22 +129,24 @@ class JobStore:
                 "seconds": round(done.seconds, 3),
                 "host": done.host,
                 "attempts": attempts,
-                "commit": commit,
+                "commit": done.commit,
+                "driver_commit": self.commit,
             },
         )
         (self.failed / f"{job.key}.json").unlink(missing_ok=True)
-        return Stored(type(job).returns.from_json(result), done.seconds, done.host, commit)
+        return Stored(type(job).returns.from_json(result), done.seconds, done.host, done.commit)
 
-    def fail(self, job: Job, error: str, attempts: int) -> None:
+    def fail(self, job: Job, done: Finished, attempts: int) -> None:
         atomic_write_json(
             self.failed / f"{job.key}.json",
             {
                 "key": job.key,
                 "kind": job.kind,
                 "job": _fields(job),
-                "error": error,
+                "error": done.error,
                 "attempts": attempts,
-                "commit": self.commit,
+                "commit": done.commit,  # None when the worker died
+                "driver_commit": self.commit,
             },
         )
 
@@ -201,13 +207,18 @@ class LocalBackend(Backend):
         )
 
     def submit(self, job: Job, work: Path):
+        from concurrent.futures import Future
         from concurrent.futures.process import BrokenProcessPool
 
         try:
             future = self._pool.submit(execute, job, str(work))
-        except BrokenProcessPool:  # broken since the last wait (a worker died idle)
-            self._renew()
-            future = self._pool.submit(execute, job, str(work))
+        except BrokenProcessPool as exc:  # a worker died since the last wait
+            if not self._current:  # idle: nothing is lost with the pool
+                self._renew()
+                future = self._pool.submit(execute, job, str(work))
+            else:  # jobs in flight broke with it: `wait` deals with them all, this one too
+                future = Future()
+                future.set_exception(exc)
         self._current.add(future)
         return future
 
@@ -335,8 +346,9 @@ def run_jobs(
 
 def _run_stage(pending, store, backend, outcome, on_change) -> None:
     queue = list(reversed(pending))  # popped from the end: the stage's order
-    alone: list[Job] = []  # lost with others: run one at a time, before anything else
-    solo: set[str] = set()  # every job that was lost: its retries run alone too
+    alone: list[Job] = []  # lost twice with others: run one at a time, before anything else
+    lost: set[str] = set()  # lost once: run again beside others (most deaths are one job's)
+    solo: set[str] = set()  # lost twice: this job's retries run alone too
     attempts: dict[str, int] = {}
     flight: dict[object, Job] = {}
     while queue or alone or flight:
@@ -353,12 +365,16 @@ def _run_stage(pending, store, backend, outcome, on_change) -> None:
                 outcome.results[job.key] = store.keep(job, done, attempts[job.key])
             elif done.lost:
                 attempts[job.key] -= 1  # perhaps a neighbour's death: not this job's attempt
-                solo.add(job.key)
-                alone.insert(0, job)
+                if job.key in lost:  # twice: find whose it is, one job at a time
+                    solo.add(job.key)
+                    alone.insert(0, job)
+                else:
+                    lost.add(job.key)
+                    queue.append(job)  # next, beside the others
             elif attempts[job.key] < ATTEMPTS:
                 (alone if job.key in solo else queue).append(job)  # run again next
             else:
-                store.fail(job, done.error, attempts[job.key])
+                store.fail(job, done, attempts[job.key])
                 outcome.failed[job.key] = done.error
     on_change(len(outcome.results), 0, len(outcome.failed))
 

@@ -146,7 +146,7 @@ class FaultRow:
     `extra_time_s` is the mean difference in assembly time over the `pairs` of layouts where
     both the faulty and the clean run built the structure (a failed run stops early, and
     would count as time saved); `recovery_s` is the episodes' own count of the time spent
-    because of faults (re-looks, re-grasps), over every faulty run.
+    because of faults (re-looks, re-grasps), over the faulty runs that built it.
     """
 
     structure: str
@@ -185,7 +185,7 @@ def fault_rows(grid: Grid, outcome: Outcome) -> list[FaultRow]:
                     _mean(float(c.success) for _, c in compared),
                     len(built),
                     _mean((f.timesteps - c.timesteps) * DT for f, c in built),
-                    _mean(f.extra_timesteps * DT for f in faulty),
+                    _mean(f.extra_timesteps * DT for f in faulty if f.success),
                     sum(f.faults_effective for f in faulty),
                     sum(f.faults_detected for f in faulty),
                 )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import statistics
 from dataclasses import replace
 from pathlib import Path
 
@@ -112,9 +113,20 @@ def test_method_rows_average_what_ran_and_say_how_much_that_is():
     q = rows["qlearning"]
     # the reward and time of the run that built it (the failed one stopped early)
     assert (q.runs, q.planned, q.reward, q.success) == (2, 2, -300.0, 0.5)
-    assert q.time_s == pytest.approx(12.0)  # 300 / 25 s
+    assert q.time_s == pytest.approx(12.0) and q.time_sd_s is None  # 300 / 25 s, one run
     assert (q.paper_reward, q.paper_success) == (-315, 1.0)
     assert (rows["fixed"].runs, rows["fixed"].paper_reward) == (1, None)
+    two = _outcome(
+        [
+            (EpisodeJob("tower", "panda", "fixed", s), _episode(True, n))
+            for s, n in ((0, 300), (1, 350))
+        ]
+    )
+    fixed = {r.method: r for r in tables.method_rows(GRID, two)}["fixed"]
+    assert fixed.time_sd_s == pytest.approx(statistics.stdev([12.0, 14.0]))
+    assert "| fixed | 2/2 | -325.0 | 1.000 | 13.0 ± 1.4 |" in report.markdown(
+        report.Header("b", machine(), (), 2, ()), GRID, two, []
+    )
     d = rows["ddpg+her"]
     assert (d.reward, d.success, d.runs) == (-320.0, 0.25, 4)
     assert d.time_s == pytest.approx(230 / 25) and d.paper_success == 0.01

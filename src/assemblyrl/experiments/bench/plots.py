@@ -97,7 +97,8 @@ def qlearning(grid: Grid, outcome: Outcome, path: Path) -> bool:
 
 
 def assembly_time(grid: Grid, outcome: Outcome, path: Path) -> bool:
-    """Mean assembly time per planner, per arm and structure (successful runs)."""
+    """Mean assembly time per planner, per arm and structure (successful runs), with one
+    standard deviation as the error bar where two or more runs built."""
     rows = [
         r for r in t.method_rows(grid, outcome) if r.family == "high-level" and r.time_s is not None
     ]
@@ -108,9 +109,11 @@ def assembly_time(grid: Grid, outcome: Outcome, path: Path) -> bool:
     fig, ax = plt.subplots(figsize=(9, 3.6))
     width = 0.8 / len(grid.planners)
     for k, planner in enumerate(grid.planners):
-        times = {(r.robot, r.structure): r.time_s for r in rows if r.method == planner}
-        xs = [i + k * width for i, cell in enumerate(cells) if cell in times]
-        ax.bar(xs, [times[c] for c in cells if c in times], width, label=planner)
+        mine = {(r.robot, r.structure): r for r in rows if r.method == planner}
+        xs = [i + k * width for i, cell in enumerate(cells) if cell in mine]
+        shown = [mine[c] for c in cells if c in mine]
+        errors = [r.time_sd_s or 0.0 for r in shown]
+        ax.bar(xs, [r.time_s for r in shown], width, label=planner, yerr=errors, capsize=2)
     ax.set_xticks([i + 0.4 - width / 2 for i in range(len(cells))])
     ax.set_xticklabels([f"{s}, {t.ROBOT_LABEL[robot]}" for robot, s in cells])
     ax.set(ylabel="mean assembly time (s)", title="assembly time per planner (vision state)")

@@ -252,8 +252,9 @@ def _preamble(h: Header, grid: Grid, done: int, failed: int) -> str:
             "# assemblyrl bench: results",
             "",
             f"- command: `{h.command}`",
-            f"- grid: {grid.name} ({grid.layouts} layouts per robot, structure and planner; "
-            f"baselines {grid.baseline_timesteps:,} steps, {grid.baseline_eval} held-out layouts)",
+            f"- grid: {grid.name} ({_count(grid.layouts, 'layout')} per robot, structure and "
+            f"planner; baselines {grid.baseline_timesteps:,} steps, "
+            f"{_count(grid.baseline_eval, 'held-out layout')})",
             f"- state: {state}",
             f"- wall time: {_duration(h.wall_s)} in {_invocations(h.invocations)}"
             + (
@@ -278,6 +279,10 @@ def _preamble(h: Header, grid: Grid, done: int, failed: int) -> str:
     )
 
 
+def _count(n: int, thing: str) -> str:
+    return f"{n} {thing}{'' if n == 1 else 's'}"
+
+
 def _duration(seconds: float) -> str:
     return f"{seconds / 60:.1f} min" if seconds < 5400 else f"{seconds / 3600:.2f} h"
 
@@ -288,7 +293,7 @@ def _invocations(runs: tuple[Invocation, ...]) -> str:
         f"{_duration(r.wall_s)}, {r.ran} jobs"
         for r in runs
     )
-    return f"{len(runs)} invocation{'s' if len(runs) != 1 else ''} ({each})"
+    return f"{_count(len(runs), 'invocation')} ({each})"
 
 
 def _method_table(robot: str, structure: str, number: int, rows) -> str:
@@ -301,7 +306,7 @@ def _method_table(robot: str, structure: str, number: int, rows) -> str:
             "runs",
             "reward",
             "success",
-            "assembly time (s)",
+            "assembly time (s, ± sd)",
             "paper reward",
             "paper success",
         ],
@@ -311,7 +316,7 @@ def _method_table(robot: str, structure: str, number: int, rows) -> str:
                 f"{r.runs}/{r.planned}",
                 _fmt(r.reward, 1),
                 _fmt(r.success, 3),
-                _fmt(r.time_s, 1),
+                _fmt(r.time_s, 1) + ("" if r.time_sd_s is None else f" ± {r.time_sd_s:.1f}"),
                 _fmt(r.paper_reward, 0),
                 _fmt(r.paper_success, 3),
             ]
@@ -399,7 +404,7 @@ def _fault_table(rows, grid: Grid) -> str:
                 f"{r.runs}/{r.planned}",
                 _fmt(r.success, 3),
                 _fmt(r.clean_success, 3),
-                f"{_fmt(r.extra_time_s, 1)} ({r.pairs} pair{'' if r.pairs == 1 else 's'})",
+                f"{_fmt(r.extra_time_s, 1)} ({_count(r.pairs, 'pair')})",
                 _fmt(r.recovery_s, 1),
                 f"{r.faults_effective} / {r.faults_detected}",
             ]

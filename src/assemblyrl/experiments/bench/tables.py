@@ -57,7 +57,8 @@ class MethodRow:
     planner over the runs that built the structure (a run that failed stopped early, and its
     short count would flatter the mean); for a baseline over every evaluation episode, as the
     paper counts them (a failure runs to the step cap). `time_s` is the mean assembly time of
-    the runs that built the structure.
+    the runs that built the structure, `time_sd_s` their standard deviation (high-level, two
+    or more such runs).
     """
 
     robot: str
@@ -71,6 +72,7 @@ class MethodRow:
     time_s: float | None
     paper_reward: float | None
     paper_success: float | None
+    time_sd_s: float | None = None
 
 
 def method_rows(grid: Grid, outcome: Outcome) -> list[MethodRow]:
@@ -81,6 +83,7 @@ def method_rows(grid: Grid, outcome: Outcome) -> list[MethodRow]:
             for planner in grid.planners:
                 jobs = [EpisodeJob(structure, robot, planner, s) for s in range(grid.layouts)]
                 results = [r for j in jobs if (r := outcome.result(j)) is not None]
+                built = [r.assembly_time_s for r in results if r.success]
                 rows.append(
                     MethodRow(
                         robot,
@@ -91,8 +94,9 @@ def method_rows(grid: Grid, outcome: Outcome) -> list[MethodRow]:
                         len(jobs),
                         _mean(-r.timesteps for r in results if r.success),
                         _mean(float(r.success) for r in results),
-                        _mean(r.assembly_time_s for r in results if r.success),
+                        _mean(built),
                         *paper.get(planner, (None, None)),
+                        statistics.stdev(built) if len(built) > 1 else None,
                     )
                 )
             for algo in grid.algorithms:

@@ -90,11 +90,13 @@ def test_a_dying_worker_does_not_charge_its_neighbour(tmp_path, tally):
     outcome = _run(tmp_path, [killer, neighbour], workers=2)
     assert outcome.results["square-2"].result.value == 4
     assert json.loads((tmp_path / "jobs" / "square-2.json").read_text())["attempts"] == 1
-    # lost together (uncharged) twice, then each alone, where job 1 died twice more
+    # lost together (uncharged) twice, then each alone, where job 1 died twice more; on a
+    # loaded machine the pool may notice the death only once job 2 has finished, and job 1
+    # then dies alone from the start (the scripted test below pins the order down)
     assert "worker died" in outcome.failed["square-1"]
     failure = json.loads((tmp_path / "jobs" / "failed" / "square-1.json").read_text())
     assert failure["attempts"] == 2 and failure["commit"] is None
-    assert attempts(tally, 1) == 4 and attempts(tally, 2) >= 2
+    assert attempts(tally, 1) >= 2
 
 
 class _Scripted(Backend):

@@ -780,6 +780,13 @@ def _add_bench(sub) -> None:
     bench.add_argument(
         "--workers", type=int, help="jobs at once (default: every CPU here or in the cluster)"
     )
+    bench.add_argument(
+        "--budget",
+        type=float,
+        metavar="MINUTES",
+        help="start no job that would not end within MINUTES (by the mean time of the finished "
+        "jobs of its kind); jobs in flight always finish; the rest wait for the next run",
+    )
     bench.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     bench.set_defaults(handler=cmd_bench)
 
@@ -793,6 +800,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         backend=args.backend,
         ray_address=args.ray_address,
         workers=args.workers,
+        budget_min=args.budget,
     )
     finished: list[BenchSummary] = []
 

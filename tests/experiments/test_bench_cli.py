@@ -20,6 +20,8 @@ from assemblyrl.cli import main
         (["--backend", "ray", "--ray-address", "10.0.0.1:65536"], "expected HOST:PORT"),
         (["--workers", "0"], "--workers"),
         (["--workers=-2"], "--workers"),
+        (["--budget", "0"], "--budget must be positive"),
+        (["--budget", "nan"], "--budget must be a finite number"),
     ],
 )
 def test_bad_options(args, message, tmp_path, capsys):
@@ -100,7 +102,7 @@ def test_an_error_of_the_run_still_writes_the_report_and_counts_the_invocation(
     from assemblyrl.experiments import bench as bench_module
     from assemblyrl.experiments.bench import BenchRequest, bench
 
-    def broken(stages, store, backend, on_change, outcome):
+    def broken(*args):
         raise RuntimeError("the disk is on fire")
 
     monkeypatch.setattr(bench_module, "run_jobs", broken)
@@ -121,3 +123,13 @@ def test_a_folder_left_with_only_the_lock_is_gone_on_with(tmp_path):
     folder.mkdir()
     (folder / LOCK).touch()  # a bench whose backend could not start leaves only this
     assert BenchRequest(quick=True, out=folder).folder == folder
+
+
+def test_a_spent_budget_starts_nothing_and_still_reports(tmp_path, capsys):
+    folder = tmp_path / "b"
+    assert main(["bench", "--quick", "--out", str(folder), "--budget", "1e-9"]) == 0
+    out = capsys.readouterr().out
+    assert "0 of 64 jobs" in out and "64 left for the next run (--budget)" in out
+    text = (folder / "RESULTS.md").read_text()
+    assert "incomplete: 0 of 64 jobs done" in text and "--budget 1e-09" in text
+    assert not list((folder / "jobs").glob("*.json")) if (folder / "jobs").exists() else True

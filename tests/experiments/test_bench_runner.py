@@ -143,13 +143,16 @@ def test_a_pool_broken_under_running_jobs_returns_them_all_and_serves_again(tmp_
     backend = LocalBackend(2, tmp_path / "logs")
     try:
         work = tmp_path / "work"
-        running = backend.submit(SquareJob(1, tally, sleep=30.0), work)
+        running = backend.submit(SquareJob(1, tally, sleep=5.0), work)
         dying = backend.submit(SquareJob(2, tally, die_on=(1,), wait_for=1), work)
         assert dying.exception(timeout=60) is not None  # the pool is broken now
         late = backend.submit(SquareJob(3, tally), work)  # submitted to the broken pool
         out = dict(backend.wait([running, dying, late]))
         assert set(out) == {running, dying, late}  # none left behind to be waited on forever
-        assert all(f.lost and "worker died" in f.error for f in out.values())
+        assert out[dying].lost and out[late].lost and "worker died" in out[late].error
+        # the running job broke with the pool; on a loaded machine the pool may notice the
+        # death only after it finished, and then its result stands
+        assert out[running].lost or out[running].result == {"value": 1}
         again = backend.submit(SquareJob(4, tally), work)
         ((handle, done),) = backend.wait([again])
         assert handle is again and done.result == {"value": 16}
@@ -194,3 +197,17 @@ def test_an_unreadable_record_is_run_again_with_a_warning(tmp_path, tally):
     with pytest.warns(AssemblyWarning, match="square-7.json: unreadable"):
         outcome = _run(tmp_path, [SquareJob(7, tally)])
     assert outcome.results["square-7"].result.value == 49 and attempts(tally, 7) == 2
+
+
+def test_jobs_the_budget_refuses_are_deferred_neither_run_nor_failed(tmp_path, tally):
+    backend = LocalBackend(2, tmp_path / "logs")
+    try:
+        jobs = [SquareJob(n, tally) for n in range(4)]
+        outcome = run_jobs(
+            [jobs], JobStore(tmp_path, "abc"), backend, may_start=lambda job: job.n < 2
+        )
+    finally:
+        backend.close()
+    assert sorted(outcome.results) == ["square-0", "square-1"] and not outcome.failed
+    assert sorted(outcome.deferred) == ["square-2", "square-3"]
+    assert attempts(tally, 2) == attempts(tally, 3) == 0

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import json
 import re
+import statistics
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
@@ -37,7 +38,7 @@ from assemblyrl.experiments.bench.runner import (
     run_jobs,
 )
 from assemblyrl.outputs import atomic_write_json, atomic_write_text, check_output_dir
-from assemblyrl.validation import require_choice, require_int
+from assemblyrl.validation import require_choice, require_int, require_number
 
 BACKENDS = {"local": "processes on this machine", "ray": "Ray tasks (the `ray` extra)"}
 MAX_WORKERS = 4096
@@ -64,6 +65,10 @@ class BenchRequest:
         backend: "local" or "ray".
         ray_address: a running Ray cluster's address; None: a local Ray (ray only).
         workers: jobs at once; None: every CPU here (local) or in the cluster (ray).
+        budget_min: minutes this invocation may take: a job starts only if the mean time of
+            the finished jobs of its kind (none yet: no estimate, it starts) ends it within
+            them; jobs in flight always finish, the rest wait for the next invocation. None:
+            no limit.
         grid: a grid of one's own instead of the named one (tests).
     """
 
@@ -72,6 +77,7 @@ class BenchRequest:
     backend: str = "local"
     ray_address: str | None = None
     workers: int | None = None
+    budget_min: float | None = None
     grid: Grid | None = None
 
     def __post_init__(self) -> None:
@@ -87,6 +93,8 @@ class BenchRequest:
                 )
         if self.workers is not None:
             require_int("--workers", self.workers, 1, MAX_WORKERS)
+        if self.budget_min is not None:
+            require_number("--budget", self.budget_min, positive=True)
         if self.backend == "ray":
             from assemblyrl.experiments.bench.runner import _import_ray
 
@@ -114,6 +122,8 @@ class BenchRequest:
             parts += ["--ray-address", self.ray_address]
         if self.workers is not None:
             parts += ["--workers", str(self.workers)]
+        if self.budget_min is not None:
+            parts += ["--budget", f"{self.budget_min:g}"]
         return " ".join(parts)
 
     def _check_folder(self) -> None:
@@ -148,6 +158,7 @@ class BenchSummary:
     failed: int
     wall_s: float
     files: tuple[str, ...]
+    deferred: int = 0  # not started this time: past --budget
 
     def to_json(self) -> dict:
         from dataclasses import asdict
@@ -157,6 +168,8 @@ class BenchSummary:
     def text(self) -> str:
         state = "complete" if self.done == self.jobs else f"{self.done} of {self.jobs} jobs"
         failed = f", {self.failed} failed (listed in RESULTS.md)" if self.failed else ""
+        if self.deferred:
+            failed += f", {self.deferred} left for the next run (--budget)"
         return (
             f"bench {self.grid}: {state}{failed}; {self.resumed} found done on disk; "
             f"{self.wall_s / 60:.1f} min on {self.workers} {self.backend} workers; "
@@ -238,7 +251,7 @@ def _bench(request, grid: Grid, folder: Path, backend: Backend, earlier) -> Benc
                 if time.monotonic() - run.written >= REPORT_EVERY_S:  # a report to look at
                     run.write()
 
-            run_jobs(stages, store, backend, on_change, outcome)
+            run_jobs(stages, store, backend, on_change, outcome, run.may_start)
     except KeyboardInterrupt:
         run.write()
         raise Interrupted(
@@ -260,6 +273,7 @@ def _bench(request, grid: Grid, folder: Path, backend: Backend, earlier) -> Benc
         len(outcome.failed),
         round(time.monotonic() - run.start, 1),
         files,
+        len(outcome.deferred),
     )
 
 
@@ -273,6 +287,15 @@ class _Run:
         self.start = time.monotonic()
         self.started = datetime.now(timezone.utc).isoformat(timespec="seconds")
         self.written = self.start
+
+    def may_start(self, job) -> bool:
+        """Whether `job` is expected to end within --budget (always, without one)."""
+        budget = self.request.budget_min
+        if budget is None:
+            return True
+        left = self.start + 60 * budget - time.monotonic()
+        kind = [s.seconds for s in self.outcome.results.values() if type(s.result) is job.returns]
+        return left > 0 and (statistics.fmean(kind) if kind else 0.0) <= left
 
     def invocation(self) -> report.Invocation:
         ran = len(self.outcome.results) - self.outcome.resumed

@@ -164,6 +164,7 @@ class Outcome:
     results: dict[str, Stored] = field(default_factory=dict)
     failed: dict[str, str] = field(default_factory=dict)
     resumed: int = 0  # found finished on disk
+    deferred: list[str] = field(default_factory=list)  # not started: past the time budget
 
     def result(self, job: Job) -> Result | None:
         stored = self.results.get(job.key)
@@ -322,12 +323,14 @@ def run_jobs(
     backend: Backend,
     on_change: Callable[[int, int, int], None] = lambda done, running, failed: None,
     outcome: Outcome | None = None,
+    may_start: Callable[[Job], bool] = lambda job: True,
 ) -> Outcome:
     """Run every job not in the store, stage after stage, at most `backend.workers` at once.
 
     `on_change(done, running, failed)` is called as jobs start and finish (progress). The
     results go into `outcome` as they come (a new one if None), so a caller interrupted
-    midway still has every finished job.
+    midway still has every finished job. A job `may_start` refuses (a time budget) is not
+    run, and goes to `outcome.deferred`: neither a result nor a failure.
     """
     outcome = Outcome() if outcome is None else outcome
     for stage in stages:
@@ -340,11 +343,11 @@ def run_jobs(
                 outcome.results[job.key] = found
                 outcome.resumed += 1
         on_change(len(outcome.results), 0, len(outcome.failed))
-        _run_stage(pending, store, backend, outcome, on_change)
+        _run_stage(pending, store, backend, outcome, on_change, may_start)
     return outcome
 
 
-def _run_stage(pending, store, backend, outcome, on_change) -> None:
+def _run_stage(pending, store, backend, outcome, on_change, may_start) -> None:
     queue = list(reversed(pending))  # popped from the end: the stage's order
     alone: list[Job] = []  # lost twice with others: run one at a time, before anything else
     lost: set[str] = set()  # lost once: run again beside others (most deaths are one job's)
@@ -354,10 +357,20 @@ def _run_stage(pending, store, backend, outcome, on_change) -> None:
     while queue or alone or flight:
         if alone:
             if not flight:
-                _submit(alone.pop(), store, backend, attempts, flight)
+                job = alone.pop()
+                if may_start(job):
+                    _submit(job, store, backend, attempts, flight)
+                else:
+                    outcome.deferred.append(job.key)
         else:
             while queue and len(flight) < backend.workers:
-                _submit(queue.pop(), store, backend, attempts, flight)
+                job = queue.pop()
+                if may_start(job):
+                    _submit(job, store, backend, attempts, flight)
+                else:
+                    outcome.deferred.append(job.key)
+        if not flight:
+            continue  # everything left was deferred, or a lone job was
         on_change(len(outcome.results), len(flight), len(outcome.failed))
         for handle, done in backend.wait(list(flight)):
             job = flight.pop(handle)

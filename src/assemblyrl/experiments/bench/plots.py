@@ -65,7 +65,19 @@ def baseline_curves(grid: Grid, outcome: Outcome, path: Path) -> bool:
             ylabel="success rate",
             ylim=(-0.02, 1.02),
         )
-        axes[0][col].legend(fontsize=7)
+        if any(s == structure for s, _, _ in curves):
+            axes[0][col].legend(fontsize=7)
+        else:  # a partial bench: say so rather than draw an empty frame without a word
+            for ax in axes[:, col]:
+                ax.text(
+                    0.5,
+                    0.5,
+                    "not trained yet",
+                    ha="center",
+                    va="center",
+                    transform=ax.transAxes,
+                    color="grey",
+                )
     _save(fig, path)
     return True
 

@@ -131,5 +131,7 @@ def test_a_spent_budget_starts_nothing_and_still_reports(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "0 of 64 jobs" in out and "64 left for the next run (--budget)" in out
     text = (folder / "RESULTS.md").read_text()
-    assert "incomplete: 0 of 64 jobs done" in text and "--budget 1e-09" in text
+    assert "incomplete: 0 of 64 jobs done" in text
+    # the command makes the grid; the budget is the invocation's
+    assert "- command: `assemblyrl bench --quick --out" in text and "--budget 1e-09: " in text
     assert not list((folder / "jobs").glob("*.json")) if (folder / "jobs").exists() else True

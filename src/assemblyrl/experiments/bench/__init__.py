@@ -116,14 +116,14 @@ class BenchRequest:
 
     @property
     def command(self) -> str:
+        """The command that makes this grid in this folder (--budget only splits the work
+        into invocations, each listed in the report with its own budget)."""
         parts = ["assemblyrl bench"] + (["--quick"] if self.quick else [])
         parts += ["--out", str(self.folder), "--backend", self.backend]
         if self.ray_address is not None:
             parts += ["--ray-address", self.ray_address]
         if self.workers is not None:
             parts += ["--workers", str(self.workers)]
-        if self.budget_min is not None:
-            parts += ["--budget", f"{self.budget_min:g}"]
         return " ".join(parts)
 
     def _check_folder(self) -> None:
@@ -302,7 +302,13 @@ class _Run:
         wall = round(time.monotonic() - self.start, 1)
         host = machine()["host"]
         return report.Invocation(
-            self.started, wall, self.backend.name, self.backend.workers, host, ran
+            self.started,
+            wall,
+            self.backend.name,
+            self.backend.workers,
+            host,
+            ran,
+            self.request.budget_min,
         )
 
     def write(self) -> tuple[str, ...]:

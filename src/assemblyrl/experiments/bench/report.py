@@ -86,9 +86,11 @@ class Invocation:
     workers: int
     host: str
     ran: int  # jobs it finished
+    budget_min: float | None = None  # its --budget
 
     @classmethod
     def from_json(cls, data: dict) -> Invocation:
+        budget = data.get("budget_min")
         return cls(
             str(data["started"]),
             float(data["wall_s"]),
@@ -96,6 +98,7 @@ class Invocation:
             int(data["workers"]),
             str(data["host"]),
             int(data["ran"]),
+            None if budget is None else float(budget),
         )
 
 
@@ -289,8 +292,9 @@ def _duration(seconds: float) -> str:
 
 def _invocations(runs: tuple[Invocation, ...]) -> str:
     each = "; ".join(
-        f"{r.started[:16].replace('T', ' ')} UTC on {r.host}, {r.backend} × {r.workers}: "
-        f"{_duration(r.wall_s)}, {r.ran} jobs"
+        f"{r.started[:16].replace('T', ' ')} UTC on {r.host}, {r.backend} × {r.workers}"
+        + ("" if r.budget_min is None else f", --budget {r.budget_min:g}")
+        + f": {_duration(r.wall_s)}, {_count(r.ran, 'job')}"
         for r in runs
     )
     return f"{_count(len(runs), 'invocation')} ({each})"

@@ -357,18 +357,10 @@ def _run_stage(pending, store, backend, outcome, on_change, may_start) -> None:
     while queue or alone or flight:
         if alone:
             if not flight:
-                job = alone.pop()
-                if may_start(job):
-                    _submit(job, store, backend, attempts, flight)
-                else:
-                    outcome.deferred.append(job.key)
+                _start(alone.pop(), store, backend, attempts, flight, may_start, outcome)
         else:
             while queue and len(flight) < backend.workers:
-                job = queue.pop()
-                if may_start(job):
-                    _submit(job, store, backend, attempts, flight)
-                else:
-                    outcome.deferred.append(job.key)
+                _start(queue.pop(), store, backend, attempts, flight, may_start, outcome)
         if not flight:
             continue  # everything left was deferred, or a lone job was
         on_change(len(outcome.results), len(flight), len(outcome.failed))
@@ -392,7 +384,11 @@ def _run_stage(pending, store, backend, outcome, on_change, may_start) -> None:
     on_change(len(outcome.results), 0, len(outcome.failed))
 
 
-def _submit(job: Job, store: JobStore, backend: Backend, attempts: dict, flight: dict) -> None:
+def _start(job: Job, store, backend: Backend, attempts, flight, may_start, outcome) -> None:
+    """Submit `job`, or defer it when `may_start` refuses it (the time budget)."""
+    if not may_start(job):
+        outcome.deferred.append(job.key)
+        return
     attempts[job.key] = attempts.get(job.key, 0) + 1
     flight[backend.submit(job, store.work)] = job
 

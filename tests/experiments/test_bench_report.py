@@ -232,3 +232,46 @@ def test_a_detection_without_matches_reads_back_and_reports_dashes(tmp_path):
     assert JobStore(tmp_path, "abc").load(job).result == stored.result
     text = report._vision_section(tables.Vision(stored.result, ()))
     assert "| 0.000 | 0.000 | — / — | — / — |" in text
+
+
+def test_episodes_that_did_not_build_are_listed_with_their_reason_and_command():
+    failed = EpisodeJob("tower", "panda", "qlearning", 1, ("drop",))
+    outcome = _outcome(
+        [
+            (EpisodeJob("tower", "panda", "qlearning", 0), _episode(True, 300)),
+            (failed, _episode(False, 250, 1, 0, 5)),
+            (EpisodeJob("tower", "panda", "fixed", 1), _episode(True, 310)),
+        ]
+    )
+    (row,) = tables.unbuilt_rows(GRID, outcome)
+    assert row.job == failed and (row.blocks_placed, row.blocks, row.timesteps) == (5, 6, 250)
+    assert failed.command == (
+        "assemblyrl run --robot panda --structure tower --state vision --planner qlearning "
+        "--seed 1 --inject drop"
+    )
+    text = report.markdown(report.Header("b", machine(), (), 4, ()), GRID, outcome, [])
+    assert "## Episodes that did not build the structure\n\n1 episode," in text
+    assert (
+        f"| Panda tower, qlearning, seed 1, drop | 5/6 | 250 | B3 fell | `{failed.command}` |"
+        in text
+    )
+    built = _outcome([(EpisodeJob("tower", "panda", "qlearning", 0), _episode(True, 300))])
+    assert tables.unbuilt_rows(GRID, built) == []
+    assert "did not build" not in report.markdown(
+        report.Header("b", machine(), (), 4, ()), GRID, built, []
+    )
+
+
+def test_an_episodes_command_parses_as_the_run_it_stands_for():
+    from assemblyrl.cli import build_parser
+
+    job = EpisodeJob("wall", "kinova", "greedy", 38, ("slip", "nudge"), "truth")
+    args = build_parser().parse_args(job.command.split()[1:])
+    assert (args.robot, args.structure, args.state, args.planner, args.seed) == (
+        "kinova",
+        "wall",
+        "truth",
+        "greedy",
+        38,
+    )
+    assert tuple(args.inject) == ("slip", "nudge")

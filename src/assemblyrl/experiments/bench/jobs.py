@@ -83,6 +83,15 @@ class EpisodeJob:
             f"-s{self.seed}"
         )
 
+    @property
+    def command(self) -> str:
+        """The `assemblyrl run` command line that runs this episode again, by itself."""
+        inject = f" --inject {','.join(self.faults)}" if self.faults else ""
+        return (
+            f"assemblyrl run --robot {self.robot} --structure {self.structure} "
+            f"--state {self.state} --planner {self.planner} --seed {self.seed}{inject}"
+        )
+
     def run(self, work: Path) -> EpisodeResult:
         from assemblyrl.episode import run_episode
         from assemblyrl.experiments.runs import RunRequest, build_config

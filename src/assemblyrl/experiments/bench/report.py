@@ -232,6 +232,7 @@ def markdown(header: Header, grid: Grid, outcome: Outcome, plots: list[str]) -> 
     parts += [
         _lab_table(t.lab_rows(grid, rows)),
         _fault_table(t.fault_rows(grid, outcome), grid),
+        _unbuilt_table(t.unbuilt_rows(grid, outcome)),
         _vision_section(t.vision(grid, outcome)),
         _convergence_table(t.convergence_rows(grid, outcome)),
         _scaling_table(t.scaling_rows(grid, outcome), grid),
@@ -421,6 +422,32 @@ def _fault_table(rows, grid: Grid) -> str:
         "beyond the same layout's without faults, over the pairs where both runs built the "
         "structure; recovery time is the episodes' own count of the time their faults cost "
         f"(looking again, grasping again), over the faulty runs that built it.\n\n{body}"
+    )
+
+
+def _unbuilt_table(rows: list[t.UnbuiltRow]) -> str:
+    """Each episode that did not build its structure: where it stopped, why, and the command
+    that runs it again (episodes are deterministic: it fails the same way)."""
+    if not rows:
+        return ""
+    body = _table(
+        ["episode", "blocks placed", "timesteps", "the episode's reason", "run it again"],
+        [
+            [
+                f"{t.ROBOT_LABEL[r.job.robot]} {r.job.structure}, {r.job.planner}, seed "
+                f"{r.job.seed}" + (f", {'+'.join(r.job.faults)}" if r.job.faults else ""),
+                f"{r.blocks_placed}/{r.blocks}",
+                str(r.timesteps),
+                (r.failure or "—").replace("|", "\\|")[:300],
+                f"`{r.job.command}`",
+            ]
+            for r in rows
+        ],
+    )
+    return (
+        f"## Episodes that did not build the structure\n\n{_count(len(rows), 'episode')}, "
+        "the faulty ones of the robustness table included; the reason is the episode's own "
+        "record, the blocks placed the simulator's check.\n\n" + body
     )
 
 

@@ -249,3 +249,25 @@ def scaling_rows(grid: Grid, outcome: Outcome) -> list[ScalingRow]:
         ScalingRow(name, outcome.result(ScalingJob(name, 0, grid.scaling_time_limit)))
         for name in grid.scaling
     ]
+
+
+@dataclass(frozen=True)
+class UnbuiltRow:
+    """An episode of the grid that did not build its structure, with the reason it gives."""
+
+    job: EpisodeJob
+    blocks_placed: int
+    blocks: int
+    timesteps: int
+    failure: str | None
+
+
+def unbuilt_rows(grid: Grid, outcome: Outcome) -> list[UnbuiltRow]:
+    """Every finished episode of the grid, faulty ones too, that did not build its structure,
+    in the grid's order."""
+    rows = []
+    for job in (j for stage in grid.stages() for j in stage if isinstance(j, EpisodeJob)):
+        r = outcome.result(job)
+        if r is not None and not r.success:
+            rows.append(UnbuiltRow(job, r.blocks_placed, r.blocks, r.timesteps, r.failure))
+    return rows

@@ -131,6 +131,11 @@ def _fmt(value, digits: int = 2, percent: bool = False) -> str:
     return f"{value:.{digits}f}"
 
 
+def _cell(text: str, limit: int = 300) -> str:
+    """Free text (an error, a failure reason) as one table cell: its pipes escaped, cut short."""
+    return text.replace("|", "\\|")[:limit]
+
+
 def _table(head: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
@@ -438,7 +443,7 @@ def _unbuilt_table(rows: list[t.UnbuiltRow]) -> str:
                 f"{r.job.seed}" + (f", {'+'.join(r.job.faults)}" if r.job.faults else ""),
                 f"{r.blocks_placed}/{r.blocks}",
                 str(r.timesteps),
-                (r.failure or "—").replace("|", "\\|")[:300],
+                _cell(r.failure or "—"),
                 f"`{r.job.command}`",
             ]
             for r in rows
@@ -589,10 +594,7 @@ def _benchmarks() -> str:
 def _failures(outcome: Outcome) -> str:
     if not outcome.failed:
         return ""
-    rows = [
-        [f"`{key}`", error.replace("|", "\\|")[:300]]
-        for key, error in sorted(outcome.failed.items())
-    ]
+    rows = [[f"`{key}`", _cell(error)] for key, error in sorted(outcome.failed.items())]
     return (
         "## Failed jobs\n\nEach was run twice and failed both times; a rerun tries "
         "again.\n\n" + _table(["job", "error"], rows)

@@ -31,10 +31,6 @@ def _save(fig, path: Path) -> None:
     atomic_write_bytes(path, buffer.getvalue())
 
 
-def _thousands(x: float, _pos: int) -> str:
-    return f"{x / 1000:g}k" if x else "0"
-
-
 def baseline_curves(grid: Grid, outcome: Outcome, path: Path) -> bool:
     """Training reward and success against timesteps, one line per algorithm and arm."""
     curves = {
@@ -50,6 +46,8 @@ def baseline_curves(grid: Grid, outcome: Outcome, path: Path) -> bool:
     if not curves:
         return False
     plt = _plt()
+    from matplotlib.ticker import EngFormatter
+
     fig, axes = plt.subplots(
         2, len(grid.structures), figsize=(5 * len(grid.structures), 6), squeeze=False
     )
@@ -70,7 +68,7 @@ def baseline_curves(grid: Grid, outcome: Outcome, path: Path) -> bool:
             ylim=(-0.02, 1.02),
         )
         for ax in axes[:, col]:  # "150k", not digits that run into each other
-            ax.xaxis.set_major_formatter(_thousands)
+            ax.xaxis.set_major_formatter(EngFormatter(sep=""))
         if any(s == structure for s, _, _ in curves):
             axes[0][col].legend(fontsize=7)
         else:  # a partial bench: say so rather than draw an empty frame without a word

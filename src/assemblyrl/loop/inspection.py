@@ -1,0 +1,160 @@
+"""Inspecting: a look at each block just placed, judged against its slot with the scorer's
+own tolerances (a glance as the retreat ends; the slot's own view where that does not settle
+it), and the recheck of the build after something may have knocked it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from assemblyrl.judging import judge
+from assemblyrl.loop.carrying import following
+from assemblyrl.loop.context import Context
+from assemblyrl.loop.journal import GiveUp
+from assemblyrl.loop.recovery.uncover import uncover
+from assemblyrl.loop.search import look
+from assemblyrl.loop.tasks import Inspect
+from assemblyrl.metrics import Verdict
+from assemblyrl.perception import Inspection
+from assemblyrl.tasks import check_block
+from assemblyrl.types import BlockPose, Pose
+from assemblyrl.viewpoints import inspection_view
+
+#: a glance at a block just placed settles it only within the position and yaw tolerances
+#: by this much (m, degrees) to spare; a block nearer their edge is looked at from its view
+GLANCE_SLACK = 0.003
+GLANCE_TURN = 2.0
+
+#: what `inspect` found: the block in its slot, the block lying flat out of tolerance where
+#: it was seen (to carry again), or `REPLAN`: it is not there (the looks after it told where)
+REPLAN = "replan"
+
+
+def inspect(
+    ctx: Context, block: BlockPose, slot_id: str, yaw: float, again: bool, after=None, placed=None
+) -> BlockPose | str | None:
+    """Judge `block` just placed in `slot_id` (see the module): None if it is in tolerance,
+    the block as seen if it lies flat out of tolerance, `REPLAN` if it is not there. The
+    slot's view has the tool at `yaw` and passes it on the way to the next carry, `after`
+    (with the block just `placed` in its slot), if there is one."""
+    # the blocks known around it, placed or loose: their top faces are not its
+    beside = ctx.world.known()
+    seen, verdict = look_at(ctx, block, slot_id, None, beside, again)
+    if seen.failure is None and not settles(ctx, seen, verdict, slot_id):
+        # a block seen out of place is a fault's doing (or a false alarm): looking again is
+        # recovery; one the glance could not make out is the price of glancing
+        wrong = seen.estimate is not None and not seen.estimate.cut and not verdict.ok
+        view = slot_view(ctx, slot_id, yaw)
+        then = following(ctx, after, view, placed)  # that carry as it leaves the view
+        seen, verdict = look_at(ctx, block, slot_id, view, beside, again or wrong, then)
+    ctx.journal.verdict(verdict)
+    ctx.world.judged(verdict)
+    if seen.failure is not None:
+        raise GiveUp(seen.failure)
+    if verdict.ok:
+        ctx.world.in_place(block, verdict)
+        return None
+    lies_flat = verdict.whole and verdict.tilt <= math.radians(ctx.config.tolerances.tilt_deg)
+    if lies_flat:
+        ctx.journal.noticed("misplaced", slot_id, block.id, verdict.reason)
+        return BlockPose(block.id, verdict.pose, block.spec)
+    ctx.journal.noticed("missing", slot_id, block.id, verdict.reason)
+    recheck(ctx)  # where it went, it may have knocked others
+    look(ctx, recovery=True)
+    return REPLAN
+
+
+def settles(ctx: Context, seen: Inspection, verdict: Verdict, slot_id: str) -> bool:
+    """Whether a glance settles a block: its face made out, within the tolerances by
+    `GLANCE_SLACK` and `GLANCE_TURN` to spare (a glance sees part of the face, and what it
+    makes of it may be off by a little)."""
+    if not verdict.ok or seen.estimate is None or seen.estimate.cut:
+        return False
+    slot = ctx.structure.slot(slot_id)
+    target, tolerances = ctx.layout.slot_pose(slot), ctx.config.tolerances
+    estimate = seen.estimate
+    check = check_block(
+        slot_id, verdict.block, estimate.pose, estimate.tilt, target, slot.block, tolerances
+    )
+    return check.position_error_m <= tolerances.position - GLANCE_SLACK and (
+        check.yaw_error_deg <= tolerances.yaw_deg - GLANCE_TURN
+    )
+
+
+def look_at(ctx: Context, block: BlockPose, slot_id: str, view, beside, recovery: bool, then=None):
+    """Look at `slot_id` from `view` for `block` (on the way to `then`, the move that comes
+    next, if known) and judge what is seen: (the inspection, the robot's verdict)."""
+    slot = ctx.structure.slot(slot_id)
+    target = ctx.layout.slot_pose(slot)
+    task = Inspect(block.id, slot_id, view, target, slot.block, beside, then)
+    seen = ctx.do(task, recovery)
+    return seen, judge(slot_id, block.id, seen, target, slot.block, ctx.config.tolerances)
+
+
+def slot_view(ctx: Context, slot_id: str, yaw: float, also: Sequence[str] = ()) -> Pose:
+    """The view straight down at a slot (`inspection_view`), the tool turned by `yaw`, clear
+    of the filled slots' blocks and of those of `also`."""
+    others = [s for s in dict.fromkeys((*ctx.world.placed, *also)) if s != slot_id]
+    return inspection_view(ctx.structure, ctx.layout, ctx.agent.arm, slot_id, others, yaw)
+
+
+def recheck(ctx: Context) -> None:
+    """Look again at every filled slot nothing rests on (a block that fell may have knocked
+    the build; a covered block's top cannot be seen), and at every one a knocked block rested
+    on, once that block is out of the plan (a fall that moved a block may have moved the one
+    under it). A slot whose block is out of tolerance is emptied: its block is loose again,
+    for the next look to find. One whose block something unknown rests on (one that fell onto
+    it) stays filled: what rests there is looked for and set aside (`recovery.uncover`), once,
+    and the slot looked at again (emptied if still hidden)."""
+    supports = ctx.structure.supports
+    placed = ctx.world.placed
+    yaw = ctx.agent.tool_pose().yaw
+    # a knocked block is still about the build until a look finds it: every view clears the
+    # blocks of the slots filled as the recheck began (lower, the way from one view to the
+    # next would sweep through them)
+    standing = tuple(placed)
+    checked: set[str] = set()
+    hidden: list[str] = []
+    uncovered = False
+    while True:  # a knocked block taken out uncovers the ones it rested on: look at those
+        covered = {s for t in placed for s in supports[t]}
+        due = [s for s in placed if s not in covered and s not in checked]
+        if not due and hidden and not uncovered:
+            uncovered = True
+            uncover(ctx, hidden)
+            checked -= set(hidden)
+            continue
+        if not due:
+            return
+        checked.update(due)
+        hidden += _recheck_slots(ctx, due, yaw, standing, uncovered)
+
+
+def _recheck_slots(
+    ctx: Context, slots: Sequence[str], yaw: float, standing: Sequence[str], uncovered: bool
+) -> list[str]:
+    """Look again at each of `slots` (the views clear the blocks of `standing`): the slots
+    whose blocks something unknown rests on, hiding them, until a look for what rests there
+    has been made (`uncovered`); after it, one still hidden is emptied as a knocked one is
+    (the robot cannot tell where its block is)."""
+    world, hidden = ctx.world, []
+    for filled_id in slots:
+        placed = world.placed[filled_id]
+        view = slot_view(ctx, filled_id, yaw, standing)
+        beside = [(b.pose, b.spec) for s, b in world.placed.items() if s != filled_id]
+        beside += [(b.pose, b.spec) for b in world.loose.values()]
+        seen, verdict = look_at(ctx, placed, filled_id, view, beside, True)
+        if seen.failure is not None:
+            raise GiveUp(seen.failure)
+        ctx.journal.verdict(verdict)
+        world.judged(verdict)
+        if verdict.ok:
+            world.in_place(placed, verdict)
+        elif verdict.hidden and not uncovered:
+            ctx.journal.noticed("covered", filled_id, placed.id, verdict.reason)
+            world.hidden(filled_id)
+            hidden.append(filled_id)
+        else:
+            ctx.journal.noticed("knocked", filled_id, placed.id, verdict.reason)
+            world.knocked(filled_id)
+    return hidden

@@ -1,0 +1,143 @@
+"""Set a block aside: pick it up and let it go low where none of the blocks known lies."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from assemblyrl.backends.base import Executed
+from assemblyrl.loop.context import Context
+from assemblyrl.loop.journal import GiveUp
+from assemblyrl.loop.tasks import Handle
+from assemblyrl.loop.world import SAME_BLOCK, Obstacle
+from assemblyrl.skills import grip_yaw, set_down
+from assemblyrl.types import BlockPose, Pose
+from assemblyrl.workcell import CellLayout
+
+#: a block set aside goes where its centre is this far (m) from every other block's, beyond
+#: the two blocks' half lengths
+ASIDE_CLEARANCE = 0.015
+#: candidate spots for it, on a grid this fine (m) over the pick area
+ASIDE_GRID = 0.01
+#: the descent to a block `skills.set_down` picks up where it lies, and the opening that lets
+#: it go
+SET_DOWN_DESCENT = 2
+SET_DOWN_RELEASE = 7
+#: fingers open this much (m) wider than what they held have let go of it
+RELEASE_FREE = 0.002
+
+
+def free_spot(
+    layout: CellLayout,
+    block: BlockPose,
+    others: Sequence[Obstacle],
+    reaches: Callable[[tuple[float, float]], bool] = lambda xy: True,
+) -> tuple[float, float] | None:
+    """The point of the pick area farthest from every other block that the arm `reaches`, if
+    it is far enough that `block` set down there, at any yaw, touches none (None otherwise)."""
+    half = max(block.spec.size[:2]) / 2
+    (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
+    xs = np.arange(cx - sx / 2 + half, cx + sx / 2 - half + 1e-9, ASIDE_GRID)
+    ys = np.arange(cy - sy / 2 + half, cy + sy / 2 - half + 1e-9, ASIDE_GRID)
+    spots = []
+    for x in xs:
+        for y in ys:
+            gap = min(
+                (
+                    math.dist((x, y), pose.position[:2]) - half - max(spec.size[:2]) / 2
+                    for pose, spec in others
+                    if math.dist(pose.position[:2], block.pose.position[:2]) > SAME_BLOCK
+                ),
+                default=math.inf,
+            )
+            if gap >= ASIDE_CLEARANCE:
+                spots.append((gap, (float(x), float(y))))
+    spots.sort(key=lambda spot: -spot[0])
+    return next((xy for _, xy in spots if reaches(xy)), None)
+
+
+def set_aside_task(
+    ctx: Context,
+    block: BlockPose,
+    grip_width: float,
+    below_centre: float,
+    others: Sequence[Obstacle],
+    lift: float = 0.0,
+    drop: float = 0.0,
+) -> tuple[Handle, tuple[float, float]] | None:
+    """The task that picks `block` up across `grip_width` and lets it go low at a free spot
+    (`skills.set_down`), and the spot; None where the pick area has no room for it.
+    `below_centre` is how far its lowest point is below its centre; it travels `lift` (m)
+    higher than the usual clearing height and is let go `drop` (m) higher than low."""
+    clear, yaw = ctx.agent.clear_z + lift, grip_yaw(block.pose.yaw, math.pi)  # as set_down
+    # where the arm reaches at the travel's height: one set down on its side is pushed over
+    # there next, and near the arm's base the rise from it takes a joint past its limit
+    spot = free_spot(ctx.layout, block, others, lambda xy: ctx.agent.reaches(Pose(*xy, clear, yaw)))
+    if spot is None:
+        return None
+    skills = ctx.config.skills
+    grasp_z = block.pose.z + skills.grasp_above_center
+    below_tool = skills.grasp_above_center + below_centre
+    waypoints = set_down(
+        block.id, block.pose, grip_width, grasp_z, below_tool + drop, spot, clear, skills
+    )
+    return Handle(block.id, waypoints), spot
+
+
+def set_aside(
+    ctx: Context,
+    block: BlockPose,
+    grip_width: float,
+    below_centre: float,
+    others: list[Obstacle],
+    lift: float = 0.0,
+    drop: float = 0.0,
+) -> None:
+    """Set `block` aside (`set_aside_task`) and add it where it was let go to `others`."""
+    planned = set_aside_task(ctx, block, grip_width, below_centre, others, lift, drop)
+    if planned is None:
+        ctx.journal.noticed(
+            "no room", None, block.id, f"no room in the pick area for block {block.id}"
+        )
+        return
+    task, spot = planned
+    done = ctx.do(task, recovery=True)
+    landed = _landed(ctx, block, task, done, grip_width)
+    if landed:
+        pose = Pose(*spot, block.spec.size[2] / 2, block.pose.yaw)
+        ctx.world.set_down(block.id, pose)
+        others.append((pose, block.spec))
+
+
+def _landed(ctx: Context, block: BlockPose, task: Handle, done: Executed, grip_width) -> bool:
+    """What came of a set-aside: whether the block is taken to lie at its spot now."""
+    waypoints = task.waypoints
+    if done.failure is not None and done.failed_at is waypoints[SET_DOWN_DESCENT]:
+        # the open fingers came down on something beside it: leave it, for the next look to
+        # see it, perhaps otherwise
+        ctx.journal.noticed("blocked", None, block.id, done.failure)
+        ctx.rise("", block.id)
+        return False
+    if done.failure is not None and done.failed_at is waypoints[SET_DOWN_RELEASE]:
+        # a finger caught on it as they opened, low over the table: open once more if they
+        # still pinch it, then rise from it; the next look sees where it is
+        ctx.journal.noticed("release blocked", None, block.id, done.failure)
+        if ctx.agent.arm.gripper_width() < grip_width + RELEASE_FREE:
+            release = waypoints[SET_DOWN_RELEASE]
+            opened = ctx.agent.arm.grip(release.width, f"{release.label} again")
+            ctx.record(task, opened.timesteps, opened.failure, True)
+        ctx.rise("", block.id)
+        return True
+    if done.failure is not None and not done.lost_hold:
+        raise GiveUp(done.failure)
+    if done.lost_hold:  # it fell on the way aside: the next look finds it where it lies
+        ctx.journal.noticed("dropped", None, block.id, done.failure)
+    return True
+
+
+def set_aside_flat(ctx: Context, block: BlockPose, others: list[Obstacle]) -> None:
+    """`set_aside` for a block lying flat: gripped across its width, its bottom half its
+    height down."""
+    set_aside(ctx, block, min(block.spec.size[:2]), block.spec.size[2] / 2, others)

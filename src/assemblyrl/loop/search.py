@@ -1,0 +1,161 @@
+"""Looking for loose blocks: the look views in turn until every empty slot has a loose block
+of its size, views of blocks a frame cut in two, and looks again (after straightening what lies
+awkwardly) until the search is complete or its budget is spent."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from assemblyrl.loop.context import Context
+from assemblyrl.loop.journal import GiveUp
+from assemblyrl.loop.recovery.straighten import straighten
+from assemblyrl.loop.tasks import Look
+from assemblyrl.loop.world import Sighting, same_place
+from assemblyrl.perception import Clutter, Leaned, Perception
+from assemblyrl.types import BlockPose, Pose
+from assemblyrl.viewpoints import recentred
+
+#: a block cut by a frame's border this close (m) to a block seen whole is that block
+CUT_SEEN = 0.05
+#: a loose block whose bottom is this far (m) above the table rests on something
+RESTING_ON = 0.005
+
+
+@dataclass(frozen=True)
+class Search:
+    """What one search saw (`sighting`), whether a frame was noisy, and what is still missing,
+    in words ("" if nothing)."""
+
+    sighting: Sighting
+    noisy: bool
+    problem: str
+
+    @property
+    def awkward(self) -> bool:
+        """It saw blocks that cannot be picked as they lie, or things no block explains."""
+        seen = self.sighting
+        return bool(seen.fallen or seen.leaning or seen.stacked or seen.clutter)
+
+
+def look(ctx: Context, recovery: bool) -> None:
+    """Look until every empty slot has a loose block of its size (or give up); blocks seen
+    lying awkwardly are straightened (`recovery.straighten`), and the robot looks again."""
+    problem = ""
+    looks = ctx.settings.max_looks if ctx.config.inspect else 1
+    for attempt in range(looks):
+        found = search(ctx, recovery or attempt > 0)
+        problem = found.problem
+        if problem and found.awkward and attempt + 1 < looks and ctx.config.inspect:
+            ctx.world.sighted(found.sighting)
+            straighten(ctx)
+            continue
+        if found.noisy and attempt + 1 < looks:
+            ctx.journal.noticed("noisy image", None, None, "a frame was noisier than a camera's")
+            continue
+        if not problem:
+            ctx.world.found(found.sighting.blocks)
+            return
+        ctx.journal.noticed("too few blocks", None, None, problem)
+    raise GiveUp(f"after {looks} looks {problem}" if looks > 1 else problem)
+
+
+def search(ctx: Context, recovery: bool) -> Search:
+    """One search: the look views in turn until the empty slots' blocks are all seen, then
+    views centred on blocks a frame cut in two (not on blocks seen whole)."""
+    seen: list[BlockPose] = []
+    fallen: list[BlockPose] = []
+    leaning: list[Leaned] = []
+    clutter: list[Clutter] = []
+    noisy, problem, unreachable = False, "", []
+    views = list(ctx.agent.views())
+    tiles = ctx.agent.tiles()
+    if not ctx.config.inspect:  # the paper's one look (at each part of a large area)
+        views = views[:tiles]
+    cuts: list[tuple[float, float]] = []  # where blocks were cut, in the order seen
+    for _ in range(len(views) + ctx.settings.max_cut_views):
+        cuts = [xy for xy in cuts if not _near(xy, [b.pose.position[:2] for b in seen])]
+        if views:
+            view = views.pop(0)
+            tiles -= 1  # the views of the pick area still to come
+        elif cuts:
+            view = recentred(view, cuts.pop(0), ctx.agent.arm.mount)
+        else:
+            break
+        perception = look_once(ctx, view, recovery)
+        if perception.failure is not None:  # that view cannot be had: the others may do
+            unreachable.append(f"no look from ({view.x:.2f}, {view.y:.2f}): {perception.failure}")
+            continue
+        noisy |= perception.noisy
+        seen += [b for b in loose_in(ctx, perception) if not _seen(b, seen)]
+        fallen += [b for b in perception.fallen if not _seen(b, fallen)]
+        leaning += [b for b in perception.leaning if not _seen(b.block, [x.block for x in leaning])]
+        clutter += [
+            c
+            for c in perception.clutter
+            if not _near(c.top.position[:2], [x.top.position[:2] for x in clutter])
+        ]
+        problem = shortfall(ctx, seen, perception)
+        if not problem:
+            break
+        if ctx.config.inspect:
+            cuts += [xy for xy in perception.cut if not _near(xy, cuts)]
+        # the search goes on past the views of the pick area: the robot has noticed
+        if tiles <= 0 and (views or cuts):
+            ctx.journal.noticed("too few blocks", None, None, problem)
+    if problem and unreachable:
+        problem += "; " + "; ".join(unreachable)
+    if not seen and unreachable:
+        problem = "; ".join(unreachable)
+    # what one view could not explain, another may have seen as a block
+    explained = [b.pose.position[:2] for b in (*seen, *fallen, *(x.block for x in leaning))]
+    clutter = [c for c in clutter if not _near(c.top.position[:2], explained)]
+    stacked = tuple(b for b in seen if b.pose.z - b.spec.size[2] / 2 > RESTING_ON)
+    sighting = Sighting(tuple(seen), tuple(fallen), tuple(leaning), stacked, tuple(clutter))
+    return Search(sighting, noisy, problem)
+
+
+def look_once(ctx: Context, view: Pose, recovery: bool) -> Perception:
+    """One look from `view`, leaving out the placed blocks."""
+    ctx.journal.looks += 1
+    perception = ctx.do(Look(view, ctx.specs, ctx.world.standing), recovery)
+    ctx.journal.perceived(perception)
+    return perception
+
+
+def loose_in(ctx: Context, perception: Perception) -> list[BlockPose]:
+    """The blocks a look saw that are not where placed blocks are believed to be, named
+    after the look (detection ids repeat from one look to the next)."""
+    believed = list(ctx.world.placed.values())
+    loose = [b for b in perception.blocks if not any(same_place(b.pose, p.pose) for p in believed)]
+    looks = ctx.journal.looks
+    if looks == 1 or ctx.agent.eyes.stable_ids:
+        return loose
+    return [BlockPose(f"{b.id}/{looks}", b.pose, b.spec) for b in loose]
+
+
+def shortfall(ctx: Context, seen: Sequence[BlockPose], perception: Perception) -> str:
+    """Which empty slots have no loose block of its size, in words ("" if none)."""
+    need = Counter(ctx.structure.slot(s).block for s in ctx.world.empty(ctx.structure))
+    have = Counter(b.spec for b in seen)
+    short = [
+        f"{n - have[spec]} of size {spec.size_mm}" for spec, n in need.items() if have[spec] < n
+    ]
+    if not short:
+        return ""
+    words = f"the empty slots need {', '.join(short)} more than were seen"
+    if perception.unmatched:
+        words += "; unmatched: " + "; ".join(perception.unmatched)
+    if perception.detections is not None and perception.detections.rejected:
+        words += "; rejected: " + "; ".join(r.reason for r in perception.detections.rejected)
+    return words
+
+
+def _near(xy: tuple[float, float], others) -> bool:
+    return any(math.dist(xy, other) < CUT_SEEN for other in others)
+
+
+def _seen(block: BlockPose, seen: Sequence[BlockPose]) -> bool:
+    return any(same_place(block.pose, other.pose) for other in seen)

@@ -59,7 +59,11 @@ def test_plan_plans_each_batch_and_adds_them_up():
     batches = report["batches"]
     assert [len(b["slots"]) for b in batches] == [7, 7]
     assert all(b["proven_optimal"] for b in batches) and report["proven_optimal"]
-    assert report["cost_timesteps"] == pytest.approx(sum(b["cost_timesteps"] for b in batches))
+    # the total is the sum of the printed parts, exactly (not re-rounded from unrounded ones)
+    assert report["cost_timesteps"] == round(sum(b["cost_timesteps"] for b in batches), 3)
+    assert report["lower_bound_timesteps"] == round(
+        sum(b["lower_bound_timesteps"] for b in batches), 3
+    )
     assert report["optimal_cost_timesteps"] == pytest.approx(report["cost_timesteps"])
     assert [step for b in batches for step in b["order"]] == report["order"]
     first = {s for _, s in batches[0]["order"]}

@@ -164,7 +164,9 @@ def plan_report(request: PlanRequest) -> dict:
     home with the blocks laid out at the start, each later one with the blocks its refill lays
     out on an empty pick area, from where a vision run ends its look at them (a run from
     truth, which does not move to look, plans from where its last inspection left the arm).
-    The totals add the batches up; a bound and an optimum are given where every batch has one.
+    The totals add the batches up as the report prints them (each batch rounded to a thousandth
+    of a step, then summed), so the total is the sum of the printed parts; a bound and an
+    optimum are given where every batch has one.
     """
     structure, seed, planner, robot = request.resolved, request.seed, request.planner, request.robot
     config = RunConfig(
@@ -202,7 +204,7 @@ def plan_report(request: PlanRequest) -> dict:
     seconds = sum(took for _, _, took, _ in parts)
     whole = _joined([plan for _, plan, _, _ in parts])
     optima = [optimum for *_, optimum in parts]
-    optimal = None if None in optima else sum(optima)
+    optimal = _summed(optima)
     report = {
         "structure": structure.name,
         "seed": seed,
@@ -223,13 +225,23 @@ def plan_report(request: PlanRequest) -> dict:
 
 
 def _joined(plans: Sequence[Plan]) -> Plan:
-    """The plans of a structure's batches, one after the other."""
-    bounds = [p.lower_bound for p in plans]
+    """The plans of a structure's batches, one after the other, their costs and bounds the sums
+    of the rounded parts the report prints (rounding each part keeps a proof: bound >= cost)."""
     return Plan(
         tuple(step for p in plans for step in p.steps),
-        sum(p.cost for p in plans),
-        None if None in bounds else sum(bounds),
+        _summed([p.cost for p in plans]),
+        _summed([p.lower_bound for p in plans]),
     )
+
+
+def _summed(parts: Sequence[float | None]) -> float | None:
+    """The total of the batches' costs as the report prints them: the sum of the rounded parts
+    (rounded again, for the float sum's last bits); the one part as it is; None if one is None."""
+    if None in parts:
+        return None
+    if len(parts) == 1:
+        return parts[0]
+    return _rounded(sum(_rounded(part) for part in parts))
 
 
 def _plan_json(plan: Plan) -> dict:

@@ -298,7 +298,8 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
         truths: list[tuple[bool, int]] = []
 
         def judged(verdict) -> None:  # the scorer's verdict at the same moment
-            truths.append((slot_ok(cell, config, verdict.slot), cell.clock.timesteps - start))
+            ok = slot_ok(cell, config.structure, config.layout, config.tolerances, verdict.slot)
+            truths.append((ok, cell.clock.timesteps - start))
 
         observers = Observers(
             on_perceived=hooks.on_perceived, on_placed=cell.remove_ghost, on_inspected=judged
@@ -311,7 +312,7 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
         done = assemble(config, backend, source, rng, costs, observers, feeder)
         timesteps = cell.clock.timesteps - start
         settle = settle_blocks(cell, config.settle_s)
-        checks = verify(cell, config)
+        checks = verify(cell, config.structure, config.layout, config.tolerances)
         # when the robot believes it is done, the check of the blocks is the only judge left
         failure = done.failure or check_failure(checks, config.structure, config.tolerances)
         if hooks.on_done is not None:

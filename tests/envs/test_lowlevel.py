@@ -14,7 +14,6 @@ import assemblyrl  # noqa: F401  (registers the environments)
 from assemblyrl.envs import ROBOT_NAMES, STRUCTURE_NAMES, env_id
 from assemblyrl.envs.lowlevel import MAX_STEP
 from assemblyrl.episode import layout_blocks
-from assemblyrl.pipeline import RunConfig
 from assemblyrl.sim.scorer import verify
 from assemblyrl.tasks import success
 
@@ -113,11 +112,10 @@ def test_success_is_the_scorers_check_on_the_same_state(name, seed):
     try:
         obs, _ = env.reset(seed=seed)
         u = env.unwrapped
-        config = RunConfig(u.structure)
         policy = ScriptedAssembler(env)
         for step in range(1200):
             obs, reward, terminated, truncated, info = env.step(policy(obs))
-            checks = verify(u.cell, config)
+            checks = verify(u.cell, u.structure, u.cell.layout, u.tolerances)
             scorer = success(checks, len(u.structure.slots))
             assert scorer == terminated == info["is_success"] == (reward == 0.0), step
             assert reward == u.compute_reward(obs["achieved_goal"], obs["desired_goal"], info)

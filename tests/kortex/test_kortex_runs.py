@@ -135,7 +135,7 @@ def test_a_tower_builds_through_the_backend_against_the_double(kortex, tmp_path)
             )
 
         result = run_on_arm(request, "admin", "admin", connect=connect)
-        truth = verify(cell, config)
+        truth = verify(cell, config.structure, config.layout, config.tolerances)
     # the robot's own verdict, and the simulator's truth agrees with it
     assert result.success and result.failure is None and len(result.order) == 6
     assert all(check.ok for check in truth)
@@ -262,7 +262,7 @@ def test_a_wall_of_14_is_built_on_the_arm_in_two_batches_a_person_refilling(kort
 
         feeder = PersonFeeder(config.structure, ask=person)
         result = run_on_arm(request, "admin", "admin", connect=connect, feeder=feeder)
-        truth = verify(cell, config)
+        truth = verify(cell, config.structure, config.layout, config.tolerances)
     assert result.success and result.failure is None and len(result.order) == 14
     # asked for the first batch before anything moved, then for the second
     assert [p.split(" blocks")[0] for p in asked] == [f"lay {len(first)}", f"lay {len(second)}"]

@@ -364,7 +364,6 @@ def evaluate(model, robot: str, structure: str, episodes: int, label: str) -> Ev
 
 def _episode(env, model, seed: int, recorder) -> tuple[float, int, int, int, bool]:
     """One deterministic episode: (return, length, blocks placed, blocks moved, success)."""
-    from assemblyrl.pipeline import RunConfig
     from assemblyrl.sim.scorer import verify
 
     obs, info = env.reset(seed=seed)
@@ -380,7 +379,8 @@ def _episode(env, model, seed: int, recorder) -> tuple[float, int, int, int, boo
         recorder.detach()
     end = obs["achieved_goal"].reshape(-1, GOAL_FIELDS)[:, :3]
     moved = int(np.sum(np.linalg.norm(end - start, axis=1) > MOVED))
-    checks = verify(env.unwrapped.cell, RunConfig(env.unwrapped.structure))
+    u = env.unwrapped  # judged as the env rewards: its structure, layout and tolerances
+    checks = verify(u.cell, u.structure, u.cell.layout, u.tolerances)
     return total, steps, sum(c.ok for c in checks), moved, bool(info["is_success"])
 
 

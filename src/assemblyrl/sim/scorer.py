@@ -1,8 +1,10 @@
 """The scorer: judges an episode from the simulator's truth, for reports and tests only.
 
-The robot never sees this: its own verdicts come from its camera (`pipeline`). The scorer
+The robot never sees this: its own verdicts come from its camera (the loop). The scorer
 waits for the blocks to come to rest, then checks every slot against the block of its size
 nearest to it, each block counted once (`tasks.greedy_match`), with the same tolerances.
+It is handed what it judges against (the structure, the layout that places its slots, the
+tolerances), never the loop's run settings: the simulator does not depend on the loop.
 """
 
 from __future__ import annotations
@@ -11,9 +13,10 @@ import math
 
 import numpy as np
 
-from assemblyrl.pipeline import RunConfig
 from assemblyrl.sim.world import Cell
-from assemblyrl.tasks import BlockCheck, check_block, greedy_match
+from assemblyrl.structures.spec import Structure
+from assemblyrl.tasks import BlockCheck, Tolerances, check_block, greedy_match
+from assemblyrl.workcell import CellLayout
 
 #: the blocks are at rest for the check when none moves faster than this (m/s, rad/s) ...
 REST_SPEED, REST_TURN = 0.002, 0.02
@@ -33,16 +36,19 @@ def settle_blocks(cell: Cell, most_seconds: float) -> int:
     return steps
 
 
-def verify(cell: Cell, config: RunConfig) -> tuple[BlockCheck, ...]:
-    """Check every slot against the block nearest to it, each block counted once.
+def verify(
+    cell: Cell, structure: Structure, layout: CellLayout, tolerances: Tolerances
+) -> tuple[BlockCheck, ...]:
+    """Check every slot of `structure`, placed by `layout`, against the block nearest to it,
+    each block counted once, within `tolerances`.
 
     Blocks of one size are interchangeable, so a slot is judged by whichever block of its size
     ended up closest (pairs taken in order of distance), not by the id a plan gave it: the
     vision source's ids name detections, not simulator bodies.
     """
     states = {b: cell.block_state(b) for b in cell.blocks}
-    slots, blocks = config.structure.slots, list(states)
-    targets = [config.layout.slot_pose(s) for s in slots]
+    slots, blocks = structure.slots, list(states)
+    targets = [layout.slot_pose(s) for s in slots]
     distance = np.array(
         [
             [
@@ -59,11 +65,13 @@ def verify(cell: Cell, config: RunConfig) -> tuple[BlockCheck, ...]:
         if index >= 0:
             actual, tilt = states[blocks[index]]
             checks[slot.id] = check_block(
-                slot.id, blocks[index], actual, tilt, target, slot.block, config.tolerances
+                slot.id, blocks[index], actual, tilt, target, slot.block, tolerances
             )
-    return tuple(checks[s] for s in config.structure.ids if s in checks)
+    return tuple(checks[s] for s in structure.ids if s in checks)
 
 
-def slot_ok(cell: Cell, config: RunConfig, slot_id: str) -> bool:
+def slot_ok(
+    cell: Cell, structure: Structure, layout: CellLayout, tolerances: Tolerances, slot_id: str
+) -> bool:
     """The truth's verdict on one slot now (as `verify` would judge it)."""
-    return any(c.slot == slot_id and c.ok for c in verify(cell, config))
+    return any(c.slot == slot_id and c.ok for c in verify(cell, structure, layout, tolerances))

@@ -38,6 +38,7 @@ import numpy as np
 
 from assemblyrl.camera import Frame, Intrinsics
 from assemblyrl.errors import ArmFault, AssemblyError, ConfigError
+from assemblyrl.robots.kinova_gen3 import gen3_model  # the Gen3's facts, not the simulator's
 from assemblyrl.skills import Waypoint
 from assemblyrl.types import ActionResult, Pose, Vec3
 from assemblyrl.validation import require_number
@@ -349,8 +350,6 @@ class KortexManipulator:
         api: SimpleNamespace | None = None,
         port: int = TCP_PORT,
     ) -> None:
-        from assemblyrl.sim.robots.kinova_gen3 import gen3_model  # the Gen3's facts
-
         require_number("--speed-scale", speed_scale, 0.01, 1.0)
         require_number("--action-timeout", timeout, 0.0, 600.0, positive=True)
         model = gen3_model()

@@ -156,7 +156,7 @@ class LiveResult:
 
 def structure_config(request: LiveRequest, vision: VisionConfig | None) -> RunConfig:
     """The pipeline's config for the Gen3 (the structure validated against its reach)."""
-    from assemblyrl.sim.robots.kinova_gen3 import gen3_model
+    from assemblyrl.robots.kinova_gen3 import gen3_model
     from assemblyrl.structures import resolve_structure, validate
     from assemblyrl.structures.io import naming_the_file
 

@@ -27,62 +27,14 @@ from ruckig import (
     Trajectory,
 )
 
-from assemblyrl.errors import ConfigError
-from assemblyrl.workcell import MIN_SPEED_SCALE
+from assemblyrl.robots.model import ArmLimits
+from assemblyrl.workcell import MIN_SPEED_SCALE  # noqa: F401  (imported from here)
 
 #: a wrist turn counts as this much path per radian when a line also turns the tool (m/rad)
 TURN_LENGTH = 0.033
 #: IK samples along a straight line are at most this far apart (m)
 LINE_SAMPLE = 0.002
 #: the slowest speed scale: a hundredth of the published limits (an episode of minutes)
-
-
-@dataclass(frozen=True)
-class ArmLimits:
-    """An arm's kinematic limits, already multiplied by the speed scale.
-
-    Attributes:
-        velocity, acceleration, jerk: per joint (rad/s, rad/s², rad/s³).
-        cartesian: the tool point's speed, acceleration and jerk (m/s, m/s², m/s³).
-        finger_speed: each finger's speed (m/s); the opening changes twice as fast.
-        scale: the speed scale the published limits were multiplied by.
-    """
-
-    velocity: tuple[float, ...]
-    acceleration: tuple[float, ...]
-    jerk: tuple[float, ...]
-    cartesian: tuple[float, float, float]
-    finger_speed: float
-    scale: float = 1.0
-
-    @classmethod
-    def published(
-        cls,
-        velocity,
-        acceleration,
-        jerk,
-        cartesian,
-        finger_speed: float,
-        scale: float = 1.0,
-    ) -> ArmLimits:
-        """The published limits, each multiplied by `scale` (MIN_SPEED_SCALE <= scale <= 1)."""
-        if not MIN_SPEED_SCALE <= scale <= 1.0:  # also refuses nan
-            raise ConfigError(f"the speed scale must be in [{MIN_SPEED_SCALE}, 1], got {scale}")
-
-        def times(values) -> tuple[float, ...]:
-            return tuple(float(v) * scale for v in values)
-
-        return cls(
-            times(velocity),
-            times(acceleration),
-            times(jerk),
-            times(cartesian),  # type: ignore[arg-type]
-            finger_speed * scale,
-            scale,
-        )
-
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return (np.asarray(self.velocity), np.asarray(self.acceleration), np.asarray(self.jerk))
 
 
 @dataclass(frozen=True)

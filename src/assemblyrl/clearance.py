@@ -21,7 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from assemblyrl.structures.geometry import clip_convex, polygon_area, rectangle
+from assemblyrl.structures.geometry import overlap_area, rectangle  # overlap_area: its home
 from assemblyrl.structures.spec import Hand
 from assemblyrl.types import BlockSpec, Pose
 
@@ -57,12 +57,6 @@ def gap(point: Sequence[float], pose: Pose, spec: BlockSpec) -> float:
 def corners(pose: Pose, spec: BlockSpec, grow: float = 0.0) -> np.ndarray:
     """A block's footprint corners (4 x 2), grown by `grow` (m) on every side."""
     return rectangle(pose.position[:2], np.asarray(spec.size[:2]) / 2 + grow, pose.yaw)
-
-
-def overlap_area(a: np.ndarray, b: np.ndarray) -> float:
-    """The area (m²) two convex polygons (n x 2 corners) share; 0 if they do not overlap."""
-    shared = clip_convex(a, b)
-    return polygon_area(shared) if len(shared) >= 3 else 0.0
 
 
 def footprint_gap(a: Obstacle, b: Obstacle) -> float:

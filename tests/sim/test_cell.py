@@ -5,7 +5,8 @@ import pytest
 
 from assemblyrl.errors import ConfigError
 from assemblyrl.sim.motion import POSITION_TOLERANCE
-from assemblyrl.sim.world import Cell, CellLayout, _corners, _separated, sample_layout
+from assemblyrl.sim.world import Cell, CellLayout, sample_layout
+from assemblyrl.structures.geometry import overlap_area, rectangle
 from assemblyrl.types import BlockSpec, Pose
 
 pytestmark = pytest.mark.sim
@@ -18,10 +19,10 @@ def test_layouts_are_seeded_separate_and_inside_the_pick_area():
     assert a == b
     (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
     half = (0.0375 + layout.clearance / 2, 0.0125 + layout.clearance / 2)
-    rects = [_corners(p.x, p.y, p.yaw, half) for p in a]
+    rects = [rectangle((p.x, p.y), half, p.yaw) for p in a]
     for i, r in enumerate(rects):
         assert np.all(np.abs(r - [cx, cy]) <= [sx / 2 + 1e-9, sy / 2 + 1e-9])
-        assert all(_separated(r, other) for other in rects[i + 1 :])
+        assert all(overlap_area(r, other) <= 0.0 for other in rects[i + 1 :])
 
 
 def test_too_many_blocks_is_a_clear_error():

@@ -33,8 +33,9 @@ from assemblyrl.camera import Frame
 from assemblyrl.faults import FAULT_KINDS, SYMPTOMS  # noqa: F401  (the kinds: API)
 from assemblyrl.perception import LOOK_AT_BUILD
 from assemblyrl.sim.camera import Lighting, project
-from assemblyrl.sim.world import Cell, _corners, _separated
+from assemblyrl.sim.world import Cell
 from assemblyrl.skills import RELEASE, RETREAT, Motion, Waypoint
+from assemblyrl.structures.geometry import overlap_area, rectangle
 from assemblyrl.types import ActionResult
 
 #: a grip that gives way opens this much wider than the block (m) ...
@@ -178,17 +179,17 @@ class FaultyManipulator(SimManipulator):
     def _free(self, block: str, position, yaw: float, spec) -> bool:
         """No other block's footprint at this height overlaps the block's at `position`."""
         half = (spec.size[0] / 2, spec.size[1] / 2)
-        mine = _corners(position[0], position[1], yaw, half)
+        mine = rectangle(position[:2], half, yaw)
         for other, other_spec in self.cell.blocks.items():
             if other == block:
                 continue
             pose, _ = self.cell.block_state(other)
             if abs(pose.z - position[2]) > (spec.size[2] + other_spec.size[2]) / 2 - 1e-3:
                 continue
-            theirs = _corners(
-                pose.x, pose.y, pose.yaw, (other_spec.size[0] / 2, other_spec.size[1] / 2)
+            theirs = rectangle(
+                (pose.x, pose.y), (other_spec.size[0] / 2, other_spec.size[1] / 2), pose.yaw
             )
-            if not _separated(mine, theirs):
+            if overlap_area(mine, theirs) > 0.0:
                 return False
         return True
 
@@ -242,7 +243,7 @@ class FaultyManipulator(SimManipulator):
 
     def _outline(self, block: str, spec, view, camera) -> np.ndarray:
         pose, _ = self.cell.block_state(block)
-        corners = _corners(pose.x, pose.y, pose.yaw, (spec.size[0] / 2, spec.size[1] / 2))
+        corners = rectangle((pose.x, pose.y), (spec.size[0] / 2, spec.size[1] / 2), pose.yaw)
         top, bottom = pose.z + spec.size[2] / 2, pose.z - spec.size[2] / 2
         points = [(x, y, z) for x, y in corners for z in (top, bottom)]
         return project(points, view, camera)

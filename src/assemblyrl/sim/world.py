@@ -33,6 +33,7 @@ from assemblyrl.sim.motion import ArmController
 from assemblyrl.sim.quiet import c_output_silenced
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.signals import interrupts_deferred
+from assemblyrl.structures.geometry import overlap_area, rectangle
 from assemblyrl.types import BlockPose, BlockSpec, Pose, Slot, Vec3
 from assemblyrl.workcell import CellLayout
 
@@ -40,24 +41,6 @@ WOOD = (0.78, 0.58, 0.34, 1.0)
 GHOST = (0.2, 0.6, 1.0, 0.25)
 BLOCK_FRICTION = 1.0
 BLOCK_SPINNING_FRICTION = 0.001
-
-
-def _corners(x: float, y: float, yaw: float, half: tuple[float, float]) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    local = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * np.asarray(half)
-    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
-
-
-def _separated(a: np.ndarray, b: np.ndarray) -> bool:
-    """True if two convex quadrilaterals do not overlap (separating axis test)."""
-    for poly in (a, b):
-        for i in range(4):
-            edge = poly[(i + 1) % 4] - poly[i]
-            axis = np.array([-edge[1], edge[0]])
-            pa, pb = a @ axis, b @ axis
-            if pa.max() < pb.min() or pb.max() < pa.min():
-                return True
-    return False
 
 
 #: how many times more tries a block gets once the usual ones have jammed
@@ -112,7 +95,7 @@ def sample_layout(
 
 def _outline(pose: Pose, spec: BlockSpec, clearance: float) -> np.ndarray:
     half = (spec.size[0] / 2 + clearance / 2, spec.size[1] / 2 + clearance / 2)
-    return _corners(pose.x, pose.y, pose.yaw, half)
+    return rectangle((pose.x, pose.y), half, pose.yaw)
 
 
 def _try_layout(specs, layout: CellLayout, rng: np.random.Generator, tries: int, taken):
@@ -130,8 +113,8 @@ def _try_layout(specs, layout: CellLayout, rng: np.random.Generator, tries: int,
                 continue
             x = float(rng.uniform(cx - sx / 2 + ex, cx + sx / 2 - ex))
             y = float(rng.uniform(cy - sy / 2 + ey, cy + sy / 2 - ey))
-            corners = _corners(x, y, yaw, half)
-            if all(_separated(corners, other) for other in placed):
+            corners = rectangle((x, y), half, yaw)
+            if all(overlap_area(corners, other) <= 0.0 for other in placed):
                 placed.append(corners)
                 poses.append(Pose(x, y, height / 2, yaw))
                 break

@@ -130,11 +130,10 @@ def _check_overlaps(structure: Structure) -> None:
         )
         if depth <= OVERLAP_TOLERANCE:
             continue
-        inner = geometry.clip_convex(shrunk[first.id], shrunk[second.id])
-        if geometry.polygon_area(inner) <= 0.0:
+        if geometry.overlap_area(shrunk[first.id], shrunk[second.id]) <= 0.0:
             continue
-        full = geometry.clip_convex(geometry.footprint(first), geometry.footprint(second))
-        area_mm2 = geometry.polygon_area(full) * 1e6
+        full = geometry.overlap_area(geometry.footprint(first), geometry.footprint(second))
+        area_mm2 = full * 1e6
         raise _fail(
             structure,
             f"slots '{first.id}' and '{second.id}' overlap: their blocks intersect over "
@@ -278,7 +277,7 @@ def _check_finger_clearance(structure: Structure, hand: Hand, skills: SkillParam
             thickness = hand.thickness(top - tip_z)
             neighbour = geometry.footprint(other, OVERLAP_TOLERANCE / 2)
             area = sum(
-                geometry.polygon_area(geometry.clip_convex(finger, neighbour))
+                geometry.overlap_area(finger, neighbour)
                 for finger in _fingers(slot, thickness, hand, skills)
             )
             if area > 0.0:

@@ -100,6 +100,17 @@ def clip_convex(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
     return np.array(points) if points else EMPTY.copy()
 
 
+def overlap_area(a: np.ndarray, b: np.ndarray) -> float:
+    """The area (m²) two convex polygons (n x 2 corners, counter-clockwise) share; 0 if they
+    do not overlap (touching along an edge or at a corner shares no area).
+
+    The one overlap test of the package: structure validation, the robot's clearance checks
+    and the simulator's random layouts all ask it.
+    """
+    shared = clip_convex(a, b)
+    return polygon_area(shared) if len(shared) >= 3 else 0.0
+
+
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """Convex hull by Andrew's monotone chain.
 

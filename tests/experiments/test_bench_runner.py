@@ -18,6 +18,7 @@ from assemblyrl.experiments.bench.runner import (
     code_commit,
     run_jobs,
 )
+from assemblyrl.provenance import behaviour_version
 
 
 @pytest.fixture
@@ -120,8 +121,10 @@ class _Scripted(Backend):
         if any(j.n == 1 for j in jobs.values()):  # job 1's worker dies
             lost = len(jobs) > 1
             return [(h, Finished("", None, "worker died", 0.0, "", lost=lost)) for h in jobs]
+        here = behaviour_version()
         return [
-            (h, Finished(j.key, {"value": j.n**2}, None, 0.0, "x", "c")) for h, j in jobs.items()
+            (h, Finished(j.key, {"value": j.n**2}, None, 0.0, "x", "c", behaviour=here))
+            for h, j in jobs.items()
         ]
 
 

@@ -1,4 +1,5 @@
-"""The simulator calibration's cache: validated on read, recomputed when bad, keyed by version.
+"""The simulator calibration's cache: validated on read, recomputed when bad, keyed by the
+code's behaviour version.
 
 `calibrate` (12 s of simulation) is replaced by a fit on synthetic demonstrations.
 """
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 
 import assemblyrl.experiments.calibration as calibration
+from assemblyrl import provenance
 from assemblyrl.errors import AssemblyWarning, CalibrationError
 from assemblyrl.experiments.calibration import CalibrationSetup, cache_path, cached_model
 from assemblyrl.vision.calibrate import fit_and_evaluate
@@ -86,10 +88,19 @@ def test_a_cache_that_cannot_be_written_is_a_warning(fake_calibrate, tmp_path, m
         assert cached_model(SETUP).kind == "linear"
 
 
-def test_the_key_holds_a_version_so_old_calibrations_are_not_read(monkeypatch):
-    before = SETUP.key()
-    monkeypatch.setattr(calibration, "CALIBRATION_VERSION", calibration.CALIBRATION_VERSION + 1)
-    assert SETUP.key() != before
+def test_a_change_in_behaviour_misses_the_cache_and_the_same_code_hits_it(
+    fake_calibrate, monkeypatch
+):
+    monkeypatch.setattr(provenance, "behaviour_version", lambda: "v1")
+    model = cached_model(SETUP)
+    assert cached_model(SETUP) == model and len(fake_calibrate) == 1
+    old = cache_path(SETUP, "linear")
+    monkeypatch.setattr(provenance, "behaviour_version", lambda: "v2")  # other code
+    assert cache_path(SETUP, "linear") != old and old.exists()
+    cached_model(SETUP)  # the old calibration is not read: calibrated again
+    assert len(fake_calibrate) == 2 and cache_path(SETUP, "linear").exists()
+    cached_model(SETUP)
+    assert len(fake_calibrate) == 2
 
 
 def test_an_unknown_kind_is_an_error(fake_calibrate):

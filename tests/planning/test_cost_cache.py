@@ -185,3 +185,34 @@ def test_a_cache_that_cannot_be_written_is_a_warning(tmp_path):
     model(HOME, "A", "s1")
     with pytest.warns(AssemblyWarning, match="cannot write the cost cache"):
         assert model.save() is None
+
+
+def test_a_change_in_behaviour_misses_the_scene_cache_and_the_same_code_hits_it(
+    tmp_path, monkeypatch
+):
+    """The cost lab's cache is named by `scene_key`, which holds the behaviour version."""
+    from assemblyrl import provenance
+    from assemblyrl.sim.clock import MotionConfig
+    from assemblyrl.sim.lab import scene_key
+    from assemblyrl.sim.world import CellLayout
+    from assemblyrl.skills import SkillParams
+    from assemblyrl.structures import resolve_structure
+
+    slots = resolve_structure("tower").slots
+
+    def cost(measurer: Measurer) -> float:
+        key = scene_key("panda", CellLayout(), slots, [], SkillParams(), MotionConfig())
+        model = MeasuredCost.cached(tmp_path / f"costs-panda-{key}.json", lambda: measurer)
+        try:
+            return model(HOME, "A", "s1")
+        finally:
+            model.close()
+
+    monkeypatch.setattr(provenance, "behaviour_version", lambda: "v1")
+    first = Measurer()
+    assert cost(first) == 52 and len(first.calls) == 4
+    same = Measurer()
+    assert cost(same) == 52 and same.calls == []  # the same code: the cache answers
+    monkeypatch.setattr(provenance, "behaviour_version", lambda: "v2")
+    other = Measurer()
+    assert cost(other) == 52 and len(other.calls) == 4  # other code: measured again

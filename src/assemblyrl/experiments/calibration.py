@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from assemblyrl import provenance
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.errors import CalibrationError, warn
 from assemblyrl.inputs import show_path
@@ -37,17 +38,14 @@ from assemblyrl.vision.demonstrations import Demonstrations
 from assemblyrl.vision.depth import top_face
 
 DEFAULT_SAMPLES = 50  # the paper's 50 demonstrations
-#: What a cached calibration means. Bump it whenever the camera, the cell, the detector or
-#: the way demonstrations are collected changes what a fitted model maps: it is part of
-#: `CalibrationSetup.key`, so calibrations cached by older code are never read again.
-CALIBRATION_VERSION = 4
 #: the block the demonstrations image (the paper's)
 CALIBRATION_BLOCK = BlockSpec()
 
 
 @dataclass(frozen=True)
 class CalibrationSetup:
-    """Everything a calibration depends on (its cache key)."""
+    """Everything a calibration depends on (its cache key, with the code's behaviour
+    version)."""
 
     robot: str = "panda"
     samples: int = DEFAULT_SAMPLES
@@ -56,8 +54,12 @@ class CalibrationSetup:
     layout: CellLayout = field(default_factory=CellLayout)
 
     def key(self) -> str:
-        """A stable name for this setup's cached models (with `CALIBRATION_VERSION`)."""
-        text = json.dumps([CALIBRATION_VERSION, asdict(self)], sort_keys=True)
+        """A stable name for this setup's cached models, made by this code: it holds the
+        package's behaviour version (`assemblyrl.provenance`), so calibrations cached by
+        other code (another camera, cell, detector or way of collecting demonstrations)
+        are never read again."""
+        version = provenance.behaviour_version()
+        text = json.dumps([version, asdict(self)], sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

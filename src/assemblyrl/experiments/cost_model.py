@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from assemblyrl import provenance
 from assemblyrl.backends.sim import SimManipulator
 from assemblyrl.episode import arm_base, home_tool_pose, layout_blocks, run_episode
 from assemblyrl.errors import ConfigError
@@ -58,7 +59,8 @@ HELD_OUT = ("tower", "wall", "wall:2x5", "pyramid:3")
 #: how many seeds of each held-out structure a test (and the held-out set) builds
 HELD_OUT_LAYOUTS = 5
 HELD_OUT_SEED = 1000
-#: what a cached sample file holds; bump it when the geometry or the sampling changes
+#: the layout of a cached sample file; bump it when its fields change (what the samples
+#: measure is keyed by the package's behaviour version, derived: `assemblyrl.provenance`)
 SAMPLES_VERSION = 2
 
 
@@ -173,7 +175,8 @@ def collect(robot: str, seeds: int, jobs: int) -> dict:
     """The samples to fit and test on (measured once, cached by what they were measured
     with)."""
     key = model_key(robot, SkillParams(), MotionConfig())
-    what = json.dumps([SAMPLES_VERSION, key, TRAIN, HELD_OUT, HELD_OUT_SEED])
+    version = provenance.behaviour_version()  # samples measured by other code are stale
+    what = json.dumps([SAMPLES_VERSION, version, key, TRAIN, HELD_OUT, HELD_OUT_SEED])
     digest = hashlib.sha256(what.encode()).hexdigest()[:12]
     path = cache_dir() / f"cost-samples-{robot}-{seeds}-{digest}.json"
     if path.exists():

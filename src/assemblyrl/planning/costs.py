@@ -183,7 +183,7 @@ class MeasuredCost:
             path: the cache file.
             measurer_factory: makes the measurer (a simulator) when a segment is missing.
             grasp: which symmetric grasp carrying a block to a slot uses.
-            key: what the costs are measured for (scene and measurement version); a cache
+            key: what the costs are measured for (scene and code version); a cache
                 saved for another key is stale. Default: the file name's stem.
 
         A cache that is damaged, of another version or for another key is measured again,

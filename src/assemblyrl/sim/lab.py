@@ -24,9 +24,12 @@ from assemblyrl.sim.world import Cell, CellLayout
 from assemblyrl.skills import Action, Motion, SkillParams, Waypoint, grasp_variant
 from assemblyrl.types import BlockPose, Pose, Slot
 
-#: What a measured segment means. Bump it whenever the motion, gripper, skill or simulator
-#: code changes how many timesteps a move takes: it is part of every `scene_key`, so cost
-#: caches measured by older code are never read again.
+#: What a measured segment means, for the learned cost model the package ships (it is part
+#: of `model_key`, which that model's file holds, so a model fitted on an older lab is
+#: refused). Bump it whenever the motion, gripper, skill or simulator code changes how many
+#: timesteps a move takes. The cost caches need no bump: `scene_key` holds the package's
+#: derived behaviour version (`assemblyrl.provenance`), so caches measured by other code are
+#: never read again.
 MEASUREMENT_VERSION = 5
 
 # indices of each segment's waypoints in `skills.pick_place`
@@ -195,11 +198,13 @@ def scene_key(
     start: Pose | None = None,
 ) -> str:
     """A stable name for a scene's cost table: robot, layout, slots, rounded block poses,
-    skill parameters, motion settings, the start pose (None: home) and
-    `MEASUREMENT_VERSION`."""
+    skill parameters, motion settings, the start pose (None: home) and the behaviour version
+    of the code measuring it (`provenance.behaviour_version`)."""
     import hashlib
     import json
     from dataclasses import asdict
+
+    from assemblyrl import provenance
 
     rounded = [
         (b.id, *np.round(b.pose.position, 4).tolist(), round(b.pose.yaw, 3), b.spec.size)
@@ -207,7 +212,7 @@ def scene_key(
     ]
     text = json.dumps(
         [
-            MEASUREMENT_VERSION,
+            provenance.behaviour_version(),
             robot,
             asdict(layout),
             [asdict(s) for s in slots],

@@ -4,9 +4,10 @@ The grid (`grid.py`) is a list of independent jobs (`jobs.py`): executed episode
 high-level planner, trained low-level baselines, calibrations, the detector's accuracy,
 Q-learning's convergence and the planners' scaling. The runner (`runner.py`) runs them in local
 processes or as Ray tasks and keeps each finished one on disk, so a rerun of the same command
-goes on where the last one stopped. The report (`tables.py`, `report.py`, `plots.py`) is made
-from whatever is finished: `RESULTS.md`, CSV files and PNG plots in the output folder, written
-again after an interruption too.
+goes on where the last one stopped; a record made by other code (its behaviour version,
+`assemblyrl.provenance`, is not this code's) is stale and its job runs again. The report
+(`tables.py`, `report.py`, `plots.py`) is made from whatever is finished: `RESULTS.md`, CSV
+files and PNG plots in the output folder, written again after an interruption too.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from assemblyrl import provenance
 from assemblyrl.errors import ConfigError, Interrupted
 from assemblyrl.experiments.bench import plots, report
 from assemblyrl.experiments.bench.grid import GRIDS, Grid
@@ -70,6 +72,9 @@ class BenchRequest:
             them; jobs in flight always finish, the rest wait for the next invocation. None:
             no limit.
         grid: a grid of one's own instead of the named one (tests).
+        report_only: run nothing: write the report from every record in the folder, those
+            made by other code (stale) too, and say how many those are. The folder must
+            hold a bench of this grid.
     """
 
     quick: bool = False
@@ -79,6 +84,7 @@ class BenchRequest:
     workers: int | None = None
     budget_min: float | None = None
     grid: Grid | None = None
+    report_only: bool = False
 
     def __post_init__(self) -> None:
         require_choice("backend", self.backend, BACKENDS)
@@ -95,6 +101,11 @@ class BenchRequest:
             require_int("--workers", self.workers, 1, MAX_WORKERS)
         if self.budget_min is not None:
             require_number("--budget", self.budget_min, positive=True)
+        if self.report_only:
+            self._check_folder()
+            if not (self.folder / MARKER).is_file():
+                raise ConfigError(f"--out {self.folder}: no bench there ({MARKER}) to report on")
+            return
         if self.backend == "ray":
             from assemblyrl.experiments.bench.runner import _import_ray
 
@@ -159,6 +170,10 @@ class BenchSummary:
     wall_s: float
     files: tuple[str, ...]
     deferred: int = 0  # not started this time: past --budget
+    #: records on disk made by code of another behaviour version: run again (reported
+    #: as they are with `report_only`)
+    stale: int = 0
+    report_only: bool = False
 
     def to_json(self) -> dict:
         from dataclasses import asdict
@@ -170,8 +185,15 @@ class BenchSummary:
         failed = f", {self.failed} failed (listed in RESULTS.md)" if self.failed else ""
         if self.deferred:
             failed += f", {self.deferred} left for the next run (--budget)"
+        if self.report_only:
+            stale = f", {self.stale} of them by other code (stale)" if self.stale else ""
+            return (
+                f"bench {self.grid}: report only, {self.done} of {self.jobs} jobs on disk"
+                f"{stale}; report: {Path(self.out) / 'RESULTS.md'}"
+            )
+        stale = f", {self.stale} made by other code run again" if self.stale else ""
         return (
-            f"bench {self.grid}: {state}{failed}; {self.resumed} found done on disk; "
+            f"bench {self.grid}: {state}{failed}; {self.resumed} found done on disk{stale}; "
             f"{self.wall_s / 60:.1f} min on {self.workers} {self.backend} workers; "
             f"report: {Path(self.out) / 'RESULTS.md'}"
         )
@@ -185,6 +207,8 @@ def bench(request: BenchRequest) -> BenchSummary:
     run writes the report too before it goes on.
     """
     grid, folder = request.the_grid, request.folder
+    if request.report_only:
+        return _report_only(request, grid, folder)
     folder.mkdir(parents=True, exist_ok=True)
     with _only_bench_in(folder):
         backend = _backend(request, folder)  # an unreachable cluster: nothing written
@@ -221,14 +245,18 @@ def _backend(request: BenchRequest, folder: Path) -> Backend:
 
 def _mark(folder: Path, grid: Grid) -> tuple[report.Invocation, ...]:
     """Mark the folder as this grid's; the invocations that worked on it before."""
-    path = folder / MARKER
-    try:
-        runs = json.loads(path.read_text(encoding="utf-8")).get("invocations", [])
-        earlier = tuple(report.Invocation.from_json(r) for r in runs)
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        earlier = ()  # a new folder (or one an older bench marked)
+    earlier = _earlier(folder)
     _write_marker(folder, grid, earlier)
     return earlier
+
+
+def _earlier(folder: Path) -> tuple[report.Invocation, ...]:
+    """The invocations that worked on the folder before, as its marker lists them."""
+    try:
+        runs = json.loads((folder / MARKER).read_text(encoding="utf-8")).get("invocations", [])
+        return tuple(report.Invocation.from_json(r) for r in runs)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return ()  # a new folder (or one an older bench marked)
 
 
 def _write_marker(folder: Path, grid: Grid, runs: tuple[report.Invocation, ...]) -> None:
@@ -274,13 +302,46 @@ def _bench(request, grid: Grid, folder: Path, backend: Backend, earlier) -> Benc
         round(time.monotonic() - run.start, 1),
         files,
         len(outcome.deferred),
+        outcome.stale,
+    )
+
+
+def _report_only(request: BenchRequest, grid: Grid, folder: Path) -> BenchSummary:
+    """The report of every record in `folder`, whatever code made them; nothing runs and
+    no invocation is added."""
+    with _only_bench_in(folder):
+        earlier = _earlier(folder)
+        store = JobStore(folder, code_commit())
+        run = _Run(request, grid, None, sum(len(s) for s in grid.stages()), earlier)
+        for job in (j for stage in grid.stages() for j in stage):
+            found = store.load(job)
+            if found is not None:
+                run.outcome.results[job.key] = found
+                run.outcome.resumed += 1
+                run.outcome.stale += not store.current(found)
+        files = run.write()
+    outcome = run.outcome
+    return BenchSummary(
+        str(folder),
+        grid.name,
+        "none",
+        0,
+        run.planned,
+        len(outcome.results),
+        outcome.resumed,
+        0,
+        round(time.monotonic() - run.start, 1),
+        files,
+        stale=outcome.stale,
+        report_only=True,
     )
 
 
 class _Run:
-    """This invocation: its results so far, and the report written from them."""
+    """This invocation: its results so far, and the report written from them (`backend`
+    None: a report only, which adds no invocation)."""
 
-    def __init__(self, request, grid: Grid, backend: Backend, planned: int, earlier) -> None:
+    def __init__(self, request, grid: Grid, backend: Backend | None, planned: int, earlier) -> None:
         self.request, self.grid, self.backend, self.planned = request, grid, backend, planned
         self.earlier = earlier
         self.outcome = Outcome()
@@ -313,12 +374,26 @@ class _Run:
 
     def write(self) -> tuple[str, ...]:
         folder, outcome = self.request.folder, self.outcome
-        invocations = (*self.earlier, self.invocation())
-        _write_marker(folder, self.grid, invocations)
+        invocations = self.earlier
+        if self.backend is not None:
+            invocations = (*self.earlier, self.invocation())
+            _write_marker(folder, self.grid, invocations)
         written = report.write_csvs(folder, self.grid, outcome)
         drawn = plots.draw(folder, self.grid, outcome)
         commits = tuple(sorted({s.commit for s in outcome.results.values() if s.commit}))
-        header = report.Header(self.request.command, machine(), commits, self.planned, invocations)
+        behaviours = tuple(
+            sorted({s.behaviour or report.UNKNOWN for s in outcome.results.values()})
+        )
+        header = report.Header(
+            self.request.command,
+            machine(),
+            commits,
+            self.planned,
+            invocations,
+            behaviours=behaviours,
+            behaviour=provenance.behaviour_version(),
+            stale=outcome.stale if self.backend is None else 0,
+        )
         atomic_write_text(folder / "RESULTS.md", report.markdown(header, self.grid, outcome, drawn))
         self.written = time.monotonic()
         return tuple(

@@ -71,6 +71,8 @@ BENCHMARKS = (
     ("sim_overhead.py", "framework time over the bare physics it steps", None, None),
     ("vision_speed.py", "detector speed and accuracy (synthetic or rendered frames)", None, None),
 )
+#: how the report names the code of a record older than behaviour versions
+UNKNOWN = "unknown (older records)"
 #: the source checkout the committed benchmark files are read from (absent in a wheel)
 CHECKOUT = Path(__file__).resolve().parents[4]
 
@@ -113,6 +115,12 @@ class Header:
     planned: int
     invocations: tuple[Invocation, ...]
     unrecorded: int = 0  # jobs on disk that no listed invocation ran (an older bench's)
+    #: the behaviour versions of the code that made the results (`assemblyrl.provenance`)
+    behaviours: tuple[str, ...] = ()
+    #: the behaviour version of the code writing the report
+    behaviour: str | None = None
+    #: results shown that code of another behaviour version made (a report-only run's)
+    stale: int = 0
 
     @property
     def wall_s(self) -> float:
@@ -274,6 +282,7 @@ def _preamble(h: Header, grid: Grid, done: int, failed: int) -> str:
             ),
             f"- machine: {m['cpus']} CPUs, {m['processor']}, {m['platform']}, Python {m['python']}",
             f"- commits: {', '.join(h.commits) or 'unknown'}",
+            *_behaviour_line(h),
             "",
             "Numbers marked *paper* are the paper's own, copied from its tables, not measured "
             "here. Rewards are minus the total control timesteps (1/25 s each), as the paper "
@@ -286,6 +295,19 @@ def _preamble(h: Header, grid: Grid, done: int, failed: int) -> str:
             "of every block.",
         ]
     )
+
+
+def _behaviour_line(h: Header) -> list[str]:
+    """Which code made the results, and how many of them other code than this made."""
+    if not h.behaviours:
+        return []
+    line = f"- behaviour version: {', '.join(h.behaviours)}"
+    if h.stale:
+        line += (
+            f"; {h.stale} of these results were made by other code than this "
+            f"({h.behaviour}): a bench run here would run them again"
+        )
+    return [line]
 
 
 def _count(n: int, thing: str) -> str:

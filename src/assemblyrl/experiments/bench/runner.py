@@ -8,6 +8,11 @@ error goes to `jobs/failed/<key>.json` and into the report, and a later rerun tr
 in flight, nobody knows whose it was: they all come back `lost` and uncharged, and are run
 again beside each other; lost a second time, they run one at a time, where a death is the
 job's own.
+
+Every record says which code made it: the worker's behaviour version
+(`assemblyrl.provenance`), a hash of the package's files that determine results. A record is
+reused only when that version is the driver's; one made by other code (or an older bench,
+without the field) is stale and run again, and the outcome counts how many were.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from assemblyrl import provenance
 from assemblyrl.errors import ConfigError, MissingDependencyError, warn
 from assemblyrl.experiments.bench.jobs import Job, Result
 from assemblyrl.outputs import atomic_write_json, strict_json
@@ -35,7 +41,7 @@ ATTEMPTS = 2
 @dataclass(frozen=True)
 class Finished:
     """What a worker sends back: the result (or the error), where and how long it ran, and
-    the commit of the code it ran.
+    the commit and behaviour version of the code it ran (None: unknown, a dead worker).
 
     `lost`: the job's worker pool broke under it and several jobs were in flight, so the
     failure may be a neighbour's; it is not charged as an attempt.
@@ -48,6 +54,7 @@ class Finished:
     host: str
     commit: str | None = None
     lost: bool = False
+    behaviour: str | None = None
 
 
 def execute(job: Job, work: str) -> Finished:
@@ -59,7 +66,8 @@ def execute(job: Job, work: str) -> Finished:
         tail = traceback.format_exc(limit=-3).strip().splitlines()
         result, error = None, f"{type(exc).__name__}: {exc} [{' | '.join(tail[-3:])}]"
     seconds = time.perf_counter() - start
-    return Finished(job.key, result, error, seconds, socket.gethostname(), code_commit())
+    host, behaviour = socket.gethostname(), provenance.behaviour_version()
+    return Finished(job.key, result, error, seconds, host, code_commit(), behaviour=behaviour)
 
 
 @functools.cache
@@ -86,38 +94,55 @@ def code_commit() -> str | None:
 
 @dataclass(frozen=True)
 class Stored:
-    """A finished job as the store keeps it: its result, and where, when and how long."""
+    """A finished job as the store keeps it: its result, where, how long, and by which code
+    (`behaviour`: None in records older than the field)."""
 
     result: Result
     seconds: float
     host: str
     commit: str | None
+    behaviour: str | None = None
 
 
 class JobStore:
-    """Finished jobs on disk (`root/jobs`), and the last failure of each failed one."""
+    """Finished jobs on disk (`root/jobs`), and the last failure of each failed one.
 
-    def __init__(self, root: Path, commit: str | None) -> None:
+    `behaviour`: the behaviour version a record must have to be reused (None: this
+    process's, `provenance.behaviour_version()`).
+    """
+
+    def __init__(self, root: Path, commit: str | None, behaviour: str | None = None) -> None:
         self.done = root / "jobs"
         self.failed = self.done / "failed"
         self.work = (root / "work").resolve()  # workers may start in another folder
         self.commit = commit  # the driver's; a record carries its worker's when known
+        self.behaviour = behaviour or provenance.behaviour_version()
+
+    def current(self, stored: Stored) -> bool:
+        """Whether `stored` was made by code of this store's behaviour version (reusable)."""
+        return stored.behaviour == self.behaviour
 
     def load(self, job: Job) -> Stored | None:
+        """The record of `job` on disk, whatever code made it (see `current`); None if
+        there is none or it is unreadable."""
         path = self.done / f"{job.key}.json"
         if not path.exists():
             return None
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
             result = type(job).returns.from_json(data["result"])
-            return Stored(result, float(data["seconds"]), str(data["host"]), data["commit"])
+            behaviour = data.get("behaviour")  # absent: an older bench's record
+            return Stored(
+                result, float(data["seconds"]), str(data["host"]), data["commit"], behaviour
+            )
         except (OSError, ValueError, KeyError, TypeError) as exc:
             warn(f"{path}: unreadable ({exc}); the job is run again")
             return None
 
     def keep(self, job: Job, done: Finished, attempts: int) -> Stored:
         """Write the record; the result read back is the one written (NaN as None). Its
-        `commit` is the worker's code (None: unknown), `driver_commit` the driver's."""
+        `commit` and `behaviour` are the worker's code (None: unknown), `driver_commit` and
+        `driver_behaviour` the driver's."""
         result = strict_json(done.result)
         atomic_write_json(
             self.done / f"{job.key}.json",
@@ -131,10 +156,13 @@ class JobStore:
                 "attempts": attempts,
                 "commit": done.commit,
                 "driver_commit": self.commit,
+                "behaviour": done.behaviour,
+                "driver_behaviour": self.behaviour,
             },
         )
         (self.failed / f"{job.key}.json").unlink(missing_ok=True)
-        return Stored(type(job).returns.from_json(result), done.seconds, done.host, done.commit)
+        result = type(job).returns.from_json(result)
+        return Stored(result, done.seconds, done.host, done.commit, done.behaviour)
 
     def fail(self, job: Job, done: Finished, attempts: int) -> None:
         atomic_write_json(
@@ -147,6 +175,8 @@ class JobStore:
                 "attempts": attempts,
                 "commit": done.commit,  # None when the worker died
                 "driver_commit": self.commit,
+                "behaviour": done.behaviour,
+                "driver_behaviour": self.behaviour,
             },
         )
 
@@ -163,7 +193,8 @@ class Outcome:
 
     results: dict[str, Stored] = field(default_factory=dict)
     failed: dict[str, str] = field(default_factory=dict)
-    resumed: int = 0  # found finished on disk
+    resumed: int = 0  # found finished on disk (by the same code)
+    stale: int = 0  # found on disk, made by code of another behaviour version: run again
     deferred: list[str] = field(default_factory=list)  # not started: past the time budget
 
     def result(self, job: Job) -> Result | None:
@@ -337,11 +368,12 @@ def run_jobs(
         pending = []
         for job in stage:
             found = store.load(job)
-            if found is None:
-                pending.append(job)
-            else:
+            if found is not None and store.current(found):
                 outcome.results[job.key] = found
                 outcome.resumed += 1
+            else:
+                outcome.stale += found is not None
+                pending.append(job)
         on_change(len(outcome.results), 0, len(outcome.failed))
         _run_stage(pending, store, backend, outcome, on_change, may_start)
     return outcome
@@ -354,6 +386,7 @@ def _run_stage(pending, store, backend, outcome, on_change, may_start) -> None:
     solo: set[str] = set()  # lost twice: this job's retries run alone too
     attempts: dict[str, int] = {}
     flight: dict[object, Job] = {}
+    foreign: set[str | None] = set()  # behaviour versions of workers that run other code
     while queue or alone or flight:
         if alone:
             if not flight:
@@ -368,6 +401,13 @@ def _run_stage(pending, store, backend, outcome, on_change, may_start) -> None:
             job = flight.pop(handle)
             if done.error is None:
                 outcome.results[job.key] = store.keep(job, done, attempts[job.key])
+                if done.behaviour != store.behaviour and done.behaviour not in foreign:
+                    foreign.add(done.behaviour)
+                    warn(
+                        f"{job.key} ran on {done.host} on code of behaviour version "
+                        f"{done.behaviour}, not the driver's {store.behaviour}: its record "
+                        "will be run again by the next bench; run the same code everywhere"
+                    )
             elif done.lost:
                 attempts[job.key] -= 1  # perhaps a neighbour's death: not this job's attempt
                 if job.key in lost:  # twice: find whose it is, one job at a time

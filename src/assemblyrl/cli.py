@@ -787,6 +787,11 @@ def _add_bench(sub) -> None:
         help="start no job that would not end within MINUTES (by the mean time of the finished "
         "jobs of its kind); jobs in flight always finish; the rest wait for the next run",
     )
+    bench.add_argument(
+        "--report-only",
+        action="store_true",
+        help="run nothing: the report from every record in --out, those by other code too",
+    )
     bench.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     bench.set_defaults(handler=cmd_bench)
 
@@ -801,6 +806,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         ray_address=args.ray_address,
         workers=args.workers,
         budget_min=args.budget,
+        report_only=args.report_only,
     )
     finished: list[BenchSummary] = []
 

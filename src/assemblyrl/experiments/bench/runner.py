@@ -104,6 +104,12 @@ class Stored:
     behaviour: str | None = None
 
 
+def work_folder(root: Path) -> Path:
+    """The folder of the job store at `root` where jobs keep files between attempts (each
+    in its own, named by its key); absolute: workers may start in another folder."""
+    return (root / "work").resolve()
+
+
 class JobStore:
     """Finished jobs on disk (`root/jobs`), and the last failure of each failed one.
 
@@ -114,7 +120,7 @@ class JobStore:
     def __init__(self, root: Path, commit: str | None, behaviour: str | None = None) -> None:
         self.done = root / "jobs"
         self.failed = self.done / "failed"
-        self.work = (root / "work").resolve()  # workers may start in another folder
+        self.work = work_folder(root)
         self.commit = commit  # the driver's; a record carries its worker's when known
         self.behaviour = behaviour or provenance.behaviour_version()
 
@@ -377,6 +383,22 @@ def run_jobs(
         on_change(len(outcome.results), 0, len(outcome.failed))
         _run_stage(pending, store, backend, outcome, on_change, may_start)
     return outcome
+
+
+def run_local(
+    jobs: Sequence[Job],
+    root: Path,
+    workers: int,
+    on_change: Callable[[int, int, int], None] = lambda done, running, failed: None,
+) -> Outcome:
+    """Run `jobs` in `workers` local processes, kept in the job store at `root` (records in
+    `root/jobs`, worker logs in `root/logs`): the runner of the scripts in `benchmarks/`,
+    which a rerun resumes as the bench does (stale records run again)."""
+    backend = LocalBackend(workers, root / "logs")
+    try:
+        return run_jobs([jobs], JobStore(root, code_commit()), backend, on_change)
+    finally:
+        backend.close()
 
 
 def _run_stage(pending, store, backend, outcome, on_change, may_start) -> None:

@@ -14,76 +14,76 @@ default settings but the fixed planner (vision, the paper's detector, the Panda)
 - `verdicts`: the robot's verdict against the scorer's over every placement of every run.
 
     python benchmarks/closed_loop.py --episodes 20 --jobs 2 --out docs/closed_loop/results.json
+
+The episodes run as jobs of the bench's runner (`assemblyrl.experiments.bench.runner`), in
+`--jobs` local processes, each kept in `--work` as it finishes: a rerun goes on where the last
+one stopped, and runs again only the episodes that other code (another behaviour version) or
+another version of a structure file ran.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import statistics
 import sys
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 
-from assemblyrl.episode import run_episode
-from assemblyrl.experiments.runs import RunRequest, build_config
-from assemblyrl.metrics import Confusion, summarize
+from assemblyrl.experiments.bench.jobs import ClosedLoopJob
+from assemblyrl.experiments.bench.runner import run_local
+from assemblyrl.metrics import Confusion, FaultRecord, InspectionRecord
 
 RATE = 0.2
 
 
-def _request(structure: str, **options) -> RunRequest:
-    # the fixed planner: the same plan with and without the looks, so the view cost is theirs
-    return RunRequest(structure=structure, planner="fixed", **options)
+def _inputs(structure: str) -> str:
+    """What of a structure file the behaviour version does not cover: its bytes."""
+    path = Path(structure)
+    if not path.is_file():
+        return ""
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:8]
 
 
-def _episode(job: tuple) -> dict:
-    name, structure, options, open_loop, seed = job
-    config = build_config(_request(structure, **options))
-    if open_loop:
-        config = replace(config, inspect=False)
-    record = run_episode(config, seed)
-    return {"name": name, "record": record}
-
-
-def _jobs(episodes: int) -> list[tuple]:
+def _jobs(episodes: int) -> list[ClosedLoopJob]:
     jobs = []
     for structure in ("tower", "wall"):
         for seed in range(episodes):
-            jobs.append((f"no_faults/{structure}/closed", structure, {}, False, seed))
-            jobs.append((f"no_faults/{structure}/open", structure, {}, True, seed))
-            faults = {"inject": ("drop", "nudge"), "fault_rate": RATE}
-            jobs.append((f"faults/{structure}", structure, faults, False, seed))
+            jobs.append(ClosedLoopJob(f"no_faults/{structure}/closed", structure, (), False, seed))
+            jobs.append(ClosedLoopJob(f"no_faults/{structure}/open", structure, (), True, seed))
+            faults = (("inject", ("drop", "nudge")), ("fault_rate", RATE))
+            jobs.append(ClosedLoopJob(f"faults/{structure}", structure, faults, False, seed))
     for kind in ("drop", "slip", "nudge", "miss", "noise"):
         for seed in range(episodes):
-            options = {"inject": (kind,), "fault_rate": RATE}
-            jobs.append((f"kinds/{kind}", "tower", options, False, seed))
+            options = (("inject", (kind,)), ("fault_rate", RATE))
+            jobs.append(ClosedLoopJob(f"kinds/{kind}", "tower", options, False, seed))
     for structure in ("examples/cube_stairs.yaml", "examples/mixed.yaml"):
+        digest = _inputs(structure)
         for state in ("truth", "vision"):
             for seed in range(episodes // 2):
-                jobs.append(
-                    (f"sizes/{structure}/{state}", structure, {"state": state}, False, seed)
-                )
+                name, options = f"sizes/{structure}/{state}", (("state", state),)
+                jobs.append(ClosedLoopJob(name, structure, options, False, seed, digest))
     return jobs
 
 
-def _group(records) -> dict:
-    summary = summarize(records)
+def _group(records: list[dict]) -> dict:
+    """What `metrics.summarize` says of the episodes, from their JSON records."""
+    n = len(records)
+    faults = [FaultRecord(**f) for r in records for f in r["faults"]]
+    verdicts = Confusion.of([InspectionRecord(**i) for r in records for i in r["inspections"]])
     return {
-        "episodes": summary.episodes,
-        "success_rate": summary.success_rate,
-        "mean_timesteps": round(summary.mean_timesteps, 2),
-        "mean_extra_timesteps": round(summary.mean_extra_timesteps, 2),
-        "faults_injected": summary.faults_injected,
-        "faults_effective": summary.faults_effective,
-        "faults_detected": summary.faults_detected,
-        "faults_detected_of_effective": sum(
-            f.detected for r in records for f in r.faults if f.effective
-        ),
-        "faults_recovered": summary.faults_recovered,
-        "verdicts": {**asdict(summary.verdicts), "agreement": summary.verdicts.agreement},
-        "failures": [f"seed {r.seed}: {r.failure}" for r in records if not r.success],
+        "episodes": n,
+        "success_rate": sum(r["success"] for r in records) / n,
+        "mean_timesteps": round(statistics.fmean(r["timesteps"] for r in records), 2),
+        "mean_extra_timesteps": round(statistics.fmean(r["extra_timesteps"] for r in records), 2),
+        "faults_injected": len(faults),
+        "faults_effective": sum(f.effective for f in faults),
+        "faults_detected": sum(f.detected for f in faults),
+        "faults_detected_of_effective": sum(f.detected for f in faults if f.effective),
+        "faults_recovered": sum(f.recovered for f in faults),
+        "verdicts": {**asdict(verdicts), "agreement": verdicts.agreement},
+        "failures": [f"seed {r['seed']}: {r['failure']}" for r in records if not r["success"]],
     }
 
 
@@ -92,28 +92,40 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20, help="seeds 0.. per structure")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument("--out", help="write the JSON here too")
+    parser.add_argument(
+        "--work",
+        type=Path,
+        default=Path("runs/closed_loop"),
+        help="the job store: each finished episode's record, kept for a rerun",
+    )
     args = parser.parse_args()
     if args.out:  # before hours of work, not after
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.touch()
     jobs = _jobs(args.episodes)
-    done = []
-    with ProcessPoolExecutor(args.jobs) as pool:
-        for item in pool.map(_episode, jobs):
-            done.append(item)
-            print(f"{len(done)}/{len(jobs)} {item['name']}", file=sys.stderr, flush=True)
+
+    def progress(done: int, running: int, failed: int) -> None:
+        print(f"{done}/{len(jobs)} done, {running} running, {failed} failed", file=sys.stderr)
+
+    outcome = run_local(jobs, args.work, args.jobs, progress)
+    if outcome.stale:
+        print(f"{outcome.stale} episodes kept by other code were run again", file=sys.stderr)
+    if outcome.failed:
+        for key, error in sorted(outcome.failed.items()):
+            print(f"{key}: {error}", file=sys.stderr)
+        raise SystemExit(f"{len(outcome.failed)} episodes failed; their errors are above")
     groups: dict[str, list] = {}
-    for item in done:
-        groups.setdefault(item["name"], []).append(item["record"])
+    for job in jobs:
+        groups.setdefault(job.name, []).append(outcome.result(job).record)
     report = {"episodes": args.episodes, "fault_rate": RATE}
     report["groups"] = {name: _group(records) for name, records in sorted(groups.items())}
     for structure in ("tower", "wall"):
-        closed = statistics.fmean(r.timesteps for r in groups[f"no_faults/{structure}/closed"])
-        opened = statistics.fmean(r.timesteps for r in groups[f"no_faults/{structure}/open"])
+        closed = statistics.fmean(r["timesteps"] for r in groups[f"no_faults/{structure}/closed"])
+        opened = statistics.fmean(r["timesteps"] for r in groups[f"no_faults/{structure}/open"])
         report[f"view_cost/{structure}"] = round(closed / opened - 1, 4)
-    every = [i for records in groups.values() for r in records for i in r.inspections]
-    confusion = Confusion.of(every)
+    every = [i for records in groups.values() for r in records for i in r["inspections"]]
+    confusion = Confusion.of([InspectionRecord(**i) for i in every])
     report["verdicts"] = {**asdict(confusion), "agreement": confusion.agreement}
     text = json.dumps(report, indent=2)
     print(text)

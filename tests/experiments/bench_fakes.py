@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
-from assemblyrl.experiments.bench.jobs import Result
+from assemblyrl.experiments.bench.jobs import RecordResult, Result
 
 
 @dataclass(frozen=True)
@@ -55,3 +55,52 @@ class SquareJob:
 def attempts(tally: str, n: int) -> int:
     """How many times job `n` has started."""
     return sum(1 for p in Path(tally).iterdir() if p.name.startswith(f"{n}-"))
+
+
+def started(tally: str, key: str) -> int:
+    """How many times the job of `key` has started (jobs that count by key)."""
+    return sum(1 for p in Path(tally).iterdir() if p.name.startswith(f"{key}@"))
+
+
+def _start(tally: str, key: str) -> int:
+    attempt = started(tally, key) + 1
+    (Path(tally) / f"{key}@{attempt}").touch()
+    return attempt
+
+
+@dataclass(frozen=True)
+class FakeLoopJob:
+    """An episode of `benchmarks/closed_loop.py`'s groups without the simulator: a record of
+    the fields the script reads, `timesteps` long (and one placement both verdicts call in)."""
+
+    kind: ClassVar[str] = "closed_loop"
+    returns: ClassVar[type[Result]] = RecordResult
+    name: str
+    seed: int
+    timesteps: int
+    tally: str
+
+    @property
+    def key(self) -> str:
+        return f"fake-{self.name.replace('/', '-')}-s{self.seed}"
+
+    def run(self, work: Path) -> RecordResult:
+        _start(self.tally, self.key)
+        inspection = {
+            "slot": "s1",
+            "block": "A",
+            "robot_ok": True,
+            "truth_ok": True,
+            "reason": None,
+            "at_timestep": 1,
+        }
+        record = {
+            "seed": self.seed,
+            "success": True,
+            "timesteps": self.timesteps,
+            "extra_timesteps": 0,
+            "failure": None,
+            "faults": [],
+            "inspections": [inspection],
+        }
+        return RecordResult(record)

@@ -118,6 +118,57 @@ class EpisodeJob:
         )
 
 
+@dataclass(frozen=True)
+class RecordResult(Result):
+    """An episode's whole record, as `EpisodeRecord.to_json` writes it."""
+
+    record: dict
+
+
+@dataclass(frozen=True)
+class ClosedLoopJob:
+    """One episode of a group of `benchmarks/closed_loop.py`: `assemblyrl run` on its defaults
+    but the fixed planner and `options` (RunRequest's fields), with the looks at the build
+    (`open_loop`: without them, the paper's open loop).
+
+    `inputs`: a digest of what the episode reads that the behaviour version does not cover
+    (a structure file's bytes; "" for a built-in). The key holds a digest of every field but
+    the seed, so a job with other settings is never answered by another's record.
+    """
+
+    kind: ClassVar[str] = "closed_loop"
+    returns: ClassVar[type[Result]] = RecordResult
+    name: str  # the group
+    structure: str
+    options: tuple[tuple[str, object], ...]
+    open_loop: bool
+    seed: int
+    inputs: str = ""
+
+    @property
+    def key(self) -> str:
+        import hashlib
+
+        slug = self.name.replace("examples/", "").replace(".yaml", "").replace("/", "-")
+        fields = repr((self.name, self.structure, self.options, self.open_loop, self.inputs))
+        digest = hashlib.sha256(fields.encode()).hexdigest()[:8]
+        return f"loop-{slug}-{digest}-s{self.seed}"
+
+    def run(self, work: Path) -> RecordResult:
+        from dataclasses import replace
+
+        from assemblyrl.episode import run_episode
+        from assemblyrl.experiments.runs import RunRequest, build_config
+
+        # the fixed planner: the same plan with and without the looks, so the view cost is
+        # theirs
+        request = RunRequest(structure=self.structure, planner="fixed", **dict(self.options))
+        config = build_config(request, _quiet_console())
+        if self.open_loop:
+            config = replace(config, inspect=False)
+        return RecordResult(run_episode(config, self.seed).to_json())
+
+
 # --- the low-level baselines ---------------------------------------------------------------
 
 
@@ -440,4 +491,12 @@ class ScalingJob:
         )
 
 
-Job = EpisodeJob | BaselineJob | CalibrationJob | DetectionJob | ConvergenceJob | ScalingJob
+Job = (
+    EpisodeJob
+    | ClosedLoopJob
+    | BaselineJob
+    | CalibrationJob
+    | DetectionJob
+    | ConvergenceJob
+    | ScalingJob
+)

@@ -3,13 +3,14 @@ tower and the wall, `--jobs` runs side by side, each resumable.
 
     python benchmarks/baselines.py --timesteps 150000 --eval-episodes 50 --jobs 2
 
-Each run is `assemblyrl baseline --algo A --structure S --timesteps N --eval-episodes K
---seed 0 --out runs/baselines/A-S --json`. A run folder with a checkpoint goes on with
-`--resume` (one with a report of exactly N steps, the same seed and evaluation is kept); one
-stopped before its first checkpoint starts again with `--overwrite`. Each run's report,
-learning curve (CSV and PNG) and the GIF of its first held-out layout go to
-`docs/baselines/`, with `summary.json` (every report, and the machine) and `comparison.png`
-(the training curves side by side).
+Each run is the bench's baseline job (`assemblyrl.experiments.bench.jobs.BaselineJob`: what
+`assemblyrl baseline --algo A --structure S --timesteps N --eval-episodes K --seed 0` does,
+on one torch thread), run by the bench's runner in `--jobs` local processes and kept in the
+job store `--work`: a finished run is not run again (unless other code, another behaviour
+version, made it), and an interrupted one goes on from its last checkpoint in
+`--work/work/<job>/`. Each run's report, learning curve (CSV and PNG) and the GIF of its first
+held-out layout go to `docs/baselines/`, with `summary.json` (every report, and the machine)
+and `comparison.png` (the training curves side by side).
 """
 
 from __future__ import annotations
@@ -19,45 +20,48 @@ import json
 import os
 import platform
 import shutil
-import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+
+from assemblyrl.experiments.bench.jobs import BaselineJob
+from assemblyrl.experiments.bench.runner import run_local, work_folder
 
 ALGOS = ("ddpg", "td3", "sac", "tqc")
 STRUCTURES = ("tower", "wall")
+ROBOT = "panda"  # `assemblyrl baseline`'s default
 
 
-def run_one(algo: str, structure: str, args) -> dict:
-    folder = args.work / f"{algo}-{structure}"
-    report_file = folder / "report.json"
-    if report_file.is_file():
-        report = json.loads(report_file.read_text())
-        same = (report["seed"], report["eval_episodes"]) == (args.seed, args.eval_episodes)
-        # a report from before the evaluation counted blocks is evaluated again (the same
-        # layouts, deterministic actions: the same episodes) by a resume with nothing to train
-        if same and report["timesteps"] == args.timesteps and "mean_blocks_placed" in report:
-            return report
-    command = [
-        "assemblyrl", "baseline", "--algo", algo, "--structure", structure,
-        "--timesteps", str(args.timesteps), "--eval-episodes", str(args.eval_episodes),
-        "--seed", str(args.seed), "--out", str(folder), "--json",
-    ]  # fmt: skip
-    if (folder / "checkpoint.json").is_file():
-        command.append("--resume")
-    elif folder.exists():  # stopped before its first checkpoint: nothing to go on from
-        command.append("--overwrite")
-    args.work.mkdir(parents=True, exist_ok=True)
-    with open(args.work / f"{algo}-{structure}.log", "a") as log:
-        log.write(" ".join(command) + "\n")
-        log.flush()
-        done = subprocess.run(command, stdout=subprocess.PIPE, stderr=log, text=True)
-    if done.returncode != 0:
-        raise SystemExit(f"{' '.join(command)} failed ({done.returncode}); see its log")
-    return json.loads(done.stdout)
+def _jobs(args) -> list[BaselineJob]:
+    """One run per structure and algorithm, in the order of the reports."""
+    return [
+        BaselineJob(a, s, ROBOT, args.timesteps, args.eval_episodes, args.seed)
+        for s in args.structures.split(",")
+        for a in args.algos.split(",")
+    ]
 
 
-def comparison_png(reports: list[dict], work: Path, path: Path, window: int = 20) -> None:
+def run_all(jobs: list[BaselineJob], args) -> list[dict]:
+    """Run what the job store lacks; every run's report (report.json), in `jobs`' order."""
+
+    def progress(done: int, running: int, failed: int) -> None:
+        print(f"{done}/{len(jobs)} done, {running} running, {failed} failed", file=sys.stderr)
+
+    outcome = run_local(jobs, args.work, args.jobs, progress)
+    if outcome.stale:
+        print(f"{outcome.stale} runs kept by other code were run again", file=sys.stderr)
+    if outcome.failed:
+        for key, error in sorted(outcome.failed.items()):
+            print(f"{key}: {error}", file=sys.stderr)
+        raise SystemExit(f"{len(outcome.failed)} runs failed; their errors are above")
+    return [json.loads((folder(job, args) / "report.json").read_text()) for job in jobs]
+
+
+def folder(job: BaselineJob, args) -> Path:
+    """A job's run folder (`BaselineJob.run` trains in its work folder's `key`)."""
+    return work_folder(args.work) / job.key
+
+
+def comparison_png(reports: list[dict], folders: list[Path], path: Path, window: int = 20) -> None:
     import csv
 
     import matplotlib
@@ -68,8 +72,10 @@ def comparison_png(reports: list[dict], work: Path, path: Path, window: int = 20
 
     fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex="col")
     for column, structure in enumerate(STRUCTURES):
-        for report in (r for r in reports if r["structure"] == structure):
-            with open(work / f"{report['algo']}-{structure}" / "curve.csv") as handle:
+        for report, run in zip(reports, folders, strict=True):
+            if report["structure"] != structure:
+                continue
+            with open(run / "curve.csv") as handle:
                 rows = list(csv.DictReader(handle))
             if not rows:
                 continue
@@ -101,11 +107,11 @@ def main() -> None:
     parser.add_argument("--work", type=Path, default=Path("runs/baselines"))
     parser.add_argument("--docs", type=Path, default=Path("docs/baselines"))
     args = parser.parse_args()
-    jobs = [(a, s) for s in args.structures.split(",") for a in args.algos.split(",")]
-    with ThreadPoolExecutor(args.jobs) as pool:
-        reports = list(pool.map(lambda job: run_one(*job, args), jobs))
+    jobs = _jobs(args)
+    reports = run_all(jobs, args)
+    folders = [folder(job, args) for job in jobs]
     args.docs.mkdir(parents=True, exist_ok=True)
-    for report in reports:
+    for report, run in zip(reports, folders, strict=True):
         name = f"{report['algo']}-{report['structure']}"
         for file, suffix in (
             ("report.json", ".json"),
@@ -113,14 +119,14 @@ def main() -> None:
             ("curve.png", ".png"),
             ("evaluation.gif", ".gif"),
         ):
-            shutil.copyfile(args.work / name / file, args.docs / f"{name}{suffix}")
+            shutil.copyfile(run / file, args.docs / f"{name}{suffix}")
     summary = {
         "command": " ".join([Path(sys.executable).name, *sys.argv]),
         "machine": {"cpus": os.cpu_count(), "processor": platform.processor(), "jobs": args.jobs},
         "reports": reports,
     }
     (args.docs / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    comparison_png(reports, args.work, args.docs / "comparison.png")
+    comparison_png(reports, folders, args.docs / "comparison.png")
     for r in reports:
         print(
             f"{r['algo']:5s} {r['structure']:5s} {r['timesteps']} steps  success "

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
-from assemblyrl.experiments.bench.jobs import RecordResult, Result
+from assemblyrl.experiments.bench.jobs import BaselineResult, RecordResult, Result
 
 
 @dataclass(frozen=True)
@@ -104,3 +104,43 @@ class FakeLoopJob:
             "inspections": [inspection],
         }
         return RecordResult(record)
+
+
+@dataclass(frozen=True)
+class FakeBaselineJob:
+    """A run of `benchmarks/baselines.py` without training: the files `assemblyrl baseline`
+    leaves in its folder (`work/<key>`), the report saying which attempt wrote it."""
+
+    kind: ClassVar[str] = "baseline"
+    returns: ClassVar[type[Result]] = BaselineResult
+    algo: str
+    structure: str
+    tally: str
+
+    @property
+    def key(self) -> str:
+        return f"fake-baseline-{self.algo}-{self.structure}"
+
+    def run(self, work: Path) -> BaselineResult:
+        import json
+
+        attempt = _start(self.tally, self.key)
+        folder = work / self.key
+        folder.mkdir(parents=True, exist_ok=True)
+        report = {
+            "algo": self.algo,
+            "structure": self.structure,
+            "timesteps": 4,
+            "success_rate": 0.0,
+            "mean_reward": -3.0,
+            "train_steps_per_s": 2.0,
+            "projected_hours_50m": 1.0,
+            "attempt": attempt,
+        }
+        (folder / "report.json").write_text(json.dumps(report))
+        rows = [f"{t},-1.0,2,0.0,0.1" for t in (2, 4)]
+        header = "timesteps,episode_reward,episode_length,success,wall_s"
+        (folder / "curve.csv").write_text("\n".join([header, *rows]) + "\n")
+        (folder / "curve.png").write_bytes(b"png")
+        (folder / "evaluation.gif").write_bytes(b"gif")
+        return BaselineResult(0.0, -3.0, 2.0, None, 0.0, 1, 2, ((4.0, -1.0, 0.0),), 0.1)

@@ -1,4 +1,4 @@
-"""`benchmarks/closed_loop.py` runs its jobs on the bench's
+"""`benchmarks/closed_loop.py` and `benchmarks/baselines.py` run their jobs on the bench's
 runner: each finished job is a record in the job store, saying which code made it (its
 behaviour version); a rerun reuses the records of this code and runs again those of other
 code, and the scripts' JSON stays what it was. Fake jobs stand in for the episodes and the
@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from bench_fakes import FakeLoopJob, started
+from bench_fakes import FakeBaselineJob, FakeLoopJob, started
 
 from assemblyrl.provenance import behaviour_version
 
@@ -117,6 +117,49 @@ def test_closed_loop_runs_on_the_bench_runner_and_reruns_only_stale_records(
     assert "1 episodes kept by other code were run again" in captured.err
     assert [started(tally, job.key) for job in jobs] == [2 if job is stale else 1 for job in jobs]
     assert _record(store, stale.key)["behaviour"] == behaviour_version()
+
+
+def test_baselines_run_on_the_bench_runner_and_rerun_only_stale_records(
+    tmp_path, tally, monkeypatch, capsys
+):
+    script = _script("baselines", monkeypatch)
+    jobs = [
+        FakeBaselineJob(algo, structure, tally)
+        for structure in ("tower", "wall")
+        for algo in ("ddpg", "tqc")
+    ]
+    monkeypatch.setattr(script, "_jobs", lambda args: jobs)
+    store, docs = tmp_path / "store", tmp_path / "docs"
+    argv = ["baselines.py", "--jobs", "2", "--work", str(store), "--docs", str(docs)]
+    monkeypatch.setattr(sys, "argv", argv)
+
+    script.main()
+    summary = json.loads((docs / "summary.json").read_text())
+    assert list(summary) == ["command", "machine", "reports"]
+    assert [(r["algo"], r["structure"]) for r in summary["reports"]] == [
+        (job.algo, job.structure) for job in jobs
+    ]
+    for job in jobs:
+        name = f"{job.algo}-{job.structure}"
+        for suffix in (".json", ".csv", ".png", ".gif"):
+            assert (docs / f"{name}{suffix}").is_file(), name + suffix
+        record = _record(store, job.key)
+        assert record["kind"] == "baseline"
+        assert record["behaviour"] == record["driver_behaviour"] == behaviour_version()
+    assert (docs / "comparison.png").stat().st_size > 0
+    assert "ddpg  tower 4 steps  success 0.00" in capsys.readouterr().out
+
+    script.main()  # the same code: nothing is trained again
+    assert [started(tally, job.key) for job in jobs] == [1] * len(jobs)
+
+    stale = jobs[2]
+    _make_stale(store, stale.key)  # trained by other code: that run alone runs again
+    script.main()
+    assert "1 runs kept by other code were run again" in capsys.readouterr().err
+    assert [started(tally, job.key) for job in jobs] == [2 if job is stale else 1 for job in jobs]
+    reports = json.loads((docs / "summary.json").read_text())["reports"]
+    assert [r["attempt"] for r in reports] == [2 if job is stale else 1 for job in jobs]
+    assert json.loads((docs / "ddpg-wall.json").read_text())["attempt"] == 2
 
 
 def test_the_closed_loop_jobs_are_named_by_all_their_settings_and_their_files(monkeypatch):

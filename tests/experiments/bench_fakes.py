@@ -144,3 +144,24 @@ class FakeBaselineJob:
         (folder / "curve.png").write_bytes(b"png")
         (folder / "evaluation.gif").write_bytes(b"gif")
         return BaselineResult(0.0, -3.0, 2.0, None, 0.0, 1, 2, ((4.0, -1.0, 0.0),), 0.1)
+
+
+@dataclass(frozen=True)
+class LeftoverJob:
+    """Leaves a file in its work folder (as a baseline leaves its checkpoints) and returns
+    1 if an earlier run had left it there, 0 if it started with nothing."""
+
+    kind: ClassVar[str] = "leftover"
+    returns: ClassVar[type[Result]] = Squared
+    n: int
+
+    @property
+    def key(self) -> str:
+        return f"leftover-{self.n}"
+
+    def run(self, work: Path) -> Squared:
+        folder = work / self.key
+        left = (folder / "left").exists()
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "left").touch()
+        return Squared(int(left))

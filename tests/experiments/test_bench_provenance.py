@@ -145,3 +145,34 @@ def test_records_carry_the_workers_version_and_a_driver_on_other_code_reruns_the
         backend.close()
     assert (other.resumed, other.stale) == (0, 2)
     assert [attempts(tally, n) for n in range(2)] == [2, 2]
+
+
+def test_a_stale_job_does_not_go_on_from_the_files_other_code_left_in_its_work_folder(tmp_path):
+    """A baseline of other code would otherwise go on from that code's final checkpoint:
+    trained by it, only evaluated again. An interrupted rerun by this code goes on."""
+    from bench_fakes import LeftoverJob
+
+    job = LeftoverJob(0)
+    record = tmp_path / "jobs" / f"{job.key}.json"
+
+    def run() -> int:
+        backend = LocalBackend(1, tmp_path / "logs")
+        try:
+            outcome = run_jobs([[job]], JobStore(tmp_path, "abc"), backend)
+        finally:
+            backend.close()
+        return outcome.results[job.key].result.value
+
+    def made_by_other_code() -> None:
+        data = json.loads(record.read_text())
+        data["behaviour"] = "other"
+        record.write_text(json.dumps(data))
+
+    assert run() == 0  # a first run: nothing left
+    made_by_other_code()
+    assert run() == 0  # the other code's files are gone before it runs again
+    assert (tmp_path / "work" / f"{job.key}.behaviour").read_text() == (
+        provenance.behaviour_version()
+    )
+    made_by_other_code()  # as if that rerun had been interrupted: its files are this code's
+    assert run() == 1

@@ -12,7 +12,9 @@ job's own.
 Every record says which code made it: the worker's behaviour version
 (`assemblyrl.provenance`), a hash of the package's files that determine results. A record is
 reused only when that version is the driver's; one made by other code (or an older bench,
-without the field) is stale and run again, and the outcome counts how many were.
+without the field) is stale and run again, and the outcome counts how many were; the files
+it left in its work folder (a baseline's checkpoints) are removed first, so the rerun does
+not go on from that code's work.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import functools
 import json
 import os
 import platform
+import shutil
 import socket
 import subprocess
 import time
@@ -169,6 +172,21 @@ class JobStore:
         (self.failed / f"{job.key}.json").unlink(missing_ok=True)
         result = type(job).returns.from_json(result)
         return Stored(result, done.seconds, done.host, done.commit, done.behaviour)
+
+    def clear_work(self, job: Job) -> None:
+        """Before a job whose record is other code's runs again: empty its work folder,
+        whose files (a baseline's checkpoints, which the job would go on from) that code
+        left, so the rerun starts anew. Once per version: `work/<key>.behaviour` then names
+        this code, and an interrupted rerun goes on from its own files the next time."""
+        marker = self.work / f"{job.key}.behaviour"
+        try:
+            if marker.read_text(encoding="utf-8") == self.behaviour:
+                return
+        except OSError:
+            pass
+        shutil.rmtree(self.work / job.key, ignore_errors=True)
+        self.work.mkdir(parents=True, exist_ok=True)
+        marker.write_text(self.behaviour, encoding="utf-8")
 
     def fail(self, job: Job, done: Finished, attempts: int) -> None:
         atomic_write_json(
@@ -378,7 +396,9 @@ def run_jobs(
                 outcome.results[job.key] = found
                 outcome.resumed += 1
             else:
-                outcome.stale += found is not None
+                if found is not None:  # made by other code: so were the files it left
+                    outcome.stale += 1
+                    store.clear_work(job)
                 pending.append(job)
         on_change(len(outcome.results), 0, len(outcome.failed))
         _run_stage(pending, store, backend, outcome, on_change, may_start)

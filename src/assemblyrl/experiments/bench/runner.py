@@ -8,6 +8,13 @@ error goes to `jobs/failed/<key>.json` and into the report, and a later rerun tr
 in flight, nobody knows whose it was: they all come back `lost` and uncharged, and are run
 again beside each other; lost a second time, they run one at a time, where a death is the
 job's own.
+
+Every record says which code made it: the worker's behaviour version
+(`assemblyrl.provenance`), a hash of the package's files that determine results. A record is
+reused only when that version is the driver's; one made by other code (or an older bench,
+without the field) is stale and run again, and the outcome counts how many were; the files
+it left in its work folder (a baseline's checkpoints) are removed first, so the rerun does
+not go on from that code's work.
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ import functools
 import json
 import os
 import platform
+import shutil
 import socket
 import subprocess
 import time
@@ -24,6 +32,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from assemblyrl import provenance
 from assemblyrl.errors import ConfigError, MissingDependencyError, warn
 from assemblyrl.experiments.bench.jobs import Job, Result
 from assemblyrl.outputs import atomic_write_json, strict_json
@@ -35,7 +44,7 @@ ATTEMPTS = 2
 @dataclass(frozen=True)
 class Finished:
     """What a worker sends back: the result (or the error), where and how long it ran, and
-    the commit of the code it ran.
+    the commit and behaviour version of the code it ran (None: unknown, a dead worker).
 
     `lost`: the job's worker pool broke under it and several jobs were in flight, so the
     failure may be a neighbour's; it is not charged as an attempt.
@@ -48,6 +57,7 @@ class Finished:
     host: str
     commit: str | None = None
     lost: bool = False
+    behaviour: str | None = None
 
 
 def execute(job: Job, work: str) -> Finished:
@@ -59,7 +69,8 @@ def execute(job: Job, work: str) -> Finished:
         tail = traceback.format_exc(limit=-3).strip().splitlines()
         result, error = None, f"{type(exc).__name__}: {exc} [{' | '.join(tail[-3:])}]"
     seconds = time.perf_counter() - start
-    return Finished(job.key, result, error, seconds, socket.gethostname(), code_commit())
+    host, behaviour = socket.gethostname(), provenance.behaviour_version()
+    return Finished(job.key, result, error, seconds, host, code_commit(), behaviour=behaviour)
 
 
 @functools.cache
@@ -86,38 +97,61 @@ def code_commit() -> str | None:
 
 @dataclass(frozen=True)
 class Stored:
-    """A finished job as the store keeps it: its result, and where, when and how long."""
+    """A finished job as the store keeps it: its result, where, how long, and by which code
+    (`behaviour`: None in records older than the field)."""
 
     result: Result
     seconds: float
     host: str
     commit: str | None
+    behaviour: str | None = None
+
+
+def work_folder(root: Path) -> Path:
+    """The folder of the job store at `root` where jobs keep files between attempts (each
+    in its own, named by its key); absolute: workers may start in another folder."""
+    return (root / "work").resolve()
 
 
 class JobStore:
-    """Finished jobs on disk (`root/jobs`), and the last failure of each failed one."""
+    """Finished jobs on disk (`root/jobs`), and the last failure of each failed one.
 
-    def __init__(self, root: Path, commit: str | None) -> None:
+    `behaviour`: the behaviour version a record must have to be reused (None: this
+    process's, `provenance.behaviour_version()`).
+    """
+
+    def __init__(self, root: Path, commit: str | None, behaviour: str | None = None) -> None:
         self.done = root / "jobs"
         self.failed = self.done / "failed"
-        self.work = (root / "work").resolve()  # workers may start in another folder
+        self.work = work_folder(root)
         self.commit = commit  # the driver's; a record carries its worker's when known
+        self.behaviour = behaviour or provenance.behaviour_version()
+
+    def current(self, stored: Stored) -> bool:
+        """Whether `stored` was made by code of this store's behaviour version (reusable)."""
+        return stored.behaviour == self.behaviour
 
     def load(self, job: Job) -> Stored | None:
+        """The record of `job` on disk, whatever code made it (see `current`); None if
+        there is none or it is unreadable."""
         path = self.done / f"{job.key}.json"
         if not path.exists():
             return None
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
             result = type(job).returns.from_json(data["result"])
-            return Stored(result, float(data["seconds"]), str(data["host"]), data["commit"])
+            behaviour = data.get("behaviour")  # absent: an older bench's record
+            return Stored(
+                result, float(data["seconds"]), str(data["host"]), data["commit"], behaviour
+            )
         except (OSError, ValueError, KeyError, TypeError) as exc:
             warn(f"{path}: unreadable ({exc}); the job is run again")
             return None
 
     def keep(self, job: Job, done: Finished, attempts: int) -> Stored:
         """Write the record; the result read back is the one written (NaN as None). Its
-        `commit` is the worker's code (None: unknown), `driver_commit` the driver's."""
+        `commit` and `behaviour` are the worker's code (None: unknown), `driver_commit` and
+        `driver_behaviour` the driver's."""
         result = strict_json(done.result)
         atomic_write_json(
             self.done / f"{job.key}.json",
@@ -131,10 +165,28 @@ class JobStore:
                 "attempts": attempts,
                 "commit": done.commit,
                 "driver_commit": self.commit,
+                "behaviour": done.behaviour,
+                "driver_behaviour": self.behaviour,
             },
         )
         (self.failed / f"{job.key}.json").unlink(missing_ok=True)
-        return Stored(type(job).returns.from_json(result), done.seconds, done.host, done.commit)
+        result = type(job).returns.from_json(result)
+        return Stored(result, done.seconds, done.host, done.commit, done.behaviour)
+
+    def clear_work(self, job: Job) -> None:
+        """Before a job whose record is other code's runs again: empty its work folder,
+        whose files (a baseline's checkpoints, which the job would go on from) that code
+        left, so the rerun starts anew. Once per version: `work/<key>.behaviour` then names
+        this code, and an interrupted rerun goes on from its own files the next time."""
+        marker = self.work / f"{job.key}.behaviour"
+        try:
+            if marker.read_text(encoding="utf-8") == self.behaviour:
+                return
+        except OSError:
+            pass
+        shutil.rmtree(self.work / job.key, ignore_errors=True)
+        self.work.mkdir(parents=True, exist_ok=True)
+        marker.write_text(self.behaviour, encoding="utf-8")
 
     def fail(self, job: Job, done: Finished, attempts: int) -> None:
         atomic_write_json(
@@ -147,6 +199,8 @@ class JobStore:
                 "attempts": attempts,
                 "commit": done.commit,  # None when the worker died
                 "driver_commit": self.commit,
+                "behaviour": done.behaviour,
+                "driver_behaviour": self.behaviour,
             },
         )
 
@@ -163,7 +217,8 @@ class Outcome:
 
     results: dict[str, Stored] = field(default_factory=dict)
     failed: dict[str, str] = field(default_factory=dict)
-    resumed: int = 0  # found finished on disk
+    resumed: int = 0  # found finished on disk (by the same code)
+    stale: int = 0  # found on disk, made by code of another behaviour version: run again
     deferred: list[str] = field(default_factory=list)  # not started: past the time budget
 
     def result(self, job: Job) -> Result | None:
@@ -337,14 +392,33 @@ def run_jobs(
         pending = []
         for job in stage:
             found = store.load(job)
-            if found is None:
-                pending.append(job)
-            else:
+            if found is not None and store.current(found):
                 outcome.results[job.key] = found
                 outcome.resumed += 1
+            else:
+                if found is not None:  # made by other code: so were the files it left
+                    outcome.stale += 1
+                    store.clear_work(job)
+                pending.append(job)
         on_change(len(outcome.results), 0, len(outcome.failed))
         _run_stage(pending, store, backend, outcome, on_change, may_start)
     return outcome
+
+
+def run_local(
+    jobs: Sequence[Job],
+    root: Path,
+    workers: int,
+    on_change: Callable[[int, int, int], None] = lambda done, running, failed: None,
+) -> Outcome:
+    """Run `jobs` in `workers` local processes, kept in the job store at `root` (records in
+    `root/jobs`, worker logs in `root/logs`): the runner of the scripts in `benchmarks/`,
+    which a rerun resumes as the bench does (stale records run again)."""
+    backend = LocalBackend(workers, root / "logs")
+    try:
+        return run_jobs([jobs], JobStore(root, code_commit()), backend, on_change)
+    finally:
+        backend.close()
 
 
 def _run_stage(pending, store, backend, outcome, on_change, may_start) -> None:
@@ -354,6 +428,7 @@ def _run_stage(pending, store, backend, outcome, on_change, may_start) -> None:
     solo: set[str] = set()  # lost twice: this job's retries run alone too
     attempts: dict[str, int] = {}
     flight: dict[object, Job] = {}
+    foreign: set[str | None] = set()  # behaviour versions of workers that run other code
     while queue or alone or flight:
         if alone:
             if not flight:
@@ -368,6 +443,13 @@ def _run_stage(pending, store, backend, outcome, on_change, may_start) -> None:
             job = flight.pop(handle)
             if done.error is None:
                 outcome.results[job.key] = store.keep(job, done, attempts[job.key])
+                if done.behaviour != store.behaviour and done.behaviour not in foreign:
+                    foreign.add(done.behaviour)
+                    warn(
+                        f"{job.key} ran on {done.host} on code of behaviour version "
+                        f"{done.behaviour}, not the driver's {store.behaviour}: its record "
+                        "will be run again by the next bench; run the same code everywhere"
+                    )
             elif done.lost:
                 attempts[job.key] -= 1  # perhaps a neighbour's death: not this job's attempt
                 if job.key in lost:  # twice: find whose it is, one job at a time

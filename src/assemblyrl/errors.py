@@ -49,15 +49,29 @@ class ArmFault(Exception):
 class AssemblyWarning(UserWarning):
     """Something harmless the user should know: an ignored option, a cache recomputed.
 
-    The CLI prints each as one line on stderr (`assemblyrl: warning: ...`).
+    The CLI prints each as one line on stderr (`assemblyrl: warning: ...`), and a warning that
+    comes again (the same text, or the same `gist`) once more at the end, with its count.
+
+    Attributes:
+        gist: what warnings of one cause share (default: the whole text), so a cascade of
+            them (every move after one failed grasp) is counted as one.
     """
 
+    def __init__(self, message: str = "", gist: str | None = None) -> None:
+        super().__init__(message)
+        self.gist = " ".join(str(message if gist is None else gist).split())
 
-def warn(message: str) -> None:
-    """Issue an `AssemblyWarning` (one line; the CLI prints it on stderr)."""
+
+def warn(message: str, gist: str | None = None) -> None:
+    """Issue an `AssemblyWarning` (one line; the CLI prints it on stderr).
+
+    Args:
+        message: the warning, naming the thing and the fix.
+        gist: what the warnings of the same cause share (see `AssemblyWarning.gist`).
+    """
     import warnings
 
-    warnings.warn(message, AssemblyWarning, stacklevel=2)
+    warnings.warn(AssemblyWarning(message, gist), stacklevel=2)
 
 
 class Interrupted(KeyboardInterrupt):

@@ -284,8 +284,9 @@ def progress_callback(
 
 
 def _bar(label: str, total: int, done: int):
-    from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    from assemblyrl.progress import console as progress_console
 
     bar = Progress(
         "{task.description}",
@@ -294,7 +295,7 @@ def _bar(label: str, total: int, done: int):
         "{task.fields[rate]:.0f} steps/s",
         "success {task.fields[success]}",
         TimeRemainingColumn(),
-        console=Console(stderr=True),
+        console=progress_console(),
         transient=True,
     )
     bar.start()
@@ -335,15 +336,15 @@ MOVED = 0.01
 
 def evaluate(model, robot: str, structure: str, episodes: int, label: str) -> Evaluation:
     """Run `episodes` episodes on the layouts of seeds `EVAL_SEED`, `EVAL_SEED + 1`, ..."""
-    from rich.console import Console
     from rich.progress import Progress
 
+    from assemblyrl.progress import console as progress_console
     from assemblyrl.sim.video import VideoRecorder
 
     env = gym.make(env_id(robot, structure))
     recorder, results = VideoRecorder(), []
     try:
-        with Progress(console=Console(stderr=True), transient=True) as bar:
+        with Progress(console=progress_console(), transient=True) as bar:
             task = bar.add_task(label, total=episodes)
             for i in range(episodes):
                 results.append(_episode(env, model, EVAL_SEED + i, recorder if i == 0 else None))

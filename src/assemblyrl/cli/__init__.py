@@ -5,7 +5,7 @@ Every subcommand is a module of this package (`run`, `detect`, `calibrate`, `pla
 stage's typed request, which checks its own options before any work starts; the options they
 share are declared once (`common.add_shared`). A user mistake (`AssemblyError`, a bad option,
 an output that cannot be written) prints one line on stderr and exits with code 2, a harmless
-oddity one warning line. Ctrl-C or SIGTERM stops a command with exit code 130;
+oddity one warning line (`messages`). Ctrl-C or SIGTERM stops a command with exit code 130;
 `run` keeps the episodes it finished.
 """
 
@@ -17,11 +17,11 @@ import os
 import signal
 import sys
 import threading
-import warnings
 
 from assemblyrl.cli import baseline, bench, calibrate, compare, detect, plan, run, train
-from assemblyrl.cli.common import Parser
-from assemblyrl.errors import ArmFault, AssemblyError, AssemblyWarning
+from assemblyrl.cli.common import LOG, Parser
+from assemblyrl.cli.messages import NORMAL, QUIET, VERBOSE, in_mode, speaking
+from assemblyrl.errors import ArmFault, AssemblyError
 
 EXIT_FAULT = 1
 EXIT_USAGE = 2
@@ -31,11 +31,53 @@ EXIT_INTERRUPTED = 130
 COMMANDS = (run, detect, calibrate, plan, train, compare, baseline, bench)
 
 
+class _ShowVersion(argparse.Action):
+    """`--version`: the installed package's version (or the source tree's), then exit 0."""
+
+    def __init__(self, option_strings, dest, **kwargs) -> None:
+        kwargs.update(nargs=0, default=argparse.SUPPRESS)
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        from assemblyrl.version import version
+
+        print(f"assemblyrl {version()}")
+        parser.exit()
+
+
+def _add_modes(parser: argparse.ArgumentParser, default) -> None:
+    """`--quiet` / `--verbose`, before the command or after it (there: no default, so a
+    command's parser does not undo what was given before it)."""
+    modes = parser.add_mutually_exclusive_group()
+    modes.add_argument(
+        "-q",
+        "--quiet",
+        dest="mode",
+        action="store_const",
+        const=QUIET,
+        default=default,
+        help="only results and errors: no warnings, no progress",
+    )
+    modes.add_argument(
+        "-v",
+        "--verbose",
+        dest="mode",
+        action="store_const",
+        const=VERBOSE,
+        default=default,
+        help="every warning as it comes, and the package's log at debug level",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="assemblyrl", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action=_ShowVersion, help="print the version and exit")
+    _add_modes(parser, NORMAL)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for command in COMMANDS:
         command.add(sub)
+    for command_parser in sub.choices.values():
+        _add_modes(command_parser, argparse.SUPPRESS)
     return parser
 
 
@@ -57,20 +99,15 @@ def _reader_left() -> int:
     return 0
 
 
-def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    text = " ".join(str(message).split())
-    if not issubclass(category, AssemblyWarning):
-        text = f"{category.__name__}: {text}"
-    print(f"assemblyrl: warning: {text}", file=sys.stderr)
-
-
 def _command(argv: list[str] | None) -> int:
-    with warnings.catch_warnings():
-        warnings.showwarning = _one_line_warning
-        # the command line says every warning of its own, whatever filters its caller set
-        warnings.simplefilter("always", AssemblyWarning)
+    """Parse, then run the command in its mode; repeated warnings are summed up on the way out
+    (before an error line, which stays the last)."""
+    with speaking() as said:
         args = build_parser().parse_args(argv)
-        return args.handler(args)
+        with in_mode(said, args.mode):
+            options = {k: v for k, v in vars(args).items() if k not in ("handler", "mode")}
+            LOG.debug("%s: %s", args.command, options)
+            return args.handler(args)
 
 
 def main(argv: list[str] | None = None) -> int:

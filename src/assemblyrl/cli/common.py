@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 import os
 import sys
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+LOG = logging.getLogger("assemblyrl.cli")
 #: how the command line names a structure
 STRUCTURES = "tower, wall, tower:N, wall:LxC, FILE"
 #: the help of `--out` for a command writing a folder
@@ -207,8 +210,10 @@ def report(args: argparse.Namespace, work: Callable[[], dict], text: Callable[[d
     then holds nothing else), else `text` of it (nothing where that is empty)."""
     from assemblyrl.outputs import dumps
 
+    began = time.perf_counter()
     with json_stdout(args.json) as out:
         result = work()
+        LOG.debug("%s: done in %.1f s", args.command, time.perf_counter() - began)
         line = dumps(result) if args.json else text(result).rstrip("\n")
         if line:
             out.write(line + "\n")

@@ -9,7 +9,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
-from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
 from stable_baselines3.common.callbacks import BaseCallback
@@ -19,6 +18,7 @@ from assemblyrl.outputs import atomic_write_json
 from assemblyrl.planning import policy as policy_io
 from assemblyrl.planning.pair_features import N_FEATURES
 from assemblyrl.planning.policy_net import NetConfig, PairScorer
+from assemblyrl.progress import console as progress_console
 
 
 class _PairLatent(nn.Module):
@@ -93,7 +93,7 @@ class TrainingCallback(BaseCallback):
             BarColumn(),
             MofNCompleteColumn(),
             TimeRemainingColumn(),
-            console=Console(stderr=True),
+            console=progress_console(),
             transient=True,
         )
         self._bar.start()

@@ -29,6 +29,7 @@ from assemblyrl.outputs import (
 from assemblyrl.perception import VisionConfig
 from assemblyrl.pipeline import RunConfig
 from assemblyrl.planning.registry import PLANNERS, planner_settings
+from assemblyrl.progress import console as progress_console
 from assemblyrl.sim.clock import PROFILES, MotionConfig
 from assemblyrl.sim.faults import FAULT_KINDS
 from assemblyrl.sim.robots import ARMS
@@ -210,7 +211,7 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
         check_layouts(structure, layout, range(request.seed, request.seed + request.episodes))
     vision = None
     if request.state == "vision":
-        vision = _vision(request, structure, layout, console or Console(stderr=True))
+        vision = _vision(request, structure, layout, console or progress_console())
     return RunConfig(
         structure=structure,
         layout=layout,
@@ -390,7 +391,7 @@ def _picture_taker(files: dict[str, bytes], path: Path | None, config: RunConfig
 
 def run_and_report(request: RunRequest, quiet: bool = False) -> RunResult:
     """Run `assemblyrl run` end to end: check outputs, build the config, run, write, report."""
-    console = Console(stderr=True)
+    console = progress_console()
     outputs = RunOutputs.check(request)
     config = build_config(request, console)
     writer = EpisodeWriter(config, request, outputs)

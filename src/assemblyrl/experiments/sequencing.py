@@ -15,7 +15,6 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
 from rich.progress import Progress
 
 from assemblyrl.episode import (
@@ -41,6 +40,7 @@ from assemblyrl.planning import Plan
 from assemblyrl.planning.exact import solve
 from assemblyrl.planning.qlearning import QLearningPlanner
 from assemblyrl.planning.registry import PLANNERS, planner_settings
+from assemblyrl.progress import console as progress_console
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
@@ -186,7 +186,7 @@ def plan_report(request: PlanRequest) -> dict:
     if request.cost == "learned":
         doing = "predicting manipulation costs (learned model)"
     parts, failures = [], []
-    with Console(stderr=True).status(doing) as status:
+    with progress_console().status(doing) as status:
         for k, (blocks, slots) in enumerate(zip(scenes, batches, strict=True)):
             if len(batches) > 1:
                 status.update(f"{doing}: batch {k + 1} of {len(batches)}")
@@ -278,7 +278,7 @@ def train(request: TrainRequest) -> dict:
     cost = scene_costs(config, blocks)
     problem = build_problem(structure, blocks, cost)
     learner = QLearningPlanner(episodes=request.episodes)
-    with Progress(console=Console(stderr=True), transient=True) as progress:
+    with Progress(console=progress_console(), transient=True) as progress:
         task = progress.add_task("Q-learning", total=request.episodes)
         result = learner.train(problem, rng, on_episode=lambda _: progress.advance(task))
     optimal = optimum_or_none(problem)
@@ -418,7 +418,7 @@ def compare(request: CompareRequest) -> dict:
     """
     rows: list[Executed] = []
     try:
-        with Progress(console=Console(stderr=True)) as progress:
+        with Progress(console=progress_console()) as progress:
             task = progress.add_task(request.resolved.name, total=len(request.seeds))
             for seed in request.seeds:
                 rows += [_executed(request, seed, planner) for planner in request.planners]

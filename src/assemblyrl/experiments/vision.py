@@ -147,14 +147,14 @@ def _demonstrations(request: CalibrateRequest):
 
     if request.demos is not None:
         return load_demonstrations_csv(request.demos), str(request.demos)
-    from rich.console import Console
     from rich.progress import Progress
 
     from assemblyrl.experiments.calibration import CalibrationSetup, collect_demonstrations
+    from assemblyrl.progress import console as progress_console
 
     method = request.method or "paper"
     setup = CalibrationSetup(request.robot, request.n_samples, request.seed, method)
-    with Progress(console=Console(stderr=True), transient=True) as progress:
+    with Progress(console=progress_console(), transient=True) as progress:
         task = progress.add_task("demonstrations", total=setup.samples)
         demos = collect_demonstrations(setup, lambda _: progress.advance(task))
     return demos, f"simulated, seed {request.seed}, detector {method}"

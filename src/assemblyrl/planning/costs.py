@@ -11,6 +11,7 @@ are given it.
 from __future__ import annotations
 
 import json
+import logging
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -22,6 +23,8 @@ from assemblyrl.inputs import quote, read_input_file, show_path
 from assemblyrl.outputs import atomic_write_json
 from assemblyrl.planning.problem import HOME
 from assemblyrl.types import Vec3
+
+LOG = logging.getLogger(__name__)
 
 #: Control timestep of the simulation (25 Hz).
 CONTROL_DT = 1.0 / 25.0
@@ -212,15 +215,19 @@ class MeasuredCost:
             return self._failed(name, joined, exc)
         table[joined] = steps
         self.measured += 1
+        LOG.debug("cost lab: %s %s took %s timesteps", name, joined, steps)
         return steps
 
     def _failed(self, name: str, joined: str, exc: MeasurementFailed) -> float:
         penalty = round(float(exc.timesteps), 3) + FAILURE_PENALTY
         self._penalties[name, joined] = penalty
         self._failures.append(SegmentFailure(name, joined, exc.reason))
+        # every move after a failed one fails too: counted as one warning, by the first failure
         warn(
             f"{name} {joined} failed in the cost lab ({exc.reason}); planners are charged "
-            f"{penalty} timesteps for it as a penalty, and it is not cached"
+            f"{penalty} timesteps for it as a penalty, and it is not cached",
+            gist=f"moves that failed in the cost lab from one failure ({exc.root}); each is "
+            "charged a penalty, none is cached",
         )
         return penalty
 

@@ -21,7 +21,6 @@ from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from assemblyrl.errors import ConfigError, Interrupted
@@ -38,6 +37,7 @@ from assemblyrl.experiments.bench.runner import (
     run_jobs,
 )
 from assemblyrl.outputs import atomic_write_json, atomic_write_text, check_output_dir
+from assemblyrl.progress import console as progress_console
 from assemblyrl.validation import require_choice, require_int, require_number
 
 BACKENDS = {"local": "processes on this machine", "ray": "Ray tasks (the `ray` extra)"}
@@ -339,5 +339,5 @@ def _progress() -> Progress:
         MofNCompleteColumn(),
         TextColumn("done · {task.fields[running]} running · {task.fields[failed]} failed"),
         TimeElapsedColumn(),
-        console=Console(stderr=True),
+        console=progress_console(),
     )

@@ -161,3 +161,16 @@ def test_the_summary_comes_before_the_error_line(capsys, monkeypatch):
         "assemblyrl: warning: carries failed (×23)",
         "assemblyrl: error: stopped",
     ]
+
+
+PLAN = ["plan", "--structure", "tower:1", "--planner", "fixed", "--cost", "learned"]
+
+
+def test_plan_shows_progress_on_a_terminal_and_not_when_quiet():
+    shown = cli(*PLAN, "--json", env={"FORCE_COLOR": "1"})  # rich: stderr counts as a terminal
+    assert shown.returncode == 0, shown.stderr
+    assert "planning" in shown.stderr and "1/1 batches" in shown.stderr
+    assert shown.stdout.count("\n") == 1  # the JSON object alone
+    quiet = cli(*PLAN, "--quiet", env={"FORCE_COLOR": "1"})
+    assert quiet.returncode == 0 and quiet.stderr == ""
+    assert quiet.stdout.startswith("fixed: B1->")

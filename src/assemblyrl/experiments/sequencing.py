@@ -41,6 +41,7 @@ from assemblyrl.planning.exact import solve
 from assemblyrl.planning.qlearning import QLearningPlanner
 from assemblyrl.planning.registry import PLANNERS, planner_settings
 from assemblyrl.progress import console as progress_console
+from assemblyrl.progress import counting
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
@@ -182,23 +183,30 @@ def plan_report(request: PlanRequest) -> dict:
     scenes = [first, *refill_layouts(structure, config.layout, seed)]
     batches = feed_batches(structure, config.layout)
     looking = observation_tool_pose(robot, config.layout) if len(batches) > 1 else None
-    doing = "measuring manipulation costs in simulation (cached)"
+    doing = "planning, measuring costs in the cost lab (cached)"
     if request.cost == "learned":
-        doing = "predicting manipulation costs (learned model)"
+        doing = "planning, predicting costs (learned model)"
+    models: list = []  # the cost models made so far, read by the progress bar as it redraws
+
+    def costs(blocks, start):
+        models.append(cost_model(config, blocks, start))
+        return models[-1]
+
+    def measured() -> str:
+        count = sum(getattr(model, "measured", 0) for model in models)
+        return f"{count} moves measured" if count else ""
+
     parts, failures = [], []
-    with progress_console().status(doing) as status:
+    with counting(doing, len(batches), measured) as advance:
         for k, (blocks, slots) in enumerate(zip(scenes, batches, strict=True)):
-            if len(batches) > 1:
-                status.update(f"{doing}: batch {k + 1} of {len(batches)}")
             at = None if k == 0 else looking
             began = time.perf_counter()
-            plan, problem = plan_scene(
-                config, blocks, rng, at, lambda b, s: cost_model(config, b, s), slots, k > 0
-            )
+            plan, problem = plan_scene(config, blocks, rng, at, costs, slots, k > 0)
             took = time.perf_counter() - began  # the optimum's search is not the plan's time
             parts.append((slots, plan, took, optimum_or_none(problem)))
             failures += getattr(problem.cost, "failures", ())
             problem.cost.close()
+            advance()
     seconds = sum(took for _, _, took, _ in parts)
     whole = _joined([plan for _, plan, _, _ in parts])
     optima = [optimum for *_, optimum in parts]

@@ -254,6 +254,24 @@ def test_resolve_neither():
         resolve_structure("castle")
 
 
+def test_resolve_a_path_and_a_structure(tmp_path):
+    path = tmp_path / "gate.yaml"
+    save_structure(load_structure(EXAMPLES / "gate.yaml"), path)
+    assert resolve_structure(path) == resolve_structure(str(path))  # a Path is always a file
+    with pytest.raises(StructureError, match="no such structure file"):
+        resolve_structure(tmp_path / "tower")  # even named as a built-in
+    mine = wall(2, 2)
+    assert resolve_structure(mine) is mine  # a Structure is taken as it is, once checked
+    floating = Structure("floating", [Slot("a", (0.0, 0.0, 0.1), 0.0)])
+    with pytest.raises(StructureError, match="floating"):
+        resolve_structure(floating)
+
+
+def test_resolve_refuses_other_values():
+    with pytest.raises(StructureError, match=r"^a structure is a built-in's name .* got int 3$"):
+        resolve_structure(3)
+
+
 def test_duplicate_json_key(tmp_path):
     text = '{"slots": [{"id": "a", "id": "b", "position": [0, 0, 0.0075]}]}'
     refuse(write(tmp_path, text, "s.json"), r"duplicate key 'id' in a JSON object")

@@ -46,6 +46,7 @@ from assemblyrl.perception import VisionConfig, VisionSource
 from assemblyrl.pipeline import Observers, RunConfig, assemble
 from assemblyrl.planning.registry import PLANNERS, planner_settings
 from assemblyrl.skills import SkillParams
+from assemblyrl.structures.io import StructureSpec, structure_json, structure_label
 from assemblyrl.structures.spec import Structure
 from assemblyrl.tasks import Tolerances
 from assemblyrl.types import BlockPose, Pose
@@ -71,7 +72,7 @@ class LiveRequest:
     """
 
     robot_ip: str
-    structure: str = "tower"
+    structure: StructureSpec = "tower"  # a built-in's name, a file or a Structure
     planner: str = "fixed"  # no cost lab on the arm: cost-aware planners get the prior
     time_limit: float | None = None
     policy: Path | None = None  # the policy planner's file (None: the shipped one)
@@ -108,7 +109,7 @@ class LiveRequest:
             )
 
     def to_json(self) -> dict:
-        data = asdict(self)
+        data = {**asdict(self), "structure": structure_json(self.structure)}
         return {k: (str(v) if isinstance(v, Path) else v) for k, v in data.items()}
 
 
@@ -348,7 +349,7 @@ def run_on_arm(
 def _write(folder, request, started, state, planned, done, failure) -> LiveResult:
     result = LiveResult(
         robot_ip=request.robot_ip,
-        structure=request.structure,
+        structure=structure_label(request.structure),
         speed_scale=request.speed_scale,
         dry_run=request.dry_run,
         success=(not request.dry_run) and done is not None and failure is None,

@@ -37,7 +37,7 @@ from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
 from assemblyrl.sim.world import CellLayout, require_display
 from assemblyrl.skills import SkillParams
 from assemblyrl.structures import resolve_structure, validate
-from assemblyrl.structures.io import naming_the_file
+from assemblyrl.structures.io import StructureSpec, naming_the_file, structure_json
 from assemblyrl.tasks import Tolerances
 from assemblyrl.validation import require_choice, require_int, require_number, require_seed
 from assemblyrl.vision import load_model
@@ -63,7 +63,7 @@ class RunRequest:
         ConfigError: an unknown name, a number out of range or not finite, a bad file name.
     """
 
-    structure: str = "tower"
+    structure: StructureSpec = "tower"  # a built-in's name, a file or a Structure
     robot: str = "panda"
     state: str = "vision"
     planner: str = "qlearning"  # the paper's method, on the learned costs
@@ -154,7 +154,8 @@ class RunRequest:
         return self.detector or DEFAULT_DETECTOR
 
     def to_json(self) -> dict:
-        return {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(self).items()}
+        data = {**asdict(self), "structure": structure_json(self.structure)}
+        return {k: (str(v) if isinstance(v, Path) else v) for k, v in data.items()}
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
 from assemblyrl.sim.world import CellLayout
 from assemblyrl.structures import Structure, resolve_structure, validate
-from assemblyrl.structures.io import naming_the_file
+from assemblyrl.structures.io import StructureSpec, naming_the_file
 from assemblyrl.validation import require_choice, require_int, require_number, require_seed
 from assemblyrl.workcell import check_pick_area, with_pick_area
 
@@ -58,9 +58,9 @@ TRAIN_FILES = ("training.json", "qtable.npz", "learning_curve.png")
 
 
 class _NamesAStructure:
-    """A request whose `structure` is a Structure or its name (a built-in or a file)."""
+    """A request whose `structure` is a Structure, a built-in's name or a file."""
 
-    structure: str | Structure
+    structure: StructureSpec
     robot: str
     speed_scale: float
     #: the pick area as "CX,CY,SX,SY" (m); None: the default layout's
@@ -74,8 +74,7 @@ class _NamesAStructure:
     @cached_property
     def resolved(self) -> Structure:
         """The structure, loaded once."""
-        s = self.structure
-        return resolve_structure(s) if isinstance(s, str) else s
+        return resolve_structure(self.structure)
 
     @property
     def layout(self) -> CellLayout:
@@ -141,7 +140,7 @@ def optimum_or_none(problem) -> float | None:
 class PlanRequest(_NamesAStructure):
     """The options of `assemblyrl plan`, checked when made (the structure is resolved)."""
 
-    structure: str | Structure = "tower"
+    structure: StructureSpec = "tower"
     seed: int = 0
     planner: str = "qlearning"
     robot: str = "panda"
@@ -255,7 +254,7 @@ def _plan_json(plan: Plan) -> dict:
 class TrainRequest(_NamesAStructure):
     """The options of `assemblyrl train`, checked when made (outputs included)."""
 
-    structure: str | Structure = "tower"
+    structure: StructureSpec = "tower"
     seed: int = 0
     episodes: int = QLearningPlanner().episodes
     out: Path | None = None
@@ -366,7 +365,7 @@ class Executed:
 class CompareRequest(_NamesAStructure):
     """The options of `assemblyrl compare`, checked when made (outputs included)."""
 
-    structure: str | Structure
+    structure: StructureSpec
     seeds: tuple[int, ...]
     planners: tuple[str, ...]
     robot: str = "panda"

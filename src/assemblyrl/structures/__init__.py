@@ -6,7 +6,12 @@ takes either. Every structure handed out has passed `validate`; call it again wi
 robot's `Reach` and `Hand` (its gripper's limits) once the robot is known.
 """
 
-from assemblyrl.structures.io import load_structure, resolve_structure, save_structure
+from assemblyrl.structures.io import (
+    StructureSpec,
+    load_structure,
+    resolve_structure,
+    save_structure,
+)
 from assemblyrl.structures.library import BUILTINS, get_builtin, pyramid, tower, wall
 from assemblyrl.structures.spec import Hand, Structure, validate
 
@@ -14,6 +19,7 @@ __all__ = [
     "BUILTINS",
     "Hand",
     "Structure",
+    "StructureSpec",
     "get_builtin",
     "load_structure",
     "pyramid",

@@ -323,13 +323,20 @@ def _block_data(block: BlockSpec) -> dict[str, Any]:
 
 
 def names_file(spec: object) -> bool:
-    """Whether `resolve_structure(spec)` reads a file (rather than building a built-in)."""
+    """Whether `resolve_structure(spec)` reads a file (rather than building a built-in or
+    taking a `Structure` as it is)."""
+    if isinstance(spec, os.PathLike):
+        return True
     if not isinstance(spec, str):
         return False
     text = spec.strip()
     if Path(text).suffix.lower() in SUFFIXES:
         return True
     return text.partition(":")[0].strip().lower() not in BUILTINS and Path(text).is_file()
+
+
+def _file_shown(spec: str | os.PathLike[str]) -> str:
+    return show_path(spec if isinstance(spec, os.PathLike) else spec.strip())
 
 
 @contextlib.contextmanager
@@ -342,20 +349,37 @@ def naming_the_file(spec: object) -> Iterator[None]:
     try:
         yield
     except StructureError as exc:
-        if not names_file(spec) or str(exc).startswith(show_path(spec.strip())):
+        if not names_file(spec) or str(exc).startswith(_file_shown(spec)):
             raise
-        raise StructureError(f"{show_path(spec.strip())}: {exc}") from None
+        raise StructureError(f"{_file_shown(spec)}: {exc}") from None
 
 
-def resolve_structure(spec: str) -> Structure:
-    """A structure from a command-line argument: a built-in or a structure file.
+#: what names a structure: a built-in's name or a file's (a str), a file (a path), or the
+#: `Structure` itself
+StructureSpec = str | os.PathLike[str] | Structure
 
-    A spec ending with ``.yaml``, ``.yml`` or ``.json`` is a file; otherwise a known built-in
-    name (``tower``, ``wall:3x3``, ...) is the built-in; otherwise an existing file is loaded.
+
+def resolve_structure(spec: StructureSpec) -> Structure:
+    """A structure from a command-line argument or a caller's value.
+
+    A `Structure` is checked (`validate`) and taken as it is; a path (`pathlib.Path`) is a
+    structure file. A string ending with ``.yaml``, ``.yml`` or ``.json`` is a file; otherwise
+    a known built-in name (``tower``, ``wall:3x3``, ...) is the built-in; otherwise an
+    existing file is loaded.
 
     Raises:
         StructureError: if the spec is none of these, or the structure is invalid.
     """
+    if isinstance(spec, Structure):
+        validate(spec)
+        return spec
+    if isinstance(spec, os.PathLike):
+        return load_structure(spec)
+    if not isinstance(spec, str):
+        raise StructureError(
+            "a structure is a built-in's name (tower, wall:3x3), a structure file or a "
+            f"Structure, got {type(spec).__name__} {quote(spec)}"
+        )
     text = spec.strip()
     if not text:
         raise StructureError("the structure is empty; name a built-in (tower, wall:3x3) or a file")
@@ -370,3 +394,19 @@ def resolve_structure(spec: str) -> Structure:
         f"'{spec}' is neither a built-in structure ({', '.join(BUILTINS)}; e.g. tower:4, "
         f"wall:3x3) nor a structure file (ending with {', '.join(SUFFIXES)})"
     )
+
+
+def structure_json(spec: StructureSpec) -> str | dict[str, Any]:
+    """How a request's structure is written into a run's ``config.json``: a name or a file as
+    given, a `Structure` as the data a structure file holds (so the run can be repeated)."""
+    if isinstance(spec, Structure):
+        return _to_data(spec)
+    return os.fspath(spec) if isinstance(spec, os.PathLike) else spec
+
+
+def structure_label(spec: StructureSpec) -> str:
+    """A request's structure in one word for a report: the name or file as given, or the
+    `Structure`'s name."""
+    if isinstance(spec, Structure):
+        return spec.name
+    return os.fspath(spec) if isinstance(spec, os.PathLike) else spec

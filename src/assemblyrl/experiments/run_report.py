@@ -24,6 +24,8 @@ class RunResult:
         records: the finished episodes, in order.
         complete: every requested episode finished.
         stopped: why the run ended early ("interrupted", "crashed: ..."), if it did.
+        out: the run's folder (config.json, episodes.jsonl, results.json, overlays), where
+            known; not part of the JSON report, which is written into it.
     """
 
     structure: str
@@ -35,9 +37,10 @@ class RunResult:
     records: tuple[EpisodeRecord, ...]
     complete: bool
     stopped: str | None = None
+    out: Path | None = None
 
     @classmethod
-    def of(cls, config: RunConfig, requested: int, records, complete: bool, stopped=None):
+    def of(cls, config: RunConfig, requested: int, records, complete: bool, stopped=None, out=None):
         return cls(
             config.structure.name,
             config.robot,
@@ -48,7 +51,13 @@ class RunResult:
             tuple(records),
             complete,
             stopped,
+            out,
         )
+
+    @property
+    def success(self) -> bool:
+        """Every requested episode ran and built the structure."""
+        return self.complete and all(record.success for record in self.records)
 
     @property
     def summary(self) -> Summary:

@@ -9,6 +9,7 @@ episode it finished; a refused run writes nothing.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -53,6 +54,8 @@ RUN_FILES = ("episodes.jsonl", "config.json", "results.json", "overlays")
 #: how often results.json is rewritten while a run goes (each rewrite holds every record, so
 #: rewriting it per episode would cost the square of a long run; episodes.jsonl has each one)
 INTERIM_SECONDS = 10.0
+#: the request's fields that name files or folders
+PATH_FIELDS = ("policy", "calibration", "out", "video", "picture", "trace")
 
 
 @dataclass(frozen=True)
@@ -90,6 +93,7 @@ class RunRequest:
     pick_area: str | None = None  # "CX,CY,SX,SY" (m); None: the default layout's
 
     def __post_init__(self) -> None:
+        self._normalize()
         require_choice("robot", self.robot, ARMS)
         require_choice("state source", self.state, STATE_SOURCES)
         require_choice("planner", self.planner, PLANNERS)
@@ -118,6 +122,25 @@ class RunRequest:
         if self.overwrite and self.out is None:
             warn("--overwrite has no effect without --out (the default folder is always new)")
         self._check_faults()
+
+    def _normalize(self) -> None:
+        """A caller's forms of the command line's values: a file as a str, the faults as a
+        list or as `--inject`'s comma-separated text."""
+        for name in PATH_FIELDS:
+            value = getattr(self, name)
+            if isinstance(value, str):
+                object.__setattr__(self, name, Path(value))
+            elif value is not None and not isinstance(value, os.PathLike):
+                option = "--" + name.replace("_", "-")
+                raise ConfigError(f"{option} must be a file or folder, got {value!r}")
+        inject = self.inject
+        if isinstance(inject, str):
+            inject = [kind.strip() for kind in inject.split(",") if kind.strip()]
+        if not isinstance(inject, (list, tuple)):
+            raise ConfigError(
+                f"--inject takes fault kinds ({', '.join(FAULT_KINDS)}), got {inject!r}"
+            )
+        object.__setattr__(self, "inject", tuple(inject))
 
     def _check_faults(self) -> None:
         for kind in self.inject:
@@ -287,7 +310,14 @@ class EpisodeWriter:
             self.results(complete=False)
 
     def results(self, complete: bool, stopped: str | None = None) -> RunResult:
-        result = RunResult.of(self.config, self.request.episodes, self.records, complete, stopped)
+        result = RunResult.of(
+            self.config,
+            self.request.episodes,
+            self.records,
+            complete,
+            stopped,
+            self.outputs.folder.path,
+        )
         self.outputs.folder.write_json("results.json", result.to_json())
         self._written = time.monotonic()
         return result

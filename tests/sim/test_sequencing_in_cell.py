@@ -70,6 +70,25 @@ def test_registered_env(source):
     env.close()
 
 
+def test_registered_env_lays_out_the_seed_it_is_reset_with():
+    env = gym.make("assemblyrl/Sequencing-v0", structure="tower:1")
+
+    def rewards(seed):
+        _, info = env.reset(seed=seed)
+        taken, done = [], False
+        while not done:
+            action = int(np.flatnonzero(info["action_mask"])[0])
+            _, reward, terminated, truncated, info = env.step(action)
+            taken.append(reward)
+            done = terminated or truncated
+        return taken
+
+    first = rewards(3)
+    assert rewards(3) == first  # the same layout, costed the same in the cost lab
+    assert rewards(4) != first
+    env.close()
+
+
 def test_unknown_cost_source():
     from assemblyrl.errors import ConfigError
 

@@ -111,3 +111,16 @@ def test_build_assembles_a_structure_object(tmp_path, monkeypatch):
     assert all(inspection.truth_ok for inspection in record.inspections)
     config = json.loads((tmp_path / "run" / "config.json").read_text())
     assert config["structure"]["name"] == "tower-1" and config["planner"] == "qlearning"
+
+
+def test_the_documented_signature_is_builds():
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "python-api.md").read_text()
+    block = page.split("```\nassemblyrl.build(", 1)[1].split("```", 1)[0]
+    documented = " ".join(block.split()).replace("( ", "(")
+    shown = str(inspect.signature(assemblyrl.build)).replace("'", "")
+    for parameter in inspect.signature(assemblyrl.build).parameters.values():
+        text = f"{parameter.name}={parameter.default!r}".replace("'", '"')
+        assert text in documented, text
+    assert documented.count("=") == shown.count("=")

@@ -9,6 +9,7 @@ episode it finished; a refused run writes nothing.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -29,6 +30,7 @@ from assemblyrl.outputs import (
 from assemblyrl.perception import VisionConfig
 from assemblyrl.pipeline import RunConfig
 from assemblyrl.planning.registry import PLANNERS, planner_settings
+from assemblyrl.progress import console as progress_console
 from assemblyrl.sim.clock import PROFILES, MotionConfig
 from assemblyrl.sim.faults import FAULT_KINDS
 from assemblyrl.sim.robots import ARMS
@@ -36,7 +38,7 @@ from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
 from assemblyrl.sim.world import CellLayout, require_display
 from assemblyrl.skills import SkillParams
 from assemblyrl.structures import resolve_structure, validate
-from assemblyrl.structures.io import naming_the_file
+from assemblyrl.structures.io import StructureSpec, naming_the_file, structure_json
 from assemblyrl.tasks import Tolerances
 from assemblyrl.validation import require_choice, require_int, require_number, require_seed
 from assemblyrl.vision import load_model
@@ -52,6 +54,8 @@ RUN_FILES = ("episodes.jsonl", "config.json", "results.json", "overlays")
 #: how often results.json is rewritten while a run goes (each rewrite holds every record, so
 #: rewriting it per episode would cost the square of a long run; episodes.jsonl has each one)
 INTERIM_SECONDS = 10.0
+#: the request's fields that name files or folders
+PATH_FIELDS = ("policy", "calibration", "out", "video", "picture", "trace")
 
 
 @dataclass(frozen=True)
@@ -62,7 +66,7 @@ class RunRequest:
         ConfigError: an unknown name, a number out of range or not finite, a bad file name.
     """
 
-    structure: str = "tower"
+    structure: StructureSpec = "tower"  # a built-in's name, a file or a Structure
     robot: str = "panda"
     state: str = "vision"
     planner: str = "qlearning"  # the paper's method, on the learned costs
@@ -89,6 +93,7 @@ class RunRequest:
     pick_area: str | None = None  # "CX,CY,SX,SY" (m); None: the default layout's
 
     def __post_init__(self) -> None:
+        self._normalize()
         require_choice("robot", self.robot, ARMS)
         require_choice("state source", self.state, STATE_SOURCES)
         require_choice("planner", self.planner, PLANNERS)
@@ -117,6 +122,25 @@ class RunRequest:
         if self.overwrite and self.out is None:
             warn("--overwrite has no effect without --out (the default folder is always new)")
         self._check_faults()
+
+    def _normalize(self) -> None:
+        """A caller's forms of the command line's values: a file as a str, the faults as a
+        list or as `--inject`'s comma-separated text."""
+        for name in PATH_FIELDS:
+            value = getattr(self, name)
+            if isinstance(value, str):
+                object.__setattr__(self, name, Path(value))
+            elif value is not None and not isinstance(value, os.PathLike):
+                option = "--" + name.replace("_", "-")
+                raise ConfigError(f"{option} must be a file or folder, got {value!r}")
+        inject = self.inject
+        if isinstance(inject, str):
+            inject = [kind.strip() for kind in inject.split(",") if kind.strip()]
+        if not isinstance(inject, (list, tuple)):
+            raise ConfigError(
+                f"--inject takes fault kinds ({', '.join(FAULT_KINDS)}), got {inject!r}"
+            )
+        object.__setattr__(self, "inject", tuple(inject))
 
     def _check_faults(self) -> None:
         for kind in self.inject:
@@ -153,7 +177,8 @@ class RunRequest:
         return self.detector or DEFAULT_DETECTOR
 
     def to_json(self) -> dict:
-        return {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(self).items()}
+        data = {**asdict(self), "structure": structure_json(self.structure)}
+        return {k: (str(v) if isinstance(v, Path) else v) for k, v in data.items()}
 
 
 @dataclass(frozen=True)
@@ -210,7 +235,7 @@ def build_config(request: RunRequest, console: Console | None = None) -> RunConf
         check_layouts(structure, layout, range(request.seed, request.seed + request.episodes))
     vision = None
     if request.state == "vision":
-        vision = _vision(request, structure, layout, console or Console(stderr=True))
+        vision = _vision(request, structure, layout, console or progress_console())
     return RunConfig(
         structure=structure,
         layout=layout,
@@ -285,7 +310,14 @@ class EpisodeWriter:
             self.results(complete=False)
 
     def results(self, complete: bool, stopped: str | None = None) -> RunResult:
-        result = RunResult.of(self.config, self.request.episodes, self.records, complete, stopped)
+        result = RunResult.of(
+            self.config,
+            self.request.episodes,
+            self.records,
+            complete,
+            stopped,
+            self.outputs.folder.path,
+        )
         self.outputs.folder.write_json("results.json", result.to_json())
         self._written = time.monotonic()
         return result
@@ -390,7 +422,7 @@ def _picture_taker(files: dict[str, bytes], path: Path | None, config: RunConfig
 
 def run_and_report(request: RunRequest, quiet: bool = False) -> RunResult:
     """Run `assemblyrl run` end to end: check outputs, build the config, run, write, report."""
-    console = Console(stderr=True)
+    console = progress_console()
     outputs = RunOutputs.check(request)
     config = build_config(request, console)
     writer = EpisodeWriter(config, request, outputs)

@@ -15,7 +15,6 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
 from rich.progress import Progress
 
 from assemblyrl.episode import (
@@ -41,12 +40,14 @@ from assemblyrl.planning import Plan
 from assemblyrl.planning.exact import solve
 from assemblyrl.planning.qlearning import QLearningPlanner
 from assemblyrl.planning.registry import PLANNERS, planner_settings
+from assemblyrl.progress import console as progress_console
+from assemblyrl.progress import counting
 from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trajectory import MIN_SPEED_SCALE
 from assemblyrl.sim.world import CellLayout
 from assemblyrl.structures import Structure, resolve_structure, validate
-from assemblyrl.structures.io import naming_the_file
+from assemblyrl.structures.io import StructureSpec, naming_the_file
 from assemblyrl.validation import require_choice, require_int, require_number, require_seed
 from assemblyrl.workcell import check_pick_area, with_pick_area
 
@@ -57,9 +58,9 @@ TRAIN_FILES = ("training.json", "qtable.npz", "learning_curve.png")
 
 
 class _NamesAStructure:
-    """A request whose `structure` is a Structure or its name (a built-in or a file)."""
+    """A request whose `structure` is a Structure, a built-in's name or a file."""
 
-    structure: str | Structure
+    structure: StructureSpec
     robot: str
     speed_scale: float
     #: the pick area as "CX,CY,SX,SY" (m); None: the default layout's
@@ -73,8 +74,7 @@ class _NamesAStructure:
     @cached_property
     def resolved(self) -> Structure:
         """The structure, loaded once."""
-        s = self.structure
-        return resolve_structure(s) if isinstance(s, str) else s
+        return resolve_structure(self.structure)
 
     @property
     def layout(self) -> CellLayout:
@@ -140,7 +140,7 @@ def optimum_or_none(problem) -> float | None:
 class PlanRequest(_NamesAStructure):
     """The options of `assemblyrl plan`, checked when made (the structure is resolved)."""
 
-    structure: str | Structure = "tower"
+    structure: StructureSpec = "tower"
     seed: int = 0
     planner: str = "qlearning"
     robot: str = "panda"
@@ -184,23 +184,30 @@ def plan_report(request: PlanRequest) -> dict:
     scenes = [first, *refill_layouts(structure, config.layout, seed)]
     batches = feed_batches(structure, config.layout)
     looking = observation_tool_pose(robot, config.layout) if len(batches) > 1 else None
-    doing = "measuring manipulation costs in simulation (cached)"
+    doing = "planning, measuring costs in the cost lab (cached)"
     if request.cost == "learned":
-        doing = "predicting manipulation costs (learned model)"
+        doing = "planning, predicting costs (learned model)"
+    models: list = []  # the cost models made so far, read by the progress bar as it redraws
+
+    def costs(blocks, start):
+        models.append(cost_model(config, blocks, start))
+        return models[-1]
+
+    def measured() -> str:
+        count = sum(getattr(model, "measured", 0) for model in models)
+        return f"{count} moves measured" if count else ""
+
     parts, failures = [], []
-    with Console(stderr=True).status(doing) as status:
+    with counting(doing, len(batches), measured) as advance:
         for k, (blocks, slots) in enumerate(zip(scenes, batches, strict=True)):
-            if len(batches) > 1:
-                status.update(f"{doing}: batch {k + 1} of {len(batches)}")
             at = None if k == 0 else looking
             began = time.perf_counter()
-            plan, problem = plan_scene(
-                config, blocks, rng, at, lambda b, s: cost_model(config, b, s), slots, k > 0
-            )
+            plan, problem = plan_scene(config, blocks, rng, at, costs, slots, k > 0)
             took = time.perf_counter() - began  # the optimum's search is not the plan's time
             parts.append((slots, plan, took, optimum_or_none(problem)))
             failures += getattr(problem.cost, "failures", ())
             problem.cost.close()
+            advance()
     seconds = sum(took for _, _, took, _ in parts)
     whole = _joined([plan for _, plan, _, _ in parts])
     optima = [optimum for *_, optimum in parts]
@@ -259,7 +266,7 @@ def _plan_json(plan: Plan) -> dict:
 class TrainRequest(_NamesAStructure):
     """The options of `assemblyrl train`, checked when made (outputs included)."""
 
-    structure: str | Structure = "tower"
+    structure: StructureSpec = "tower"
     seed: int = 0
     episodes: int = QLearningPlanner().episodes
     out: Path | None = None
@@ -290,7 +297,7 @@ def train(request: TrainRequest) -> dict:
     cost = scene_costs(config, blocks)
     problem = build_problem(structure, blocks, cost)
     learner = QLearningPlanner(episodes=request.episodes)
-    with Progress(console=Console(stderr=True), transient=True) as progress:
+    with Progress(console=progress_console(), transient=True) as progress:
         task = progress.add_task("Q-learning", total=request.episodes)
         result = learner.train(problem, rng, on_episode=lambda _: progress.advance(task))
     optimal = optimum_or_none(problem)
@@ -370,7 +377,7 @@ class Executed:
 class CompareRequest(_NamesAStructure):
     """The options of `assemblyrl compare`, checked when made (outputs included)."""
 
-    structure: str | Structure
+    structure: StructureSpec
     seeds: tuple[int, ...]
     planners: tuple[str, ...]
     robot: str = "panda"
@@ -430,7 +437,7 @@ def compare(request: CompareRequest) -> dict:
     """
     rows: list[Executed] = []
     try:
-        with Progress(console=Console(stderr=True)) as progress:
+        with Progress(console=progress_console()) as progress:
             task = progress.add_task(request.resolved.name, total=len(request.seeds))
             for seed in request.seeds:
                 rows += [_executed(request, seed, planner) for planner in request.planners]

@@ -36,9 +36,16 @@ class MissingDependencyError(AssemblyError):
     """An optional dependency is not installed."""
 
     def __init__(self, package: str, extra: str) -> None:
-        super().__init__(
-            f"{package} is not installed; install it with: pip install 'assemblyrl[{extra}]'"
-        )
+        # assemblyrl installs from its clone, not from PyPI; and torch from PyPI is the
+        # multi-GB CUDA build unless the CPU one is asked for by its index
+        install = f"pip install -e '.[{extra}]' in the assemblyrl clone"
+        if package == "torch":
+            install = f"pip install torch --index-url {TORCH_CPU_INDEX}, then {install}"
+        super().__init__(f"{package} is not installed; install it with: {install}")
+
+
+#: where pip finds the CPU build of torch on any machine
+TORCH_CPU_INDEX = "https://download.pytorch.org/whl/cpu"
 
 
 class ArmFault(Exception):

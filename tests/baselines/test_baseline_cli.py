@@ -221,6 +221,7 @@ def test_the_core_and_cli_import_without_torch():
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
     assert lines[0] == (
-        "assemblyrl: error: torch is not installed; install it with: "
-        "pip install 'assemblyrl[baselines]'"
+        "assemblyrl: error: torch is not installed; install it with: pip install torch "
+        "--index-url https://download.pytorch.org/whl/cpu, then pip install -e '.[baselines]' "
+        "in the assemblyrl clone"
     )

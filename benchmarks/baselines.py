@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 
 from assemblyrl.experiments.bench.jobs import BaselineJob
-from assemblyrl.experiments.bench.runner import run_local, work_folder
+from assemblyrl.experiments.bench.runner import run_script_jobs, work_folder
 
 ALGOS = ("ddpg", "td3", "sac", "tqc")
 STRUCTURES = ("tower", "wall")
@@ -43,16 +43,7 @@ def _jobs(args) -> list[BaselineJob]:
 def run_all(jobs: list[BaselineJob], args) -> list[dict]:
     """Run what the job store lacks; every run's report (report.json), in `jobs`' order."""
 
-    def progress(done: int, running: int, failed: int) -> None:
-        print(f"{done}/{len(jobs)} done, {running} running, {failed} failed", file=sys.stderr)
-
-    outcome = run_local(jobs, args.work, args.jobs, progress)
-    if outcome.stale:
-        print(f"{outcome.stale} runs kept by other code were run again", file=sys.stderr)
-    if outcome.failed:
-        for key, error in sorted(outcome.failed.items()):
-            print(f"{key}: {error}", file=sys.stderr)
-        raise SystemExit(f"{len(outcome.failed)} runs failed; their errors are above")
+    run_script_jobs(jobs, args.work, args.jobs, "runs")
     return [json.loads((folder(job, args) / "report.json").read_text()) for job in jobs]
 
 

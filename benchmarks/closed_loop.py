@@ -27,12 +27,11 @@ import argparse
 import hashlib
 import json
 import statistics
-import sys
 from dataclasses import asdict
 from pathlib import Path
 
 from assemblyrl.experiments.bench.jobs import ClosedLoopJob
-from assemblyrl.experiments.bench.runner import run_local
+from assemblyrl.experiments.bench.runner import run_script_jobs
 from assemblyrl.metrics import Confusion, FaultRecord, InspectionRecord
 
 RATE = 0.2
@@ -105,16 +104,7 @@ def main() -> None:
         out.touch()
     jobs = _jobs(args.episodes)
 
-    def progress(done: int, running: int, failed: int) -> None:
-        print(f"{done}/{len(jobs)} done, {running} running, {failed} failed", file=sys.stderr)
-
-    outcome = run_local(jobs, args.work, args.jobs, progress)
-    if outcome.stale:
-        print(f"{outcome.stale} episodes kept by other code were run again", file=sys.stderr)
-    if outcome.failed:
-        for key, error in sorted(outcome.failed.items()):
-            print(f"{key}: {error}", file=sys.stderr)
-        raise SystemExit(f"{len(outcome.failed)} episodes failed; their errors are above")
+    outcome = run_script_jobs(jobs, args.work, args.jobs, "episodes")
     groups: dict[str, list] = {}
     for job in jobs:
         groups.setdefault(job.name, []).append(outcome.result(job).record)

@@ -26,6 +26,7 @@ import platform
 import shutil
 import socket
 import subprocess
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
@@ -419,6 +420,23 @@ def run_local(
         return run_jobs([jobs], JobStore(root, code_commit()), backend, on_change)
     finally:
         backend.close()
+
+
+def run_script_jobs(jobs: Sequence[Job], root: Path, workers: int, noun: str) -> Outcome:
+    """`run_local` as the scripts in `benchmarks/` run it: progress, the `noun`s that other
+    code kept and were run again, and each failure on stderr; SystemExit if any failed."""
+
+    def progress(done: int, running: int, failed: int) -> None:
+        print(f"{done}/{len(jobs)} done, {running} running, {failed} failed", file=sys.stderr)
+
+    outcome = run_local(jobs, root, workers, progress)
+    if outcome.stale:
+        print(f"{outcome.stale} {noun} kept by other code were run again", file=sys.stderr)
+    if outcome.failed:
+        for key, error in sorted(outcome.failed.items()):
+            print(f"{key}: {error}", file=sys.stderr)
+        raise SystemExit(f"{len(outcome.failed)} {noun} failed; their errors are above")
+    return outcome
 
 
 def _run_stage(pending, store, backend, outcome, on_change, may_start) -> None:

@@ -208,7 +208,7 @@ class ArmController:
             failure = f"no joint solution reaches it (IK residual {ik_pos * 1000:.1f} mm)"
         arrive = np.zeros_like(goal)
         if failure is None and into is not None:
-            path, failure = self._line(target, into, goal)
+            path, failure = line_path(self.ik, target, into, goal)
             if path is not None:
                 arrive = path.slope(0.0) * blend_speed(path, self.plan_limits)
         elif failure is None and toward is not None and pass_speed > 0.0:
@@ -265,7 +265,7 @@ class ArmController:
         start_steps = self.clock.timesteps
         quat = down_quaternion(target.yaw)
         here = self._reference_pose()
-        path, failure = self._line(here, target, self.reference.q)
+        path, failure = line_path(self.ik, here, target, self.reference.q)
         if failure is None and self.reference.moving:
             # a line can only go on from a motion along it: one across it brakes first
             slope = path.slope(0.0)
@@ -273,7 +273,7 @@ class ArmController:
             across = self.reference.dq - along * slope
             if np.linalg.norm(across) > ACROSS_LINE * np.linalg.norm(self.reference.dq):
                 self.stop()
-                path, failure = self._line(here, target, self.reference.q)
+                path, failure = line_path(self.ik, here, target, self.reference.q)
         if failure is None:
             slope = path.slope(0.0)
             entry = float(np.dot(self.reference.dq, slope) / max(np.dot(slope, slope), 1e-12))
@@ -329,40 +329,6 @@ class ArmController:
         position, quat = self.ik.forward(self.reference.q)
         return Pose(*position, yaw_of(quat))
 
-    def _line(self, start: Pose, end: Pose, seed: np.ndarray) -> tuple[LinePath | None, str | None]:
-        """IK samples along the straight line from `start` to `end`, or why there are none."""
-        a, b = np.asarray(start.position), np.asarray(end.position)
-        turn = wrap_angle(end.yaw - start.yaw)
-        length = max(float(np.linalg.norm(b - a)), abs(turn) * TURN_LENGTH)
-        previous, worst = np.asarray(seed, dtype=float), 0.0
-        problem: list[str] = []
-
-        def solve(f: float) -> np.ndarray:
-            nonlocal previous, worst
-            if f == 0.0:
-                return previous
-            q, error, _ = self.ik.solve(
-                a + f * (b - a), down_quaternion(start.yaw + f * turn), previous
-            )
-            q, beyond = self.within_limits(q)
-            if beyond and not problem:
-                problem.append(beyond)
-            jump = float(np.max(np.abs(q - previous)))
-            if jump > MAX_JUMP and not problem:
-                problem.append(f"the joint solution jumps {jump:.2f} rad between two IK samples")
-            worst, previous = max(worst, error), q
-            return q
-
-        path = LinePath.sample(length, solve)
-        if problem:
-            return None, problem[0]
-        if worst > POSITION_TOLERANCE:
-            return (
-                None,
-                f"the straight line leaves the arm's reach (IK residual {worst * 1000:.1f} mm)",
-            )
-        return path, None
-
     def _plan_travel(self, goal, arrive, min_duration):
         """A travel within the joint limits, slowed until the tool keeps its Cartesian ones."""
         bounds = (self.ik.lower, self.ik.upper)
@@ -381,7 +347,7 @@ class ArmController:
                 )
             except PlanningFailed as exc:
                 return None, str(exc)
-            ratio, sag = self._cartesian_check(trajectory)
+            ratio, sag = cartesian_excess(self.ik, self.limits.cartesian, trajectory)
             near_blocks = self.reference.moving or bool(np.any(arrive))
             if near_blocks and sag > MAX_SAG:
                 return None, (
@@ -392,27 +358,6 @@ class ArmController:
                 return trajectory, None
             slow_down *= ratio * 1.02
         return None, "no travel keeps the tool within its Cartesian limits"
-
-    def _cartesian_check(self, trajectory) -> tuple[float, float]:
-        """How far the tool's planned speed, acceleration and jerk (10 ms differences) go past
-        the Cartesian limits (a ratio the motion must be slowed by, <= 1 when within), and its
-        sag below the lower end."""
-        n = max(3, math.ceil(trajectory.duration / SAMPLE_SECONDS) + 1)
-        ts = np.linspace(0.0, trajectory.duration, n)
-        points = np.asarray([self.ik.forward(trajectory.at(t).q)[0] for t in ts])
-        h = ts[1] - ts[0]
-        speed = np.linalg.norm(np.diff(points, axis=0), axis=1) / h
-        accel = np.linalg.norm(np.diff(points, 2, axis=0), axis=1) / h**2 if n > 3 else [0.0]
-        jerk = np.linalg.norm(np.diff(points, 3, axis=0), axis=1) / h**3 if n > 4 else [0.0]
-        v_max, a_max, j_max = self.limits.cartesian
-        # slowing a path by k divides speeds by k, accelerations by k², jerks by k³
-        ratio = max(
-            float(np.max(speed)) / v_max,
-            math.sqrt(float(np.max(accel)) / a_max),
-            (float(np.max(jerk)) / j_max) ** (1 / 3),
-        )
-        sag = min(points[0, 2], points[-1, 2]) - float(np.min(points[:, 2]))
-        return ratio, sag
 
     # -- checks ------------------------------------------------------------------------------
 
@@ -427,20 +372,8 @@ class ArmController:
         return bool(inside) and ik_pos <= POSITION_TOLERANCE and ik_ang <= ANGLE_TOLERANCE
 
     def within_limits(self, q: np.ndarray) -> tuple[np.ndarray, str | None]:
-        """`q` clamped into the joints' position limits, and why it cannot be, or None.
-
-        A joint up to `LIMIT_TOLERANCE` past its limit is clamped; further is a failure.
-        """
-        lower, upper = self.ik.lower, self.ik.upper
-        beyond = (q < lower - LIMIT_TOLERANCE) | (q > upper + LIMIT_TOLERANCE)
-        if not beyond.any():
-            return np.clip(q, lower, upper), None
-        j = int(np.argmax(beyond))
-        side, limit = ("lower", lower[j]) if q[j] < lower[j] else ("upper", upper[j])
-        return q, (
-            f"joint {self.ik.joint_names[j]} would go to {q[j]:.3f} rad, beyond its {side} "
-            f"limit of {limit:.3f} rad"
-        )
+        """`q` clamped into this arm's joint limits, and why it cannot be (`within_limits`)."""
+        return within_limits(self.ik, q)
 
     def _error(self, position, orientation) -> tuple[float, float]:
         reached, quat = self.tool_pose()
@@ -492,3 +425,75 @@ class ArmController:
                 f"{ik_pos_err * 1000:.1f} mm, {math.degrees(ik_ang_err):.1f} deg)"
             )
         return ActionResult(label, steps, failure, pos_err, ang_err)
+
+
+def line_path(ik, start: Pose, end: Pose, seed: np.ndarray) -> tuple[LinePath | None, str | None]:
+    """IK samples along the straight line from `start` to `end`, or why there are none."""
+    a, b = np.asarray(start.position), np.asarray(end.position)
+    turn = wrap_angle(end.yaw - start.yaw)
+    length = max(float(np.linalg.norm(b - a)), abs(turn) * TURN_LENGTH)
+    previous, worst = np.asarray(seed, dtype=float), 0.0
+    problem: list[str] = []
+
+    def solve(f: float) -> np.ndarray:
+        nonlocal previous, worst
+        if f == 0.0:
+            return previous
+        q, error, _ = ik.solve(a + f * (b - a), down_quaternion(start.yaw + f * turn), previous)
+        q, beyond = within_limits(ik, q)
+        if beyond and not problem:
+            problem.append(beyond)
+        jump = float(np.max(np.abs(q - previous)))
+        if jump > MAX_JUMP and not problem:
+            problem.append(f"the joint solution jumps {jump:.2f} rad between two IK samples")
+        worst, previous = max(worst, error), q
+        return q
+
+    path = LinePath.sample(length, solve)
+    if problem:
+        return None, problem[0]
+    if worst > POSITION_TOLERANCE:
+        return (
+            None,
+            f"the straight line leaves the arm's reach (IK residual {worst * 1000:.1f} mm)",
+        )
+    return path, None
+
+
+def within_limits(ik, q: np.ndarray) -> tuple[np.ndarray, str | None]:
+    """`q` clamped into the joints' position limits, and why it cannot be, or None.
+
+    A joint up to `LIMIT_TOLERANCE` past its limit is clamped; further is a failure.
+    """
+    lower, upper = ik.lower, ik.upper
+    beyond = (q < lower - LIMIT_TOLERANCE) | (q > upper + LIMIT_TOLERANCE)
+    if not beyond.any():
+        return np.clip(q, lower, upper), None
+    j = int(np.argmax(beyond))
+    side, limit = ("lower", lower[j]) if q[j] < lower[j] else ("upper", upper[j])
+    return q, (
+        f"joint {ik.joint_names[j]} would go to {q[j]:.3f} rad, beyond its {side} "
+        f"limit of {limit:.3f} rad"
+    )
+
+
+def cartesian_excess(ik, cartesian: tuple[float, float, float], trajectory) -> tuple[float, float]:
+    """How far the tool's planned speed, acceleration and jerk (10 ms differences) go past
+    the Cartesian limits (a ratio the motion must be slowed by, <= 1 when within), and its
+    sag below the lower end."""
+    n = max(3, math.ceil(trajectory.duration / SAMPLE_SECONDS) + 1)
+    ts = np.linspace(0.0, trajectory.duration, n)
+    points = np.asarray([ik.forward(trajectory.at(t).q)[0] for t in ts])
+    h = ts[1] - ts[0]
+    speed = np.linalg.norm(np.diff(points, axis=0), axis=1) / h
+    accel = np.linalg.norm(np.diff(points, 2, axis=0), axis=1) / h**2 if n > 3 else [0.0]
+    jerk = np.linalg.norm(np.diff(points, 3, axis=0), axis=1) / h**3 if n > 4 else [0.0]
+    v_max, a_max, j_max = cartesian
+    # slowing a path by k divides speeds by k, accelerations by k², jerks by k³
+    ratio = max(
+        float(np.max(speed)) / v_max,
+        math.sqrt(float(np.max(accel)) / a_max),
+        (float(np.max(jerk)) / j_max) ** (1 / 3),
+    )
+    sag = min(points[0, 2], points[-1, 2]) - float(np.min(points[:, 2]))
+    return ratio, sag

@@ -1,6 +1,7 @@
 """Structure files: round trips, the example files, and every error a user can make."""
 
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -205,6 +206,24 @@ def test_both_yaw_fields(tmp_path):
     refuse(write(tmp_path, text), r"slot 'a' \(#1\): give either 'yaw_deg' or 'yaw'")
 
 
+def test_a_yaw_past_a_full_turn_is_refused_as_degrees_written_for_radians(tmp_path):
+    text = "slots: [{id: a, position: [0, 0, 0.0075], yaw: 90}]\n"
+    message = refuse(write(tmp_path, text), r"slot 'a' \(#1\): field 'yaw' is 90 rad")
+    assert message.endswith("for degrees write yaw_deg: 90")
+    turned = "slots: [{id: a, position: [0, 0, 0.0075], yaw: -6.2}]\n"  # within a turn: radians
+    assert load_structure(write(tmp_path, turned)).slots[0].yaw == -6.2
+
+
+@pytest.mark.parametrize("name", ["tower.txt", "mine", "wall.yaml.bak"])
+def test_only_the_listed_suffixes_are_structure_files(tmp_path, name):
+    path = write(tmp_path, f"slots: [{SLOT}]\n", name)
+    suffixes = re.escape("ends with .yaml, .yml or .json, not")
+    message = refuse(path, "a structure file's name " + suffixes)
+    assert message.endswith("rename it (YAML .yaml, JSON .json)")
+    with pytest.raises(StructureError, match=suffixes):
+        resolve_structure(str(path))  # an existing file of another name: the same refusal
+
+
 def test_bad_after(tmp_path):
     refuse(
         write(tmp_path, f"slots: [{SLOT}]\nafter: [[a]]\n"),
@@ -236,9 +255,6 @@ def test_unreachable_example():
 def test_resolve_builtin_and_files(tmp_path, monkeypatch):
     assert resolve_structure("wall:5x4") == wall(5, 4)
     assert resolve_structure(str(EXAMPLES / "gate.yaml")).name == "gate"
-    plain = tmp_path / "mine"
-    plain.write_text(f"slots: [{SLOT}]\n", encoding="utf-8")
-    assert resolve_structure(str(plain)).ids == ("a",)
     monkeypatch.chdir(tmp_path)
     (tmp_path / "tower").write_text(f"slots: [{SLOT}]\n", encoding="utf-8")
     assert resolve_structure("tower") == tower()  # a built-in name wins over a bare file name

@@ -136,7 +136,8 @@ def _vector(value: Any, length: int, where: str, field: str) -> tuple[float, ...
 
 
 def load_structure(path: str | os.PathLike[str]) -> Structure:
-    """Read a structure file (JSON for ``.json``, YAML otherwise) and validate it.
+    """Read a structure file (JSON for ``.json``, YAML for ``.yaml`` or ``.yml``) and validate
+    it.
 
     Raises:
         StructureError: one line naming the file, and where it applies the slot id or index
@@ -144,7 +145,13 @@ def load_structure(path: str | os.PathLike[str]) -> Structure:
             `validate` refuses.
     """
     path = Path(path)
-    data = _parse(path, _read(path))
+    text = _read(path)  # first: a missing or unreadable file says so, whatever its name
+    if path.suffix.lower() not in SUFFIXES:
+        raise StructureError(
+            f"{show_path(path)}: a structure file's name ends with .yaml, .yml or .json, not "
+            f"'{path.suffix or '(none)'}'; rename it (YAML .yaml, JSON .json)"
+        )
+    data = _parse(path, text)
     structure = _structure_from(path, data)
     try:
         validate(structure)
@@ -232,6 +239,11 @@ def _slot(entry: Any, number: int, default: BlockSpec, file: str) -> Slot:
         raise StructureError(f"{where}: give either 'yaw_deg' or 'yaw' (radians), not both")
     if "yaw" in entry:
         yaw = _number(entry["yaw"], where, "yaw")
+        if abs(yaw) > math.tau:  # degrees written where radians go (yaw: 90)
+            raise StructureError(
+                f"{where}: field 'yaw' is {yaw:g} rad, more than a full turn; 'yaw' is in "
+                f"radians: for degrees write yaw_deg: {yaw:g}"
+            )
     else:
         yaw = math.radians(_number(entry.get("yaw_deg", 0.0), where, "yaw_deg"))
     block = (

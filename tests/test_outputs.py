@@ -1,11 +1,14 @@
 import json
 import math
 import os
+import subprocess
+import sys
 
 import pytest
 
 from assemblyrl.errors import ConfigError
 from assemblyrl.outputs import (
+    LOCK_FILE,
     RunDirectory,
     atomic_write_json,
     check_output_dir,
@@ -91,7 +94,8 @@ def test_overwrite_removes_the_previous_runs_files_and_nothing_else(tmp_path):
     folder = RunDirectory(tmp_path, ["results.json", "overlays"], overwrite=True)
     assert (tmp_path / "overlays" / "seed-7.png").exists()  # nothing removed before start
     folder.start()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "results.json"]
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == [LOCK_FILE, "notes.txt", "results.json"]
     assert (tmp_path / "results.json").read_text() == ""  # claimed afresh for the new run
 
 
@@ -109,8 +113,51 @@ def test_two_runs_never_share_a_folder(tmp_path):
     first = RunDirectory(tmp_path / "run", ["episodes.jsonl"])
     second = RunDirectory(tmp_path / "run", ["episodes.jsonl"])  # checked while still empty
     first.start()
-    with pytest.raises(ConfigError, match="already holds files"):
+    with pytest.raises(ConfigError, match="another run is writing there"):
         second.start()
+
+
+def test_overwrite_waits_for_no_run_it_refuses_one_still_writing_and_removes_nothing(tmp_path):
+    # run --out X &, then run --out X --overwrite: X kept two runs' halves; now the second is
+    # refused while the first writes, and may go once the first has ended
+    first = RunDirectory(tmp_path / "run", ["episodes.jsonl", "results.json"])
+    first.start()
+    first.append_jsonl("episodes.jsonl", {"seed": 0})
+    second = RunDirectory(tmp_path / "run", ["episodes.jsonl", "results.json"], overwrite=True)
+    with pytest.raises(ConfigError, match="another run is writing there"):
+        second.start()
+    assert (tmp_path / "run" / "episodes.jsonl").read_text().count("seed") == 1
+    first.release()
+    assert second.start() == tmp_path / "run"
+    assert (tmp_path / "run" / "episodes.jsonl").read_text() == ""  # the second run's now
+
+
+def test_another_process_holding_the_folder_is_refused_and_its_end_frees_it(tmp_path):
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys; from assemblyrl.outputs import RunDirectory; "
+            f"d = RunDirectory({str(tmp_path / 'run')!r}, ['episodes.jsonl']); d.start(); "
+            "print('started', flush=True); sys.stdin.read()",
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert holder.stdout.readline().strip() == "started"
+    with pytest.raises(ConfigError, match="another run is writing there"):
+        RunDirectory(tmp_path / "run", ["episodes.jsonl"], overwrite=True).start()
+    holder.communicate("")  # the holder ends (a crash would free it alike)
+    assert RunDirectory(tmp_path / "run", ["episodes.jsonl"], overwrite=True).start()
+
+
+def test_a_finished_runs_lock_file_is_not_a_file_of_its_own(tmp_path):
+    folder = RunDirectory(tmp_path / "run", ["episodes.jsonl"])
+    folder.start()
+    folder.release()
+    (tmp_path / "run" / "episodes.jsonl").unlink()  # only the lock file is left
+    RunDirectory(tmp_path / "run", ["episodes.jsonl"]).start()  # an empty folder: no refusal
 
 
 def test_a_default_folder_taken_meanwhile_is_replaced_by_a_fresh_one(tmp_path, monkeypatch):

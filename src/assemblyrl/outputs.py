@@ -13,11 +13,21 @@ import math
 import os
 import shutil
 import tempfile
+import weakref
 from collections.abc import Iterable
 from datetime import datetime
 from pathlib import Path
 
 from assemblyrl.errors import ConfigError
+
+try:
+    import fcntl
+except ImportError:  # Windows: the exclusive claim file alone keeps two runs apart
+    fcntl = None
+
+#: the file a run holds an OS lock on while it writes into its folder (the lock goes with
+#: the process, so a run that crashed leaves no stale lock behind)
+LOCK_FILE = ".assemblyrl-lock"
 
 
 def strict_json(value: object) -> object:
@@ -138,9 +148,11 @@ class RunDirectory:
 
     A folder that already holds files is refused unless `overwrite` is set; then the files a
     previous run wrote there (`owned`) are removed when the run starts, and nothing else is.
-    The first of them is claimed (created exclusively) when the run starts, so two runs never
-    write into one folder: a run given the same `--out` as one running is refused, and a
-    default folder (`default_run_dir`) taken meanwhile is replaced by a fresh one. Episode
+    The run holds a lock on the folder (`LOCK_FILE`) from `start` until it ends (`release`, or
+    the process's end), and claims the first of them (created exclusively), so two runs never
+    write into one folder: a run given the same `--out` as one running is refused, with
+    `--overwrite` too, and a default folder (`default_run_dir`) taken meanwhile is replaced by
+    a fresh one. Episode
     records are appended to a JSON-lines file as they finish, so a run that is interrupted or
     crashes keeps every episode it finished.
     """
@@ -157,11 +169,13 @@ class RunDirectory:
         self.path = check_output_dir(default_run_dir() if path is None else Path(path), self.option)
         self.owned = tuple(owned)
         self.overwrite = overwrite and not self.default  # a fresh folder has nothing to replace
+        self._lock = None
         if not self.overwrite:
             self._refuse_files()
 
     def _refuse_files(self) -> None:
         names = sorted(p.name for p in self.path.iterdir()) if self.path.is_dir() else []
+        names = [name for name in names if name != LOCK_FILE]
         if names:
             shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
             raise ConfigError(
@@ -173,17 +187,39 @@ class RunDirectory:
         """Create and claim the folder (removing a previous run's files if overwriting)."""
         for _ in range(100):
             self.path.mkdir(parents=True, exist_ok=True)
-            if self.overwrite:
-                self._remove_owned()
-            elif not self.default:
-                self._refuse_files()  # files may have arrived since the check
-            taken = self.default and any(self.path.iterdir())
-            if not taken and self._claim():
-                return self.path
+            if self._locked():
+                if self.overwrite:  # only now: a run still writing there keeps its files
+                    self._remove_owned()
+                elif not self.default:
+                    self._refuse_files()  # files may have arrived since the check
+                taken = self.default and any(p.name != LOCK_FILE for p in self.path.iterdir())
+                if not taken and self._claim():
+                    return self.path
+                self.release()
             if not self.default:
                 raise ConfigError(f"{self.option} {self.path}: another run is writing there")
             self.path = default_run_dir(self.path.parent)
         raise ConfigError(f"cannot find a free run folder beside {self.path}")
+
+    def _locked(self) -> bool:
+        """Take the folder's lock; False if another run holds it."""
+        if fcntl is None:
+            return True
+        handle = open(self.path / LOCK_FILE, "a")  # noqa: SIM115  (held until the run ends)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            return False
+        self._lock = handle
+        self._release = weakref.finalize(self, handle.close)  # closing it releases the lock
+        return True
+
+    def release(self) -> None:
+        """Let the folder go (the run has ended); another run may write there now."""
+        if self._lock is not None:
+            self._release()
+            self._lock = None
 
     def _claim(self) -> bool:
         if not self.owned:

@@ -340,6 +340,7 @@ def run_episodes(
                 writer.episode(record, files)
                 done = sum(r.success for r in writer.records)
                 progress.update(task, advance=1, status=f"{done}/{len(writer.records)} built")
+        return writer.results(complete=True)
     except KeyboardInterrupt:
         writer.results(complete=False, stopped="interrupted")
         raise Interrupted(
@@ -353,7 +354,8 @@ def run_episodes(
     except Exception as exc:
         writer.results(complete=False, stopped=f"crashed: {type(exc).__name__}: {exc}")
         raise
-    return writer.results(complete=True)
+    finally:
+        writer.outputs.folder.release()  # written: another run may have the folder now
 
 
 def _one_episode(config: RunConfig, request: RunRequest, outputs: RunOutputs, k: int):

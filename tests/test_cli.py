@@ -55,6 +55,19 @@ def test_bad_input_keeps_earlier_results(tmp_path):
 
 
 @pytest.mark.sim
+def test_a_run_whose_episode_did_not_build_exits_1_with_its_report(tmp_path):
+    # every grip gives way and nothing is inspected: the episode fails, the run reports it
+    result = cli("run", "--structure", "tower:1", "--state", "truth", "--planner", "fixed",
+                 "--inject", "drop", "--fault-rate", "1", "--no-inspect", "--json",
+                 "--out", str(tmp_path / "run"))  # fmt: skip
+    assert result.returncode == 1, result.stderr
+    report = json.loads(result.stdout)
+    assert report["success_rate"] == 0.0
+    assert "slipped out of the fingers" in report["runs"][0]["failure"]
+    assert json.loads((tmp_path / "run" / "results.json").read_text())["complete"] is True
+
+
+@pytest.mark.sim
 def test_json_report(tmp_path):
     out = tmp_path / "run"
     result = cli("run", "--structure", "tower:1", "--seed", "4", "--episodes", "2", "--json",

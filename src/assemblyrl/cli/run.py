@@ -181,8 +181,15 @@ def command(args: argparse.Namespace) -> int:
         raise ConfigError(f"unknown --backend {args.backend!r}; choose from: sim, kortex")
     refuse_others(args, "sim", KORTEX_ONLY)
     req = request(args)
+    finished = []
+
+    def work() -> dict:
+        finished.append(run_and_report(req, quiet=args.json))
+        return finished[0].to_json()
+
     # without --json the run prints its own table as it ends
-    return report(args, lambda: run_and_report(req, quiet=args.json).to_json(), lambda _: "")
+    report(args, work, lambda _: "")
+    return 0 if finished[0].success else 1  # an episode that did not build: 1, as a test fails
 
 
 def live_request(args: argparse.Namespace):

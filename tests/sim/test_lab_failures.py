@@ -79,3 +79,36 @@ def test_first_moves_are_measured_from_where_the_arm_plans(tmp_path, monkeypatch
     assert from_home(first, other.id, second) == pytest.approx(from_view(first, other.id, second))
     from_home.close()
     from_view.close()
+
+
+def test_a_reach_from_a_slot_is_for_a_block_not_the_one_standing_in_it_and_order_is_moot():
+    """The lab's state after placing into a slot held the slot's first block, so a reach from
+    there for that very block, with another grasp, found it gone: its pick then closed on
+    nothing and was charged 1000 timesteps, or not, by which query came first (`run --state
+    truth --seed 3` planned another order on a cold cache than on a warm one)."""
+    structure = resolve_structure("tower")
+    config = RunConfig(structure)
+    blocks = layout_blocks(structure, config.layout, np.random.default_rng(3))
+    travel_z = travel_heights(structure, config.layout, config.skills)
+
+    def make_lab():
+        return lab.MoveLab("panda", config.layout, structure.slots, blocks, travel_z)
+
+    placed_first, fresh = make_lab(), make_lab()
+    try:
+        first = structure.ids[0]
+        # a slot B1 is carried to with another of its grasps than into the first slot
+        other = next(
+            s
+            for s in structure.ids
+            if placed_first.grasp("B1", s) != placed_first.grasp("B1", first)
+        )
+        placed_first.place(first)  # B1, the first block of the slot's size, into the slot
+        from_slot = placed_first.reach(first, "B1", other)  # the arm leaves it for B1
+        picks = [placed_first.pick("B1", other), fresh.pick("B1", other)]
+        assert 5 < from_slot < 100
+        assert picks[0] == pytest.approx(picks[1], abs=1e-9)  # whichever query came first
+        assert placed_first.carry("B1", other) == pytest.approx(fresh.carry("B1", other))
+    finally:
+        placed_first.close()
+        fresh.close()

@@ -80,9 +80,12 @@ class MoveLab:
     def _waypoints(self, block: str, slot: str) -> list[Waypoint]:
         return self.carrier.waypoints(self.blocks[block], slot)
 
-    def _any_block(self, slot: str) -> str:
+    def _any_block(self, slot: str, other_than: str | None = None) -> str:
+        """The first block of the slot's size, one other than `other_than` where there is one:
+        the block that stands in `slot` in the states after placing into it."""
         spec = self.slots[slot].block
-        return next(b for b, block in self.blocks.items() if block.spec == spec)
+        fits = [b for b, block in self.blocks.items() if block.spec == spec]
+        return next((b for b in fits if b != other_than), fits[0])
 
     def grasp(self, block: str, slot: str) -> int:
         """Which of the block's symmetric grasps carrying it to `slot` uses."""
@@ -123,19 +126,29 @@ class MoveLab:
 
     def _make(self, key: tuple) -> None:
         kind = key[0]
-        if kind == "at":  # after placing into slot key[1]: leaving it, its block in place
-            self.place(key[1])
+        if kind == "at":  # after placing block key[2] into slot key[1]: leaving it
+            self._place(key[1], key[2])
         elif kind == "above":  # above block key[1], opened for the slot key[2]
             self.reach(HOME, key[1], key[2])
         elif kind == "held":  # holding block key[1], grasped for the slot key[2]
             self.pick(key[1], key[2])
-        elif kind == "carried":  # above slot key[1], holding its first block
-            self.carry(self._any_block(key[1]), key[1])
+        elif kind == "carried":  # above slot key[1], holding block key[2]
+            self._carry(key[2], key[1], ("carried", key[1], key[2]))
+
+    def _at(self, location: str, block: str) -> tuple:
+        """The state an assembly reaches for `block` from: at home, or leaving `location`
+        with a block of its size in it, never `block` itself (it lies where it is reached)."""
+        return (
+            ("at", HOME) if location == HOME else ("at", location, self._any_block(location, block))
+        )
 
     def reach(self, location: str, block: str, slot: str) -> float:
-        end = ("above", block, self._grasp_slot(block, slot))
+        # the state above the block is the one reached from home, whatever reach is measured
+        # first: what a segment after it measures never depends on the order of the queries
+        end = ("above", block, self._grasp_slot(block, slot)) if location == HOME else None
         waypoints = self._waypoints(block, slot)
-        return self._run(("at", location), waypoints[REACH], end, first_move(waypoints[PICK]))
+        start = self._at(location, block)
+        return self._run(start, waypoints[REACH], end, first_move(waypoints[PICK]))
 
     def pick(self, block: str, slot: str) -> float:
         key = self._grasp_slot(block, slot)
@@ -145,7 +158,9 @@ class MoveLab:
         )
 
     def carry(self, block: str, slot: str) -> float:
-        end = ("carried", slot) if block == self._any_block(slot) else None
+        return self._carry(block, slot, ("carried", slot, block))
+
+    def _carry(self, block: str, slot: str, end: tuple) -> float:
         start = ("held", block, self._grasp_slot(block, slot))
         waypoints = self._waypoints(block, slot)
         return self._run(start, waypoints[CARRY], end, first_move(waypoints[PLACE]))
@@ -153,9 +168,12 @@ class MoveLab:
     def place(self, slot: str) -> float:
         """Lower, release and retreat, leaving moving toward the next block as in an assembly
         (the retreat's speed does not depend on where the arm goes next)."""
-        block = self._any_block(slot)
+        return self._place(slot, self._any_block(slot))
+
+    def _place(self, slot: str, block: str) -> float:
         waypoints = self._waypoints(block, slot)
-        return self._run(("carried", slot), waypoints[PLACE], ("at", slot), waypoints[REACH][1])
+        start, end = ("carried", slot, block), ("at", slot, block)
+        return self._run(start, waypoints[PLACE], end, waypoints[REACH][1])
 
     def _grasp_slot(self, block: str, slot: str) -> str:
         """The first slot whose carry uses the same grasp of `block` as `slot` (state key)."""

@@ -206,10 +206,19 @@ class _Curve:
 
 def run_baseline(request: BaselineRequest) -> BaselineReport:
     """Train (or go on training) and evaluate one algorithm on one structure."""
-    from assemblyrl.baselines import sb3
+    from assemblyrl.baselines import sb3  # noqa: F401  (without torch: refused before any write)
 
     folder = request.folder
     folder.start()
+    try:
+        return _run_in(request, folder)
+    finally:
+        folder.release()  # ended, interrupted too: a --resume may have the folder now
+
+
+def _run_in(request: BaselineRequest, folder) -> BaselineReport:
+    from assemblyrl.baselines import sb3
+
     checkpoints = sb3.Checkpoints(folder.path)
     state = checkpoints.latest() if request.resume else None
     if state is None:

@@ -340,10 +340,14 @@ def run_on_arm(
             stop()
         if written:
             _write(folder, request, started, state, planned, done, failure)
+        folder.release()
         raise
     finally:
         backend.close()
-    return _write(folder, request, started, state, planned, done, failure)
+    try:
+        return _write(folder, request, started, state, planned, done, failure)
+    finally:
+        folder.release()
 
 
 def _write(folder, request, started, state, planned, done, failure) -> LiveResult:

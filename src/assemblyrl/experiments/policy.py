@@ -105,14 +105,24 @@ class PolicyTrainRequest:
 
 def train_policy(request: PolicyTrainRequest) -> dict:
     """Train (or go on training) the policy; writes checkpoints, curve, policy file, report."""
+    import sb3_contrib  # noqa: F401  (without it: refused before anything is written)
     import torch
+
+    torch.set_num_threads(1)  # small batches: more threads only add synchronisation
+    folder = request.folder
+    out = folder.start()
+    try:
+        return _train_in(request, out)
+    finally:
+        folder.release()  # ended, interrupted too: a --resume may have the folder now
+
+
+def _train_in(request: PolicyTrainRequest, out: Path) -> dict:
     from sb3_contrib import MaskablePPO
 
     from assemblyrl.envs.pairs import PairEnv
     from assemblyrl.experiments.policy_sb3 import PairActorCritic, TrainingCallback
 
-    torch.set_num_threads(1)  # small batches: more threads only add synchronisation
-    out = request.folder.start()
     env = PairEnv(random_problem, MAX_PAIRS)
     curve: list[list[float]] = []
     if request.resume:

@@ -315,9 +315,12 @@ def train(request: TrainRequest) -> dict:
         "cost_failures": [asdict(f) for f in cost.failures],
     }
     folder.start()
-    result.table.save(folder.path / "qtable.npz", problem)
-    folder.write_json("training.json", {**report, "log": result.log.as_dict()})
-    folder.write_bytes("learning_curve.png", _curve(result.log, optimal))
+    try:
+        result.table.save(folder.path / "qtable.npz", problem)
+        folder.write_json("training.json", {**report, "log": result.log.as_dict()})
+        folder.write_bytes("learning_curve.png", _curve(result.log, optimal))
+    finally:
+        folder.release()
     report["out"] = str(folder.path)
     return report
 

@@ -3,7 +3,8 @@
 `CASES` names each episode by the `assemblyrl run` request that makes it; `record(case)` runs it
 and keeps what the robot did (every step's kind, block, slot, timesteps and failure, its verdicts,
 its recoveries, the order, the failure reason) and the scorer's judgement. `golden.json` holds
-those records as made on the code before the loop's redesign (issue 31); `test_golden.py` checks
+those records as made on the code before the loop's redesign (issue 31; `wall-vision-38` made
+again when the release recovery changed on purpose, issue 32); `test_golden.py` checks
 that the code today makes the same. A change that alters behaviour on purpose writes the file
 again in the same commit and says why:
 
@@ -54,7 +55,9 @@ CASES: dict[str, tuple[dict, int]] = {
         {"structure": "tower:3", "inject": ("noise",), "fault_rate": 1.0, "max_faults": 1},
         0,
     ),
-    # the finger hook: the last release stops at 28.1 of 35 mm and the block rides away
+    # the finger hook: the last release stops at 28.1 of 35 mm, the pads holding the block;
+    # pressed onto its support, the fingers open (recorded again in issue 32: it had taken
+    # 28.1 mm as free, and the block rode away on the fingers)
     "wall-vision-38": ({"structure": "wall"}, 38),
     "wall-drop-nudge-fixed-5": (
         {"structure": "wall", "planner": "fixed", "inject": ("drop", "nudge"), "fault_rate": 0.2},

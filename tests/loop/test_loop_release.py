@@ -1,25 +1,60 @@
-"""The release-again recovery: fingers caught on the block as they open grip again and open
-higher; caught twice, the arm rises and looks again."""
+"""The release-again recovery: fingers caught on the block as they open press it onto its
+support and open again; caught again, they grip it, lift a little and open once more; caught a
+third time, the arm rises and looks again. Fingers short of the width asked for never count as
+free."""
 
 from __future__ import annotations
 
 import math
 
+import pytest
 from loop_fakes import FakeArm, FakeEyes, blocks, run
 
 from assemblyrl.loop import LoopSettings, Observers, RunConfig, assemble  # noqa: F401
+from assemblyrl.loop.recovery.release import RELEASE_PRESS
 from assemblyrl.perception import Leaned
 from assemblyrl.types import BlockPose, Pose
 
 
-def test_a_release_caught_twice_on_the_block_rises_and_looks_again():
-    # both openings stop at 26 mm, on the 25 mm block: the arm rises from it all the same,
-    # looks at the build and for the blocks, and carries what it finds
-    eyes = FakeEyes([blocks("D1", "D2"), blocks("D1", "D2")])
-    arm = FakeArm(caught=2, caught_at=0.026)
-    done, *_ = run(arm=arm, eyes=eyes)
+def test_a_release_caught_on_the_block_presses_it_onto_its_support_and_opens_again():
+    done, arm, *_ = run(arm=FakeArm(caught=1))
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["release blocked"]
+    at = arm.log.index("release block D1")
+    assert arm.log[at + 1 : at + 4] == [
+        "press block D1 onto its support",
+        "release block D1 pressed",
+        "retreat from slot L1-a",  # on, and the look judges it
+    ]
+    pressed = dict(arm.moved)["press block D1 onto its support"]
+    released = next(pose for label, pose in arm.moved if label.startswith("lower block D1"))
+    assert pressed.z == pytest.approx(released.z - RELEASE_PRESS)
+    assert done.order == (("D1", "L1-a"), ("D2", "L1-b"))
+
+
+def test_still_caught_after_the_press_it_grips_again_lifts_and_opens_once_more():
+    done, arm, *_ = run(arm=FakeArm(caught=2))
     assert done.failure is None
     assert [r.trigger for r in done.recoveries] == ["release blocked", "release blocked"]
+    at = arm.log.index("release block D1 again")
+    assert arm.log[at - 3 : at] == [
+        "release block D1 pressed",
+        "grip block D1 again",
+        "lift block D1 a little",
+    ]
+    assert arm.log[at + 1] == "retreat from slot L1-a"
+    assert done.order == (("D1", "L1-a"), ("D2", "L1-b"))
+
+
+@pytest.mark.parametrize("caught_at", [0.026, 0.029])
+def test_caught_three_times_the_arm_rises_and_looks_again_however_wide_the_fingers_got(caught_at):
+    # 29 mm is clear of the 25 mm block by 2 mm a side: that was taken as free, and on seed 38
+    # of the wall the block rode up on the fingers; short of the width asked for is still held
+    eyes = FakeEyes([blocks("D1", "D2"), blocks("D1", "D2")])
+    arm = FakeArm(caught=3, caught_at=caught_at)
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["release blocked"] * 3
     again = arm.log.index("release block D1 again")
     assert arm.log[again + 1] == "rise to look again"
     assert {s for _, s in done.order} == {"L1-a", "L1-b"}
@@ -35,13 +70,3 @@ def test_a_finger_caught_letting_go_of_a_block_set_aside_rises_and_looks_again()
     let_go = arm.log.index("let go of block D2")
     assert arm.log[let_go + 1] == "rise to look again"
     assert {s for _, s in done.order} == {"L1-a", "L1-b"}
-
-
-def test_a_release_that_catches_twice_but_clears_the_block_goes_on_and_is_inspected():
-    done, arm, *_ = run(arm=FakeArm(caught=2))
-    assert done.failure is None
-    assert [r.trigger for r in done.recoveries] == ["release blocked", "release blocked"]
-    at = arm.log.index("release block D1 again")
-    assert arm.log[at - 2 : at] == ["grip block D1 again", "lift block D1 a little"]
-    assert arm.log[at + 1] == "retreat from slot L1-a"  # on, and the look judges it
-    assert done.order == (("D1", "L1-a"), ("D2", "L1-b"))

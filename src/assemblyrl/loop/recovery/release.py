@@ -1,6 +1,11 @@
-"""Release again: the fingers stopped short as they opened (a finger pad caught on the block
-just placed). Close on the block again, lift a little and open once more, then retreat as the
-carry would have; the inspection tells whether the block stayed."""
+"""Release again: the fingers stopped short as they opened, the block still held (the finger
+pads caught on the block just placed: in PyBullet their convex hulls bite half a millimetre into
+its faces and hold it at 16 N, and it rides up with them). The block is free only when the
+fingers reach the width asked for. First press the block back onto its support, a little lower,
+and open again: the pads slide down its faces off what they caught on. Short again: close on
+the block, lift a little and open once more. Short a third time: the arm rises from it all the
+same and the looks tell where the block is. Then retreat as the carry would have; the
+inspection tells whether the block stayed."""
 
 from __future__ import annotations
 
@@ -8,13 +13,16 @@ from assemblyrl.backends.base import Executed, run_waypoints
 from assemblyrl.loop.context import Context
 from assemblyrl.loop.inspection import recheck
 from assemblyrl.loop.journal import GiveUp
-from assemblyrl.loop.recovery.set_aside import RELEASE_FREE
 from assemblyrl.loop.search import look
 from assemblyrl.loop.tasks import Carry
 from assemblyrl.skills import RELEASE, Action, Waypoint
 from assemblyrl.types import Pose
 
-#: a release that stuck opens again this much higher (m): the block drops no further
+#: a release that stuck presses this much lower (m) and opens again; the block rests on its
+#: support, so the tool comes down along its faces (from seed 38 of the wall: pressed 2 mm,
+#: the pads that held its faces let go)
+RELEASE_PRESS = 0.002
+#: a release still stuck opens again this much higher (m), after closing on the block
 RELEASE_LIFT = 0.003
 
 
@@ -35,28 +43,30 @@ def release_again(ctx: Context, task: Carry, done: Executed) -> bool:
     block, slot_id, waypoints = task.block, task.slot, task.waypoints
     journal, arm = ctx.journal, ctx.agent.arm
     journal.noticed("release blocked", slot_id, block.id, done.failure)
-    grasp, release, retreat = waypoints[3], done.failed_at, waypoints[-1]
-    regrip = arm.grip(0.0, f"grip block {block.id} again", grasp.min_hold)
-    steps, failure = regrip.timesteps, regrip.failure
-    lifted = None
-    if regrip.ok:  # open again from a little higher: the pads leave the block's edges
-        here = arm.tool_pose()
-        up = Pose(here.x, here.y, here.z + RELEASE_LIFT, here.yaw)
-        lifted = arm.move(Waypoint(Action.MOVE, f"lift block {block.id} a little", up))
-        opened = arm.grip(release.width, f"{RELEASE} {block.id} again")
-        steps += lifted.timesteps + opened.timesteps
-        failure = lifted.failure or opened.failure
-        free = min(block.spec.size[:2]) + RELEASE_FREE
-        if lifted.ok and not opened.ok and (opened.width or 0.0) >= free:
-            # short of the width asked for, but clear of the block: go on, and let the
-            # inspection tell whether it stayed
-            journal.noticed("release blocked", slot_id, block.id, opened.failure)
-            failure = None
+    release, retreat = done.failed_at, waypoints[-1]
+    here = arm.tool_pose()
+    down = Pose(here.x, here.y, here.z - RELEASE_PRESS, here.yaw)
+    pressed = arm.move(Waypoint(Action.MOVE, f"press block {block.id} onto its support", down))
+    steps, failure, regrip, lifted = pressed.timesteps, pressed.failure, None, pressed
+    if pressed.ok:
+        opened = arm.grip(release.width, f"{RELEASE} {block.id} pressed")
+        steps, failure = steps + opened.timesteps, opened.failure
+    if failure is not None:  # still held: grip it again and open from a little higher
+        journal.noticed("release blocked", slot_id, block.id, failure)
+        regrip = arm.grip(0.0, f"grip block {block.id} again", waypoints[3].min_hold)
+        steps, failure = steps + regrip.timesteps, regrip.failure
+        if regrip.ok:
+            here = arm.tool_pose()
+            up = Pose(here.x, here.y, here.z + RELEASE_LIFT, here.yaw)
+            lifted = arm.move(Waypoint(Action.MOVE, f"lift block {block.id} a little", up))
+            opened = arm.grip(release.width, f"{RELEASE} {block.id} again")
+            steps += lifted.timesteps + opened.timesteps
+            failure = lifted.failure or opened.failure
     if failure is None:
         left = run_waypoints(arm, [retreat], task.following)
         steps, failure = steps + left.timesteps, left.failure
     ctx.record(task, steps, failure, True)
-    if not regrip.ok:
+    if regrip is not None and not regrip.ok:
         journal.noticed("missing", slot_id, block.id, regrip.failure)
         ctx.rise(slot_id, block.id)
         look(ctx, recovery=True)

@@ -311,10 +311,13 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
         feeder = CellFeeder(cell, config.structure, seed)
         done = assemble(config, backend, source, rng, costs, observers, feeder)
         timesteps = cell.clock.timesteps - start
-        settle = settle_blocks(cell, config.settle_s)
+        settle, unsettled = settle_blocks(cell, config.settle_s)
         checks = verify(cell, config.structure, config.layout, config.tolerances)
-        # when the robot believes it is done, the check of the blocks is the only judge left
-        failure = done.failure or check_failure(checks, config.structure, config.tolerances)
+        # when the robot believes it is done, the check of the blocks at rest is the only
+        # judge left (a block still moving is not judged where it happens to be)
+        failure = (
+            done.failure or unsettled or check_failure(checks, config.structure, config.tolerances)
+        )
         if hooks.on_done is not None:
             hooks.on_done(cell)
         built = failure is None and success(checks, len(config.structure.slots))

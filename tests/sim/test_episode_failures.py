@@ -95,3 +95,28 @@ def test_a_neighbour_knocked_aside_by_the_fingers_fails_the_check(unvalidated):
     assert re.fullmatch(
         r"slot a: block B1 ended \d+\.\d mm from its slot \(tolerance 10\.0 mm\)", record.failure
     )
+
+
+def test_blocks_are_judged_at_rest_and_a_block_still_moving_is_not_judged():
+    from assemblyrl.sim.scorer import REST_STEPS, settle_blocks
+    from assemblyrl.sim.world import Cell
+    from assemblyrl.types import Pose
+
+    cell = Cell("panda")
+    try:
+        spec = BlockSpec((0.075, 0.025, 0.015))
+        cell.add_block("B1", spec, Pose(-0.2, 0.15, 0.0075, 0.0))  # on the table
+        steps, unsettled = settle_blocks(cell, 1.0)
+        assert unsettled is None and REST_STEPS <= steps < 25
+        cell.add_block("B2", spec, Pose(-0.2, -0.15, 0.3, 0.0))  # 30 cm up: it falls
+        steps, unsettled = settle_blocks(cell, 0.08)  # two control steps: still falling
+        assert steps == 2
+        assert re.fullmatch(
+            r"the blocks were not at rest 0\.08 s after the assembly ended: block B2 moved "
+            r"at \d+ mm/s, turning \d+ deg/s",
+            unsettled,
+        )
+        steps, unsettled = settle_blocks(cell, 5.0)  # it lands and comes to rest
+        assert unsettled is None and steps < 5.0 / cell.clock.dt
+    finally:
+        cell.close()

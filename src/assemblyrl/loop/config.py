@@ -11,7 +11,9 @@ from assemblyrl.structures.spec import Structure
 from assemblyrl.tasks import Tolerances
 from assemblyrl.workcell import CellLayout, MotionConfig
 
-SETTLE_SECONDS = 1.0
+#: how long the scorer waits for the blocks to come to rest after an assembly before the
+#: episode fails as not at rest (s); they rest within 0.1-1 s (3-25 control steps)
+SETTLE_SECONDS = 5.0
 
 
 @dataclass(frozen=True)

@@ -23,9 +23,11 @@ REST_SPEED, REST_TURN = 0.002, 0.02
 REST_STEPS = 3  # ... for this many control steps in a row
 
 
-def settle_blocks(cell: Cell, most_seconds: float) -> int:
-    """Wait until the blocks are measured at rest (or `most_seconds` pass) before the check;
-    returns the control steps waited. The scorer's wait: the assembly is over by then."""
+def settle_blocks(cell: Cell, most_seconds: float) -> tuple[int, str | None]:
+    """Wait until the blocks are measured at rest before the check (the assembly is over by
+    then): the control steps waited, and why the blocks cannot be judged, or None. A block
+    still moving after `most_seconds` is not judged where it happens to be: the episode has
+    not built its structure."""
     cell.controller.stop()
     steps, still = 0, 0
     limit = math.ceil(most_seconds / cell.clock.dt - 1e-9)
@@ -33,7 +35,16 @@ def settle_blocks(cell: Cell, most_seconds: float) -> int:
         cell.clock.tick()
         steps += 1
         still = still + 1 if cell.blocks_at_rest(REST_SPEED, REST_TURN) else 0
-    return steps
+    if still >= REST_STEPS:
+        return steps, None
+    moving = cell.moving_block(REST_SPEED, REST_TURN)
+    if moving is None:  # at rest only for the last steps waited: at rest all the same
+        return steps, None
+    block, speed, turn = moving
+    return steps, (
+        f"the blocks were not at rest {most_seconds:g} s after the assembly ended: block "
+        f"{block} moved at {speed * 1000:.0f} mm/s, turning {math.degrees(turn):.0f} deg/s"
+    )
 
 
 def verify(

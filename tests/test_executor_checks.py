@@ -112,14 +112,14 @@ def test_passing_checks_give_no_failure():
 def test_a_block_off_its_slot_names_slot_block_distance_and_tolerance():
     checks = [check("L1-a", "B1"), check("L1-b", "B3", error=0.0142)]
     assert check_failure(checks, STRUCTURE, TOL) == (
-        "slot L1-b: block B3 ended 14.2 mm from its slot (tolerance 10.0 mm)"
+        "slot L1-b: block B3 ended 14.2 mm from its slot (tolerance 5.0 mm)"
     )
 
 
 def test_a_fallen_turned_block_lists_every_problem_and_the_other_failed_slots():
     checks = [check("L1-a", "B1", yaw=25.0, tilt=35.0), check("L1-b", "B2", error=0.05)]
     assert check_failure(checks, STRUCTURE, TOL) == (
-        "slot L1-a: block B1 turned 25.0° from the slot's yaw (tolerance 10.0°), "
+        "slot L1-a: block B1 turned 25.0° from the slot's yaw (tolerance 5.0°), "
         "not standing (tilt 35°, tolerance 10.0°); 1 more slot failed the check: L1-b"
     )
 

@@ -15,14 +15,16 @@ def check(actual, tilt=0.0, spec=JENGA, tol=TOL):
 
 
 def test_within_tolerance_passes():
-    c = check(Pose(0.005, 0.005, 0.0075, 0.5 + math.radians(5)))
+    assert (TOL.position, TOL.yaw_deg) == (0.005, 5.0)  # 5 mm and 5 degrees, strict
+    c = check(Pose(0.0035, 0.0035, 0.0075, 0.5 + math.radians(4.9)))
     assert c.ok and c.standing
-    assert c.position_error_m == pytest.approx(math.hypot(0.005, 0.005))
-    assert c.yaw_error_deg == pytest.approx(5.0)
+    assert c.position_error_m == pytest.approx(math.hypot(0.0035, 0.0035))
+    assert c.yaw_error_deg == pytest.approx(4.9)
+    assert not check(Pose(0.0, 0.0, 0.0075, 0.5 + math.radians(5.1))).ok
 
 
 def test_position_beyond_tolerance_fails():
-    assert not check(Pose(0.0101, 0.0, 0.0075, 0.5)).ok
+    assert not check(Pose(0.0051, 0.0, 0.0075, 0.5)).ok
 
 
 def test_height_error_counts():

@@ -20,11 +20,21 @@ from assemblyrl.types import BlockSpec, Pose, wrap_angle
 
 @dataclass(frozen=True)
 class Tolerances:
-    """Per-block success tolerances (metres and degrees)."""
+    """Per-block success tolerances (metres and degrees).
 
-    position: float = 0.01
-    yaw_deg: float = 10.0
+    A block is placed within 5 mm and 5 degrees of its slot's yaw (a fifth of a 25 mm block's
+    width; the median placement is off by under 1 mm), tilted at most 10 degrees; a user may
+    loosen them (`--tolerance-mm`, `--tolerance-deg`), and every report says which were used.
+    """
+
+    position: float = 0.005
+    yaw_deg: float = 5.0
     tilt_deg: float = 10.0
+
+
+#: the tolerances of `run` (and the real arm's run) unless loosened, in the units of their options
+DEFAULT_TOLERANCE_MM = Tolerances().position * 1000
+DEFAULT_TOLERANCE_DEG = Tolerances().yaw_deg
 
 
 @dataclass(frozen=True)

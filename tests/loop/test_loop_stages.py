@@ -58,8 +58,8 @@ def test_a_view_follows_a_glance_that_cannot_settle_the_block_on_the_way_to_the_
 
 
 def test_a_glance_near_the_tolerance_is_checked_from_the_view():
-    # 8 mm off: within the 10 mm tolerance, but not by the glance's 3 mm to spare
-    eyes = FakeEyes([blocks("D1", "D2")], offsets=[0.008, 0.0])
+    # 3.5 mm off: within the 5 mm tolerance, but not by the glance's 3 mm to spare
+    eyes = FakeEyes([blocks("D1", "D2")], offsets=[0.0035, 0.0])
     done, _, _, verdicts = run(eyes=eyes)
     assert done.failure is None and len(eyes.then) == 1
     assert [(v.slot, v.ok) for v in verdicts] == [("L1-a", True), ("L1-b", True)]

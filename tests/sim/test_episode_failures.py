@@ -93,7 +93,7 @@ def test_a_neighbour_knocked_aside_by_the_fingers_fails_the_check(unvalidated):
     record = run_episode(RunConfig(cubes(0.01), inspect=False), 100)
     assert all(step.failure is None for step in record.steps)
     assert re.fullmatch(
-        r"slot a: block B1 ended \d+\.\d mm from its slot \(tolerance 10\.0 mm\)", record.failure
+        r"slot a: block B1 ended \d+\.\d mm from its slot \(tolerance 5\.0 mm\).*", record.failure
     )
 
 

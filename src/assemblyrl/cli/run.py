@@ -108,12 +108,17 @@ def _add_sim_outputs(run) -> None:
 def _add_sim_options(run) -> None:
     from assemblyrl.faults import FAULT_KINDS
     from assemblyrl.sim.clock import PROFILES
+    from assemblyrl.tasks import DEFAULT_TOLERANCE_DEG, DEFAULT_TOLERANCE_MM
 
     run.add_argument("--motion", default="optimal", help=f"motion profile: {names(PROFILES)}")
     add_speed_scale(run, None, " (default: 1; kortex: 0.3)")
     run.add_argument("--gui", action="store_true", help="open a PyBullet window (needs a display)")
-    run.add_argument("--tolerance-mm", type=float, default=10.0, help="per-block position")
-    run.add_argument("--tolerance-deg", type=float, default=10.0, help="per-block yaw")
+    run.add_argument(
+        "--tolerance-mm", type=float, default=DEFAULT_TOLERANCE_MM, help="per-block position"
+    )
+    run.add_argument(
+        "--tolerance-deg", type=float, default=DEFAULT_TOLERANCE_DEG, help="per-block yaw"
+    )
     run.add_argument(
         "--inject",
         type=fault_list,

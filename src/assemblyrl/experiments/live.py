@@ -48,7 +48,7 @@ from assemblyrl.planning.registry import PLANNERS, planner_settings
 from assemblyrl.skills import SkillParams
 from assemblyrl.structures.io import StructureSpec, structure_json, structure_label
 from assemblyrl.structures.spec import Structure
-from assemblyrl.tasks import Tolerances
+from assemblyrl.tasks import DEFAULT_TOLERANCE_DEG, DEFAULT_TOLERANCE_MM, Tolerances
 from assemblyrl.types import BlockPose, Pose
 from assemblyrl.validation import require_choice, require_number
 from assemblyrl.viewpoints import look_views
@@ -83,8 +83,8 @@ class LiveRequest:
     out: Path | None = None
     overwrite: bool = False
     dry_run: bool = False
-    tolerance_mm: float = 10.0
-    tolerance_deg: float = 10.0
+    tolerance_mm: float = DEFAULT_TOLERANCE_MM
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     timeout_s: float = 30.0
     inspect: bool = True
 

@@ -139,10 +139,11 @@ def print_summary(console: Console, result: RunResult, out: Path) -> None:
         )
     error = summary.median_position_error_m
     median = "n/a" if error is None else f"{error * 1000:.2f} mm"
+    within = f"{result.tolerances.position * 1000:g} mm, {result.tolerances.yaw_deg:g} deg"
     console.print(
-        f"success rate {summary.success_rate:.2f}, mean {summary.mean_timesteps:.0f} "
-        f"timesteps ({summary.mean_assembly_time_s:.1f} s), median block error "
-        f"{median}; results in {out}",
+        f"success rate {summary.success_rate:.2f} (placed within {within}), mean "
+        f"{summary.mean_timesteps:.0f} timesteps ({summary.mean_assembly_time_s:.1f} s), median "
+        f"block error {median}; results in {out}",
         soft_wrap=True,
     )
 

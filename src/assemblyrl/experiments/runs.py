@@ -39,7 +39,7 @@ from assemblyrl.sim.world import CellLayout, require_display
 from assemblyrl.skills import SkillParams
 from assemblyrl.structures import resolve_structure, validate
 from assemblyrl.structures.io import StructureSpec, naming_the_file, structure_json
-from assemblyrl.tasks import Tolerances
+from assemblyrl.tasks import DEFAULT_TOLERANCE_DEG, DEFAULT_TOLERANCE_MM, Tolerances
 from assemblyrl.validation import require_choice, require_int, require_number, require_seed
 from assemblyrl.vision import load_model
 from assemblyrl.vision.detect import METHODS
@@ -85,8 +85,8 @@ class RunRequest:
     motion: str = "optimal"
     speed_scale: float = 1.0
     gui: bool = False
-    tolerance_mm: float = 10.0
-    tolerance_deg: float = 10.0
+    tolerance_mm: float = DEFAULT_TOLERANCE_MM
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     inject: tuple[str, ...] = ()
     fault_rate: float | None = None  # None: DEFAULT_FAULT_RATE when faults are injected
     inspect: bool = True

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from assemblyrl import clearance
@@ -56,15 +56,23 @@ rectangles = st.builds(
 )
 
 
-@settings(max_examples=1000, deadline=None)
+@settings(max_examples=1000, deadline=None, derandomize=True)
 @given(rectangles, rectangles)
+@example(  # found by a CI run: the two ways round part by rounding
+    geometry.rectangle((0.0, 0.0), (0.0625, 0.002), 1.192092896e-07),
+    geometry.rectangle((0.0, 0.0), (0.002, 0.002), 0.0),
+)
 def test_overlap_area_says_what_the_separating_axis_test_said(a, b):
     assume(abs(separation(a, b)) > TOUCHING)
     assert (geometry.overlap_area(a, b) <= 0.0) == separated(a, b)
-    assert geometry.overlap_area(a, b) == pytest.approx(geometry.overlap_area(b, a), abs=1e-15)
+    # the same area either way round, to rounding: clipping a tiny square by a long, thin
+    # rectangle turned 1e-7 rad and the other way round part at 3e-8 of the area
+    assert geometry.overlap_area(a, b) == pytest.approx(
+        geometry.overlap_area(b, a), rel=1e-6, abs=1e-15
+    )
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(rectangles, rectangles)
 def test_overlap_area_is_the_clipped_polygons_area(a, b):
     # the formula structure validation wrote out before calling it

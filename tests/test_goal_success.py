@@ -72,7 +72,7 @@ offsets = st.tuples(
 )  # fmt: skip
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, derandomize=True)
 @given(
     st.lists(offsets, min_size=3, max_size=3),
     st.permutations([0, 1, 2]),

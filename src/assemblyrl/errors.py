@@ -32,6 +32,10 @@ class ConfigError(AssemblyError):
     """A command-line option or configuration value is invalid."""
 
 
+#: where pip finds the CPU build of torch on any machine
+TORCH_CPU_INDEX = "https://download.pytorch.org/whl/cpu"
+
+
 class MissingDependencyError(AssemblyError):
     """An optional dependency is not installed."""
 
@@ -42,10 +46,6 @@ class MissingDependencyError(AssemblyError):
         if package == "torch":
             install = f"pip install torch --index-url {TORCH_CPU_INDEX}, then {install}"
         super().__init__(f"{package} is not installed; install it with: {install}")
-
-
-#: where pip finds the CPU build of torch on any machine
-TORCH_CPU_INDEX = "https://download.pytorch.org/whl/cpu"
 
 
 class ArmFault(Exception):

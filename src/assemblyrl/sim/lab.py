@@ -133,7 +133,7 @@ class MoveLab:
         elif kind == "held":  # holding block key[1], grasped for the slot key[2]
             self.pick(key[1], key[2])
         elif kind == "carried":  # above slot key[1], holding block key[2]
-            self._carry(key[2], key[1], ("carried", key[1], key[2]))
+            self.carry(key[2], key[1])
 
     def _at(self, location: str, block: str) -> tuple:
         """The state an assembly reaches for `block` from: at home, or leaving `location`
@@ -158,10 +158,7 @@ class MoveLab:
         )
 
     def carry(self, block: str, slot: str) -> float:
-        return self._carry(block, slot, ("carried", slot, block))
-
-    def _carry(self, block: str, slot: str, end: tuple) -> float:
-        start = ("held", block, self._grasp_slot(block, slot))
+        start, end = ("held", block, self._grasp_slot(block, slot)), ("carried", slot, block)
         waypoints = self._waypoints(block, slot)
         return self._run(start, waypoints[CARRY], end, first_move(waypoints[PLACE]))
 

@@ -21,12 +21,12 @@ FAULT_KINDS = {
 SYMPTOMS = {
     "drop": ("dropped", "missing"),
     "slip": ("misplaced", "missing", "dropped"),
-    "nudge": ("misplaced", "missing", "knocked"),
+    "nudge": ("misplaced", "missing", "knocked", "unlike"),
     "miss": ("too few blocks",),
     "noise": ("noisy image", "too few blocks"),
-    "remove": ("missing", "knocked", "covered", "too few blocks", "cannot finish"),
-    "add": ("covered", "stacked", "clutter", "in slot"),
-    "displace": ("misplaced", "missing", "knocked", "covered"),
+    "remove": ("missing", "knocked", "covered", "unlike", "too few blocks", "cannot finish"),
+    "add": ("covered", "stacked", "clutter", "in slot", "unlike"),
+    "displace": ("misplaced", "missing", "knocked", "covered", "unlike"),
     "occlude": ("occluded",),
 }
 #: how an episode ends whose structure needs blocks that are not in the cell

@@ -62,8 +62,9 @@ class Recovery:
         trigger: "empty grasp", "dropped", "misplaced", "missing", "knocked", "covered",
             "fallen", "leaning", "stacked", "clutter", "cramped", "blocked", "in slot", "no room",
             "too few blocks", "noisy image", "release blocked", "occluded" (something stood
-            between the camera and the scene) or "cannot finish" (blocks the structure needs
-            are not in the cell).
+            between the camera and the scene), "unlike" (a frame shows the build otherwise
+            than believed about a placed block) or "cannot finish" (blocks the structure
+            needs are not in the cell).
         slot, block: what it concerned, where known.
         detail: what was seen, in words.
         at_timestep: the loop's timesteps when it was noticed.

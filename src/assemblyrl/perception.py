@@ -19,7 +19,7 @@ this module never imports it.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -31,6 +31,7 @@ from assemblyrl.camera import Frame, back_project, camera_pose, frame_outline
 from assemblyrl.skills import Action, Motion, Waypoint
 from assemblyrl.types import ActionResult, BlockPose, BlockSpec, Detection, Pose, wrap_angle
 from assemblyrl.vision import DetectionResult, DetectParams, detect, world_yaw
+from assemblyrl.vision.build_check import Unlike, unlike
 from assemblyrl.vision.calibrate import PixelModel
 from assemblyrl.vision.depth import (
     TopEstimate,
@@ -157,6 +158,12 @@ class Inspection:
     hidden: float = 0.0
     #: frames with something passing between the camera and the scene (taken again)
     occluded: int = 0
+    #: where the frame and the build believed (`build`, when asked) disagree, largest first
+    unlike: tuple[Unlike, ...] = ()
+
+
+#: the placed blocks believed to stand: slot id -> (pose, size)
+Build = Mapping[str, tuple[Pose, BlockSpec]]
 
 
 class StateSource(Protocol):
@@ -185,11 +192,14 @@ class StateSource(Protocol):
         spec: BlockSpec,
         beside: Sequence[tuple[Pose, BlockSpec]],
         then: Waypoint | None = None,
+        build: Build | None = None,
     ) -> Inspection:
         """The top face of the block that should stand at `target`, seen from `view` (passed
         on the way to `then`, the move that comes next, if given), or, with `view` None,
         from where the arm is, without a move (a glance; the Kortex camera's `read` waits
-        for a frame taken after the arm stopped)."""
+        for a frame taken after the arm stopped). With `build` (the placed blocks believed,
+        the one at `target` among them), also where the frame shows it otherwise
+        (`Inspection.unlike`; `beside` are part of what is expected)."""
         ...
 
 
@@ -514,6 +524,7 @@ class VisionSource:
         spec: BlockSpec,
         beside: Sequence[tuple[Pose, BlockSpec]],
         then: Waypoint | None = None,
+        build: Build | None = None,
     ) -> Inspection:
         if view is None:  # a glance from where the arm is (passing the end of its retreat)
             frame, steps, failure = backend.capture(), 0, None
@@ -545,7 +556,11 @@ class VisionSource:
             )
         face = None if found is None else found[0]
         hidden = hidden_share(points, target, spec, beside, face)
-        return Inspection(estimate, steps, hidden=hidden, occluded=again)
+        odd = ()
+        if build:
+            known = [b for b in beside if b not in build.values()]
+            odd = tuple(unlike(points, build, known, float(eye[2]), camera.focal_px, ceiling))
+        return Inspection(estimate, steps, hidden=hidden, occluded=again, unlike=odd)
 
 
 #: the detector's reasons for blobs that may be blocks run together, or part of one

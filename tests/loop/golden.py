@@ -7,7 +7,10 @@ those records as made on the code before the loop's redesign (issue 31; `wall-vi
 again when the release recovery changed on purpose, and `tower3-drop-1`, `tower3-nudge-0`,
 `tower3-slip-0` and `wall-vision-38` when success became 5 mm and 5 degrees, issue 32: the
 robot's own verdicts judge with the same tolerance; and every vision case when the frames'
-depth became the stereo sensor's, with its noise and missing pixels, issue 32);
+depth became the stereo sensor's, with its noise and missing pixels, issue 32; and every case
+when the robot began to check the whole build before calling it done, 14 to 20 more timesteps at
+the end, and to look at blocks a frame cut in two before looking beyond the pick area, which
+changed `wall-drop-nudge-fixed-5` from its 26th step, issue 32);
 `test_golden.py` checks
 that the code today makes the same. A change that alters behaviour on purpose writes the file
 again in the same commit and says why:

@@ -140,6 +140,8 @@ class FakeEyes:
     views: list = field(default_factory=list)  # (slot's target, view) of each inspection's view
     hidden: list = field(default_factory=list)  # then how much of its block each inspection
     # sees hidden by something resting on it
+    unlike: list = field(default_factory=list)  # then the `Unlike` patches each inspection
+    # given the build believed sees (those of slots believed filled)
     glances: bool = True  # whether a glance shows the block whole (else the frame cuts it)
     offset: float = 0.0  # where the last inspection saw its block (m off its slot, along x)
     glanced: tuple | None = None  # (the arm's log length, the slot) at the last glance
@@ -160,7 +162,7 @@ class FakeEyes:
             clutter=clutter,
         )
 
-    def inspect(self, backend, view, target, spec, beside, then=None) -> Inspection:
+    def inspect(self, backend, view, target, spec, beside, then=None, build=None) -> Inspection:
         if view is not None:
             backend.move_count = getattr(backend, "move_count", 0) + 1
             self.then.append(then)
@@ -178,7 +180,11 @@ class FakeEyes:
         cut = view is None and not self.glances
         estimate = TopEstimate(pose, 0.0, (0.075, 0.025), 500, cut)
         hidden = self.hidden.pop(0) if self.hidden else 0.0
-        return Inspection(estimate, timesteps=0 if view is None else 3, hidden=hidden)
+        # a slot the test says the frame shows otherwise than believed, while it is believed
+        odd = (
+            tuple(u for u in self.unlike.pop(0) if u.slot in build) if self.unlike and build else ()
+        )
+        return Inspection(estimate, timesteps=0 if view is None else 3, hidden=hidden, unlike=odd)
 
 
 STRUCTURE = resolve_structure("tower:1")  # two slots, L1-a then L1-b

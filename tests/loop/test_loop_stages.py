@@ -34,7 +34,8 @@ def test_all_goes_well_each_block_is_carried_once_and_judged_in_place():
     assert done.order == (("D1", "L1-a"), ("D2", "L1-b"))
     assert [(v.slot, v.ok) for v in verdicts] == [("L1-a", True), ("L1-b", True)]
     kinds = [s.kind for s in done.steps]
-    assert kinds == ["look", "carry", "inspect", "carry", "inspect"]
+    # and the final check: both blocks judged again from the view over the build
+    assert kinds == ["look", "carry", "inspect", "carry", "inspect", "inspect", "inspect"]
     assert done.timesteps == sum(s.timesteps for s in done.steps)
 
 
@@ -42,17 +43,19 @@ def test_a_glance_that_settles_the_block_costs_no_move():
     eyes = FakeEyes([blocks("D1", "D2")])
     done, arm, _, verdicts = run(eyes=eyes)
     assert done.failure is None and [v.ok for v in verdicts] == [True, True]
-    assert eyes.then == [] and getattr(arm, "move_count", 0) == 0
-    assert [s.timesteps for s in done.steps if s.kind == "inspect"] == [0, 0]
+    # the one view is the final check's, over the build, once both are placed
+    assert eyes.then == [None] and getattr(arm, "move_count", 0) == 1
+    assert [s.timesteps for s in done.steps if s.kind == "inspect"] == [0, 0, 3, 0]
 
 
 def test_a_view_follows_a_glance_that_cannot_settle_the_block_on_the_way_to_the_next_carry():
     eyes = FakeEyes([blocks("D1", "D2")], glances=False)
     done, _, _, verdicts = run(eyes=eyes)
     assert done.failure is None and [v.ok for v in verdicts] == [True, True]
-    first, last = eyes.then
+    first, last, final = eyes.then  # the last: the final check's view over the build
     # after L1-a comes the travel above D2; after the last slot nothing (the arm stops)
     assert first is not None and first.label == "move above block D2" and last is None
+    assert final is None
     # a glance the frame cut is the price of glancing, not a recovery
     assert done.extra_timesteps == 0 and done.recoveries == ()
 
@@ -61,7 +64,7 @@ def test_a_glance_near_the_tolerance_is_checked_from_the_view():
     # 3.5 mm off: within the 5 mm tolerance, but not by the glance's 3 mm to spare
     eyes = FakeEyes([blocks("D1", "D2")], offsets=[0.0035, 0.0])
     done, _, _, verdicts = run(eyes=eyes)
-    assert done.failure is None and len(eyes.then) == 1
+    assert done.failure is None and len(eyes.then) == 2  # and the final check's
     assert [(v.slot, v.ok) for v in verdicts] == [("L1-a", True), ("L1-b", True)]
 
 
@@ -159,9 +162,9 @@ def test_a_look_that_misses_a_block_looks_again():
     eyes = FakeEyes([blocks("D1"), blocks("D1"), blocks("D1"), blocks("D1", "D2")])
     done, *_ = run(eyes=eyes)
     assert done.failure is None
-    # the pick area's view is short: the search goes on to the other two views, in vain,
-    # then a second search sees both
-    assert [r.trigger for r in done.recoveries] == ["too few blocks"] * 3
+    # the pick area's view is short: the search goes on beyond it (noticed) to the other two
+    # views, in vain (noticed as the search ends), then a second search sees both
+    assert [r.trigger for r in done.recoveries] == ["too few blocks"] * 2
     assert "need 1 of size 75 x 25 x 15 mm more" in done.recoveries[0].detail
     assert [s.kind for s in done.steps].count("look") == 4
 
@@ -235,8 +238,8 @@ def test_a_block_gripped_beside_the_build_is_followed_by_a_look_at_the_build():
     assert done.failure is None and "slide block D2/2 along" not in arm.log
     assert [r.trigger for r in done.recoveries] == ["dropped", "cramped"]
     assert "gripped beside the build" in done.recoveries[1].detail
-    # L1-a after the drop; L1-b's glance; then both again
-    assert eyes.seen == [l1a, l1a, l1b, l1a, l1b]
+    # L1-a after the drop; L1-b's glance; then both again, and both in the final check
+    assert eyes.seen == [l1a, l1a, l1b, l1a, l1b, l1a, l1b]
     # the look again finds L1-a's block knocked 20 mm: it is carried again
     eyes = FakeEyes([blocks("D1", "D2"), [near], [near]], offsets=[0.0, 0.0, 0.0, 0.02])
     arm = FakeArm(drops=(1,), min_reach=0.36)
@@ -294,7 +297,8 @@ def test_blocks_that_do_not_fit_come_in_batches_with_a_refill_once_the_first_is_
     assert done.failure is None and done.batches == 2
     # the refill brings L1-b's block, once L1-a's is in place, and the robot looks again
     assert feeder.refills == [(("L1-b",), ["lower block D1 into slot L1-a"])]
-    assert [s.kind for s in done.steps] == ["look", "carry", "inspect", "look", "carry", "inspect"]
+    kinds = ["look", "carry", "inspect", "look", "carry", "inspect", "inspect", "inspect"]
+    assert [s.kind for s in done.steps] == kinds  # the last two: the final check
     assert done.order == (("D1", "L1-a"), ("D2/2", "L1-b"))
 
 

@@ -94,7 +94,7 @@ class Agent:
 
     def _inspect(self, task: Inspect) -> Inspection:
         return self.eyes.inspect(
-            self.arm, task.view, task.target, task.spec, task.beside, task.then
+            self.arm, task.view, task.target, task.spec, task.beside, task.then, task.build
         )
 
     def rise(self) -> ActionResult | None:

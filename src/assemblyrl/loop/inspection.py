@@ -1,23 +1,30 @@
 """Inspecting: a look at each block just placed, judged against its slot with the scorer's
 own tolerances (a glance as the retreat ends; the slot's own view where that does not settle
-it), and the recheck of the build after something may have knocked it."""
+it), the recheck of the build after something may have knocked it, and the final check of the
+whole build before the robot calls it done.
+
+Every frame of the build is also held against the build believed
+(`vision.build_check.unlike`): a placed block that a frame shows elsewhere than believed (a
+person moved it, something knocked it unseen), covered ones included by what shows of them,
+is looked at again from its slot's view, the blocks on it taken off first."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 from assemblyrl.judging import judge
 from assemblyrl.loop.carrying import following
 from assemblyrl.loop.context import Context
 from assemblyrl.loop.journal import GiveUp
+from assemblyrl.loop.recovery.set_aside import set_aside_flat
 from assemblyrl.loop.recovery.uncover import uncover
 from assemblyrl.loop.search import OCCLUSION, look
 from assemblyrl.loop.tasks import Inspect
 from assemblyrl.metrics import Verdict
-from assemblyrl.perception import Inspection
+from assemblyrl.perception import Build, Inspection
 from assemblyrl.tasks import check_block
-from assemblyrl.types import BlockPose, Pose
+from assemblyrl.types import BlockPose, BlockSpec, Pose
 from assemblyrl.viewpoints import inspection_view
 
 #: a glance at a block just placed settles it only within the position and yaw tolerances
@@ -39,21 +46,35 @@ def inspect(
     (with the block just `placed` in its slot), if there is one."""
     # the blocks known around it, placed or loose: their top faces are not its
     beside = ctx.world.known()
-    seen, verdict = look_at(ctx, block, slot_id, None, beside, again)
+    build = believed(ctx, (slot_id, ctx.layout.slot_pose(ctx.structure.slot(slot_id)), block.spec))
+    seen, verdict = look_at(ctx, block, slot_id, None, beside, again, build=build)
     if seen.failure is None and not settles(ctx, seen, verdict, slot_id):
         # a block seen out of place is a fault's doing (or a false alarm): looking again is
         # recovery; one the glance could not make out is the price of glancing
         wrong = seen.estimate is not None and not seen.estimate.cut and not verdict.ok
         view = slot_view(ctx, slot_id, yaw)
         then = following(ctx, after, view, placed)  # that carry as it leaves the view
-        seen, verdict = look_at(ctx, block, slot_id, view, beside, again or wrong, then)
+        seen, verdict = look_at(ctx, block, slot_id, view, beside, again or wrong, then, build)
     ctx.journal.verdict(verdict)
     ctx.world.judged(verdict)
     if seen.failure is not None:
         raise GiveUp(seen.failure)
     if verdict.ok:
         ctx.world.in_place(block, verdict)
+        others = {u.slot: u.describe() for u in reversed(seen.unlike) if u.slot != slot_id}
+        if verify(ctx, others):
+            look(ctx, recovery=True)  # where the blocks taken out are now
+            return REPLAN
         return None
+    if verdict.hidden:  # something rests on it (a block dropped onto it): believed there
+        # under it, until what rests there is taken off and it is looked at again
+        ctx.world.placed_in(slot_id, block)
+        standing = len(ctx.world.placed)
+        recheck(ctx, only=[slot_id])
+        if len(ctx.world.placed) == standing:
+            return None
+        look(ctx, recovery=True)
+        return REPLAN
     lies_flat = verdict.whole and verdict.tilt <= math.radians(ctx.config.tolerances.tilt_deg)
     if lies_flat:
         ctx.journal.noticed("misplaced", slot_id, block.id, verdict.reason)
@@ -81,12 +102,22 @@ def settles(ctx: Context, seen: Inspection, verdict: Verdict, slot_id: str) -> b
     )
 
 
-def look_at(ctx: Context, block: BlockPose, slot_id: str, view, beside, recovery: bool, then=None):
+def look_at(
+    ctx: Context,
+    block: BlockPose,
+    slot_id: str,
+    view,
+    beside,
+    recovery: bool,
+    then=None,
+    build: Build | None = None,
+):
     """Look at `slot_id` from `view` for `block` (on the way to `then`, the move that comes
-    next, if known) and judge what is seen: (the inspection, the robot's verdict)."""
+    next, if known; with the `build` believed, also at where the frame shows it otherwise)
+    and judge what is seen: (the inspection, the robot's verdict)."""
     slot = ctx.structure.slot(slot_id)
     target = ctx.layout.slot_pose(slot)
-    task = Inspect(block.id, slot_id, view, target, slot.block, beside, then)
+    task = Inspect(block.id, slot_id, view, target, slot.block, beside, then, build)
     seen = ctx.do(task, recovery)
     for _ in range(seen.occluded):  # each frame something stood in (a hand): no slot's doing
         ctx.journal.noticed("occluded", None, None, OCCLUSION)
@@ -100,14 +131,101 @@ def slot_view(ctx: Context, slot_id: str, yaw: float, also: Sequence[str] = ()) 
     return inspection_view(ctx.structure, ctx.layout, ctx.agent.arm, slot_id, others, yaw)
 
 
-def recheck(ctx: Context) -> None:
+def believed(ctx: Context, *also: tuple[str, Pose, BlockSpec]) -> dict:
+    """The build believed: slot -> (pose, size) of each placed block where it was last seen,
+    and of each of `also` (slot, pose, size: a block just let go in its slot)."""
+    build = {s: (b.pose, b.spec) for s, b in ctx.world.placed.items()}
+    build.update({slot: (pose, spec) for slot, pose, spec in also})
+    return build
+
+
+def verify(ctx: Context, suspects: Mapping[str, str]) -> bool:
+    """Look again at each placed block a frame showed otherwise than believed (`suspects`:
+    slot -> what was seen): the blocks resting on a covered one taken off first
+    (`take_off`), then each from its slot's view (`recheck`). Whether any of them, or of
+    those taken off, is out of its slot now."""
+    world = ctx.world
+    slots = [s for s in suspects if s in world.placed]
+    if not slots:
+        return False
+    standing = len(world.placed)
+    for slot in slots:
+        ctx.journal.noticed("unlike", slot, world.placed[slot].id, f"slot {slot}: {suspects[slot]}")
+    # what rests on one stays where a pick finds no room beside it: the next check tells
+    slots = [s for s in slots if s in world.placed and take_off(ctx, above(ctx, s))]
+    if slots:
+        recheck(ctx, only=slots)
+    return len(world.placed) < standing
+
+
+def final_check(ctx: Context) -> bool:
+    """Before the robot calls the structure built: one view over the whole build
+    (`Agent.views`' last), each block nothing rests on judged from it and every frame held
+    against the build believed; what it shows otherwise is looked at again (`verify`).
+    Whether any block is out of its slot now."""
+    world, supports = ctx.world, ctx.structure.supports
+    covered = {s for t in world.placed for s in supports[t]}
+    tops = [s for s in ctx.structure.ids if s in world.placed and s not in covered]
+    view, build = ctx.agent.views()[-1], believed(ctx)
+    suspects: dict[str, str] = {}
+    for i, slot in enumerate(tops):  # the first from the view, the others from there too
+        block = world.placed[slot]
+        beside = [
+            (b.pose, b.spec)
+            for b in (*world.placed.values(), *world.loose.values())
+            if b.id != block.id
+        ]
+        seen, verdict = look_at(
+            ctx, block, slot, view if i == 0 else None, beside, False, build=build
+        )
+        if seen.failure is not None:
+            raise GiveUp(seen.failure)
+        if not verdict.ok and not verdict.hidden:
+            suspects.setdefault(slot, verdict.reason)
+        for u in seen.unlike:
+            suspects.setdefault(u.slot, u.describe())
+    return verify(ctx, suspects)
+
+
+def above(ctx: Context, slot_id: str) -> list[str]:
+    """The filled slots whose blocks rest on `slot_id`'s, or on those, highest first."""
+    supports, out, due = ctx.structure.supports, set(), [slot_id]
+    while due:
+        below = due.pop()
+        for s, under in supports.items():
+            if below in under and s not in out:
+                out.add(s)
+                due.append(s)
+    placed = [s for s in out if s in ctx.world.placed]
+    return sorted(placed, key=lambda s: -ctx.layout.slot_pose(ctx.structure.slot(s)).z)
+
+
+def take_off(ctx: Context, slots: Sequence[str]) -> bool:
+    """Take the blocks of `slots` (highest first) out of the build and set them aside in the
+    pick area, loose again; whether every one came off (a pick whose fingers find no room
+    beside the block leaves it, and the rest)."""
+    world = ctx.world
+    # each set down clear of the blocks known and of those taken off before it (`set_aside`
+    # adds each where it went; a block's own place is no other's)
+    others = world.known()
+    for slot_id in slots:
+        block = world.placed[slot_id]
+        world.knocked(slot_id)  # it is no longer believed to stand there
+        set_aside_flat(ctx, block, others)
+        if block.id not in world.aside:  # left where it was: it stands there still
+            world.placed_in(slot_id, block)
+            return False
+    return True
+
+
+def recheck(ctx: Context, only: Sequence[str] | None = None) -> None:
     """Look again at every filled slot nothing rests on (a block that fell may have knocked
     the build; a covered block's top cannot be seen), and at every one a knocked block rested
     on, once that block is out of the plan (a fall that moved a block may have moved the one
     under it). A slot whose block is out of tolerance is emptied: its block is loose again,
     for the next look to find. One whose block something unknown rests on (one that fell onto
     it) stays filled: what rests there is looked for and set aside (`recovery.uncover`), once,
-    and the slot looked at again (emptied if still hidden)."""
+    and the slot looked at again (emptied if still hidden). With `only`, just those slots."""
     supports = ctx.structure.supports
     placed = ctx.world.placed
     yaw = ctx.agent.tool_pose().yaw
@@ -120,7 +238,11 @@ def recheck(ctx: Context) -> None:
     uncovered = False
     while True:  # a knocked block taken out uncovers the ones it rested on: look at those
         covered = {s for t in placed for s in supports[t]}
-        due = [s for s in placed if s not in covered and s not in checked]
+        due = [
+            s
+            for s in placed
+            if s not in covered and s not in checked and (only is None or s in only)
+        ]
         if not due and hidden and not uncovered:
             uncovered = True
             uncover(ctx, hidden)

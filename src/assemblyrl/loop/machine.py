@@ -44,8 +44,9 @@ from assemblyrl.loop import carrying
 from assemblyrl.loop.agent import Agent
 from assemblyrl.loop.config import RunConfig
 from assemblyrl.loop.context import Context
-from assemblyrl.loop.inspection import REPLAN, inspect, recheck
+from assemblyrl.loop.inspection import REPLAN, final_check, inspect, recheck
 from assemblyrl.loop.journal import Assembly, GiveUp, Journal, Observers
+from assemblyrl.loop.recovery.held import let_go_if_held
 from assemblyrl.loop.recovery.release import blocked_release, release_again
 from assemblyrl.loop.recovery.set_aside import set_aside_flat
 from assemblyrl.loop.recovery.slide import slide_flat_clear
@@ -56,6 +57,10 @@ from assemblyrl.perception import StateSource
 from assemblyrl.planning.scene import COST_AWARE, CostSource, plan_scene
 from assemblyrl.skills import Action
 from assemblyrl.types import BlockPose, Pose
+
+#: the whole build is checked this many times at most before the robot calls it done (each
+#: check that finds a block out of its slot has it built again, and checks once more)
+FINAL_CHECKS = 3
 
 
 def assemble(
@@ -108,12 +113,19 @@ class Loop:
     def run(self, batches: Sequence[Sequence[str]], feeder: Feeder | None) -> Assembly:
         """Look, plan, carry, inspect and recover until every slot is believed filled, or the
         robot gives up."""
-        world, failure = self.ctx.world, None
+        world, failure, checks = self.ctx.world, None, 0
         try:
-            while len(world.placed) < len(self.ctx.structure.slots):
-                if world.active <= set(world.placed):
-                    self.feed(batches[self.fed], feeder if self.fed else None)
-                self.plan_and_carry()
+            while True:
+                while len(world.placed) < len(self.ctx.structure.slots):
+                    if world.active <= set(world.placed):
+                        self.feed(batches[self.fed], feeder if self.fed else None)
+                    self.plan_and_carry()
+                if not self.ctx.config.inspect or checks == FINAL_CHECKS:
+                    break
+                checks += 1
+                if not final_check(self.ctx):
+                    break
+                look(self.ctx, recovery=True)  # where the blocks out of place are now
         except GiveUp as exc:
             failure = str(exc)
         return self.ctx.journal.assembly(failure, max(self.fed, 1))
@@ -261,6 +273,9 @@ class Loop:
             ctx.rise(slot_id, block.id)
             if knocks:
                 recheck(ctx)
+            look(ctx, recovery=True)
+            return REPLAN
+        if let_go_if_held(ctx, task.waypoints[0], done):
             look(ctx, recovery=True)
             return REPLAN
         if not done.lost_hold:

@@ -83,8 +83,11 @@ def look(ctx: Context, recovery: bool) -> None:
 
 
 def search(ctx: Context, recovery: bool) -> Search:
-    """One search: the look views in turn until the empty slots' blocks are all seen, then
-    views centred on blocks a frame cut in two (not on blocks seen whole)."""
+    """One search: the views of the pick area, then views centred on blocks a frame cut in
+    two (not on blocks seen whole), then the views beyond the pick area (where a dropped or
+    knocked block lands), until the empty slots' blocks are all seen. Going beyond the pick
+    area is the robot noticing blocks are short ("too few blocks"); looking at a block cut
+    in two is not."""
     seen: list[BlockPose] = []
     fallen: list[BlockPose] = []
     leaning: list[Leaned] = []
@@ -96,13 +99,20 @@ def search(ctx: Context, recovery: bool) -> Search:
     if not ctx.config.inspect:  # the paper's one look (at each part of a large area)
         views = views[:tiles]
     cuts: list[tuple[float, float]] = []  # where blocks were cut, in the order seen
+    beyond = False  # whether the search has gone on past the pick area
     for _ in range(len(views) + ctx.settings.max_cut_views):
         cuts = [xy for xy in cuts if not _near(xy, [b.pose.position[:2] for b in seen])]
-        if views:
+        if views and tiles > 0:
             view = views.pop(0)
             tiles -= 1  # the views of the pick area still to come
-        elif cuts:
+        elif cuts:  # a block a frame cut in two, looked at whole (the pick area's tiles
+            # cut some at their borders in the ordinary course)
             view = recentred(view, cuts.pop(0), ctx.agent.arm.mount)
+        elif views:
+            if not beyond:  # blocks short after the whole pick area: the robot has noticed
+                ctx.journal.noticed("too few blocks", None, None, problem)
+                beyond = True
+            view = views.pop(0)
         else:
             break
         perception = look_once(ctx, view, recovery)
@@ -123,9 +133,6 @@ def search(ctx: Context, recovery: bool) -> Search:
             break
         if ctx.config.inspect:
             cuts += [xy for xy in perception.cut if not _near(xy, cuts)]
-        # the search goes on past the views of the pick area: the robot has noticed
-        if tiles <= 0 and (views or cuts):
-            ctx.journal.noticed("too few blocks", None, None, problem)
     else:  # the view budget ran out: some views, or blocks cut in two, were not looked at
         cuts_left = bool(views or cuts)
     if problem and unreachable:

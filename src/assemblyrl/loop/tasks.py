@@ -8,7 +8,7 @@ of action it is, for the run's record (`metrics.StepRecord`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from assemblyrl.skills import Waypoint
@@ -58,7 +58,9 @@ class Look:
 @dataclass(frozen=True)
 class Inspect:
     """Look at `slot`, where `block_id` was placed at `target`, from `view` (None: from where
-    the arm is, a glance), on the way to `then`, the next move, if known."""
+    the arm is, a glance), on the way to `then`, the next move, if known; and, given the
+    `build` believed (slot -> pose and size, the block at `target` among them), at where the
+    frame shows it otherwise."""
 
     block_id: str
     slot: str
@@ -67,6 +69,7 @@ class Inspect:
     spec: BlockSpec
     beside: Sequence[tuple[Pose, BlockSpec]]
     then: Waypoint | None = None
+    build: Mapping[str, tuple[Pose, BlockSpec]] | None = None
     kind = "inspect"
 
 

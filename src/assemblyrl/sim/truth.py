@@ -4,7 +4,7 @@ It answers the same questions as the wrist camera (`perception.StateSource`): a 
 every block where the simulator has it, without moving the arm; an inspection moves the arm
 to the camera's view of the slot, as vision's does (so the arm's path, and what it clears,
 is the same), and reports the block of the slot's size nearest the slot, its tilt, and its
-whole top face.
+whole top face; and, asked about the build, the slots with no block where they are believed.
 """
 
 from __future__ import annotations
@@ -13,10 +13,11 @@ import math
 from collections.abc import Sequence
 
 from assemblyrl.backends.base import Manipulator
-from assemblyrl.perception import LOOK_AT_BUILD, Inspection, Perception, move_to_view
+from assemblyrl.perception import LOOK_AT_BUILD, Build, Inspection, Perception, move_to_view
 from assemblyrl.sim.world import Cell
 from assemblyrl.skills import Waypoint
 from assemblyrl.types import BlockPose, BlockSpec, Pose
+from assemblyrl.vision.build_check import Unlike
 from assemblyrl.vision.depth import TopEstimate
 
 #: a block tilted more than this (rad) lies on a side
@@ -55,6 +56,7 @@ class TruthSource:
         spec: BlockSpec,
         beside: Sequence[tuple[Pose, BlockSpec]],
         then: Waypoint | None = None,
+        build: Build | None = None,
     ) -> Inspection:
         steps = 0
         if view is not None:  # None: a glance from where the arm is
@@ -69,8 +71,22 @@ class TruthSource:
             )
             if all(math.dist(state[0].position, p.position) > SAME_BLOCK for p, _ in beside)
         ]
+        odd = self._unlike(build or {})
         if not states:
-            return Inspection(None, steps)
+            return Inspection(None, steps, unlike=odd)
         pose, tilt = min(states, key=lambda state: math.dist(state[0].position, target.position))
         footprint = tuple(sorted(spec.size[:2], reverse=True))
-        return Inspection(TopEstimate(pose, tilt, footprint, 0), steps)
+        return Inspection(TopEstimate(pose, tilt, footprint, 0), steps, unlike=odd)
+
+    def _unlike(self, build: Build) -> tuple[Unlike, ...]:
+        """The slots of `build` where no block of its size stands within `SAME_BLOCK` of
+        where it is believed (the truth needs no depth image to tell)."""
+        states = [(self.cell.block_state(b)[0], s) for b, s in self.cell.blocks.items()]
+        odd = []
+        for slot, (believed, spec) in build.items():
+            if not any(
+                s == spec and math.dist(pose.position, believed.position) < SAME_BLOCK
+                for pose, s in states
+            ):
+                odd.append(Unlike(slot, False, 0.0, believed.position[:2], believed.z))
+        return tuple(odd)

@@ -44,6 +44,19 @@ def release_again(ctx: Context, task: Carry, done: Executed) -> bool:
     journal, arm = ctx.journal, ctx.agent.arm
     journal.noticed("release blocked", slot_id, block.id, done.failure)
     release, retreat = done.failed_at, waypoints[-1]
+    if arm.gripper_width() > release.width:
+        # the fingers stopped wider than the release opens to: they held it across more than
+        # its width (along its length, or two blocks at once), and closed in as they "opened":
+        # open them wide instead, and retreat as the carry would have
+        opened = arm.grip(ctx.agent.hand.stroke, f"{RELEASE} {block.id} wide")
+        steps, failure = opened.timesteps, opened.failure
+        if failure is None:
+            left = run_waypoints(arm, [retreat], task.following)
+            steps, failure = steps + left.timesteps, left.failure
+        ctx.record(task, steps, failure, True)
+        if failure is not None:
+            raise GiveUp(failure)
+        return False
     here = arm.tool_pose()
     down = Pose(here.x, here.y, here.z - RELEASE_PRESS, here.yaw)
     pressed = arm.move(Waypoint(Action.MOVE, f"press block {block.id} onto its support", down))

@@ -10,6 +10,7 @@ import numpy as np
 from assemblyrl.backends.base import Executed
 from assemblyrl.loop.context import Context
 from assemblyrl.loop.journal import GiveUp
+from assemblyrl.loop.recovery.held import let_go_if_held
 from assemblyrl.loop.tasks import Handle
 from assemblyrl.loop.world import SAME_BLOCK, Obstacle
 from assemblyrl.skills import grip_yaw, set_down
@@ -21,9 +22,10 @@ from assemblyrl.workcell import CellLayout
 ASIDE_CLEARANCE = 0.015
 #: candidate spots for it, on a grid this fine (m) over the pick area
 ASIDE_GRID = 0.01
-#: the descent to a block `skills.set_down` picks up where it lies, and the opening that lets
-#: it go
+#: the descent to a block `skills.set_down` picks up where it lies, the lowering of it to its
+#: spot, and the opening that lets it go
 SET_DOWN_DESCENT = 2
+SET_DOWN_LOWER = 6
 SET_DOWN_RELEASE = 7
 #: fingers open this much (m) wider than what they held have let go of it
 RELEASE_FREE = 0.002
@@ -120,6 +122,19 @@ def _landed(ctx: Context, block: BlockPose, task: Handle, done: Executed, grip_w
         ctx.journal.noticed("blocked", None, block.id, done.failure)
         ctx.rise("", block.id)
         return False
+    if (
+        done.failure is not None
+        and done.failed_at is waypoints[SET_DOWN_LOWER]
+        and (not done.lost_hold)
+    ):
+        # it came down on something at its spot that no look had shown (a block the last
+        # search could not make out): let it go there, low as it is; the next look sees it
+        ctx.journal.noticed("blocked", None, block.id, done.failure)
+        release = waypoints[SET_DOWN_RELEASE]
+        opened = ctx.agent.arm.grip(release.width, f"{release.label} where it stopped")
+        ctx.record(task, opened.timesteps, opened.failure, True)
+        ctx.rise("", block.id)
+        return False
     if done.failure is not None and done.failed_at is waypoints[SET_DOWN_RELEASE]:
         # a finger caught on it as they opened, low over the table: open once more if they
         # still pinch it, then rise from it; the next look sees where it is
@@ -130,6 +145,8 @@ def _landed(ctx: Context, block: BlockPose, task: Handle, done: Executed, grip_w
             ctx.record(task, opened.timesteps, opened.failure, True)
         ctx.rise("", block.id)
         return True
+    if done.failure is not None and let_go_if_held(ctx, waypoints[0], done):
+        return False
     if done.failure is not None and not done.lost_hold:
         raise GiveUp(done.failure)
     if done.lost_hold:  # it fell on the way aside: the next look finds it where it lies

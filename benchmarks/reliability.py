@@ -4,8 +4,8 @@ Every episode is `assemblyrl run` on its defaults (from vision, the paper's Q-le
 measured costs, the stereo depth sensor's errors, 5 mm and 5 degrees at rest) on a layout
 drawn from a seed no test, tuning or earlier measurement used:
 
-- `no_faults/<robot>/<structure>`: seeds 10000.. (`--layouts`, 100 by default);
-- `faults/<kind>/<structure>`: the Panda, one fault kind at rate 0.2, seeds 20000..
+- `no_faults/<robot>/<structure>`: seeds 11000.. (`--layouts`, 100 by default);
+- `faults/<kind>/<structure>`: the Panda, one fault kind at rate 0.2, seeds 30000..
   (`--fault-layouts`, 50 by default); `remove` takes blocks no spare replaces, so its
   episodes cannot build: `ended_cannot_finish` counts those that end saying so.
 
@@ -44,9 +44,11 @@ from assemblyrl.metrics import (
     noticing,
 )
 
-#: the first seed of each part: ranges nothing else in the repository uses
-NO_FAULT_SEEDS = 10_000
-FAULT_SEEDS = 20_000
+#: the first seed of each part: ranges nothing else in the repository uses. The first held-out
+#: runs took 10000-10099 and 20000-20011; their failures were then studied to make the loop
+#: check covered blocks and the whole build (issue 32, item 4), so they are held out no longer
+NO_FAULT_SEEDS = 11_000
+FAULT_SEEDS = 30_000
 RATE = 0.2
 ROBOTS = ("panda", "kinova")
 STRUCTURES = ("tower", "wall")

@@ -31,6 +31,9 @@ class FakeArm:
     blocked_descents: tuple = ()  # ... or these descents (counted from 0)
     descents: int = 0
     min_reach: float = 0.0  # poses nearer the base than this (m, horizontally) are out of reach
+    held_wide: int = 0  # the first N grasps hold their block across 76 mm (along its length)
+    stuck: float | None = None  # something is between the fingers this wide (m): they cannot
+    # come in past it until they open wider than it
     stops: list = field(default_factory=list)  # the next move labelled each of these stops short
     carries: int = 0
     dt: float = 0.04
@@ -84,7 +87,9 @@ class FakeArm:
     def grip(self, width, label, min_hold=None, wait=True) -> ActionResult:
         self.log.append(label)
         if min_hold is not None:
-            self.width = 0.0 if self.empty_grasps else 0.025
+            self.width = 0.0 if self.empty_grasps else (0.076 if self.held_wide else 0.025)
+            self.stuck = 0.076 if self.held_wide and not self.empty_grasps else None
+            self.held_wide -= bool(self.held_wide and not self.empty_grasps)
             if self.empty_grasps:
                 self.empty_grasps -= 1
                 return ActionResult(label, 1, f"{label}: nothing was held", width=0.0)
@@ -100,7 +105,14 @@ class FakeArm:
                 f"{width * 1000:.1f} mm asked for"
             )
             return ActionResult(label, 1, failure, width=self.width)
-        self.width = width
+        if self.stuck is not None and width < self.stuck:  # they close in on it, and stop
+            self.width = self.stuck
+            failure = (
+                f"{label}: the fingers stopped at {self.stuck * 1000:.1f} mm of "
+                f"{width * 1000:.1f} mm asked for"
+            )
+            return ActionResult(label, 1, failure, width=self.width)
+        self.width, self.stuck = width, None
         return ActionResult(label, 1, width=width)
 
     def gripper_width(self) -> float:

@@ -13,6 +13,7 @@ from loop_fakes import FakeArm, FakeEyes, blocks, run
 from assemblyrl.loop import LoopSettings, Observers, RunConfig, assemble  # noqa: F401
 from assemblyrl.loop.recovery.release import RELEASE_PRESS
 from assemblyrl.perception import Leaned
+from assemblyrl.skills import RELEASE
 from assemblyrl.types import BlockPose, Pose
 
 
@@ -70,3 +71,27 @@ def test_a_finger_caught_letting_go_of_a_block_set_aside_rises_and_looks_again()
     let_go = arm.log.index("let go of block D2")
     assert arm.log[let_go + 1] == "rise to look again"
     assert {s for _, s in done.order} == {"L1-a", "L1-b"}
+
+
+def test_a_block_held_across_its_length_is_let_go_by_opening_wide():
+    # the first grasp holds D1 across 76 mm: its release to 35 mm closes the fingers in on it
+    # and they stop at 76 mm. That is no finger caught on the block: they open wide, and the
+    # carry's retreat follows as it would have
+    arm = FakeArm(held_wide=1)
+    done, *_ = run(arm=arm)
+    assert done.failure is None and len(done.order) == 2
+    assert f"{RELEASE} D1 wide" in arm.log
+    assert not any("press" in label for label in arm.log)
+    assert [r.trigger for r in done.recoveries] == ["release blocked"]
+
+
+def test_a_pick_whose_fingers_cannot_come_in_lets_go_of_what_they_hold_first():
+    # something is wedged between the fingers at 42 mm: the first pick's opening stops there;
+    # they open wide, the arm rises, and the robot looks and plans again
+    arm = FakeArm(stuck=0.042)
+    done, *_ = run(arm=arm)
+    assert done.failure is None and len(done.order) == 2
+    assert "open wide: let go of what the fingers hold" in arm.log
+    assert [r.trigger for r in done.recoveries] == ["release blocked"]
+    assert "something is still between the fingers" in done.recoveries[0].detail
+    assert [s.kind for s in done.steps].count("look") >= 2

@@ -28,11 +28,12 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 from dataclasses import asdict
 from pathlib import Path
 
 from assemblyrl.experiments.bench.jobs import ClosedLoopJob
-from assemblyrl.experiments.bench.runner import run_script_jobs
+from assemblyrl.experiments.bench.runner import code_commit, run_script_jobs
 from assemblyrl.experiments.bench.tables import wilson
 from assemblyrl.faults import CANNOT_FINISH, FAULT_KINDS, SYMPTOMS
 from assemblyrl.metrics import (
@@ -43,6 +44,7 @@ from assemblyrl.metrics import (
     Recovery,
     noticing,
 )
+from assemblyrl.provenance import behaviour_version
 
 #: the first seed of each part: ranges nothing else in the repository uses. The first held-out
 #: runs took 10000-10099 and 20000-20011; their failures were then studied to make the loop
@@ -56,18 +58,24 @@ STRUCTURES = ("tower", "wall")
 DEFAULTS = (("planner", "qlearning"),)
 
 
-def jobs(parts: set[str], layouts: int, fault_layouts: int) -> list[ClosedLoopJob]:
+def jobs(
+    parts: set[str],
+    layouts: int,
+    fault_layouts: int,
+    first: int = NO_FAULT_SEEDS,
+    first_fault: int = FAULT_SEEDS,
+) -> list[ClosedLoopJob]:
     out = []
     # seed by seed, so that a run cut short has some of every group
     if "no_faults" in parts:
-        for seed in range(NO_FAULT_SEEDS, NO_FAULT_SEEDS + layouts):
+        for seed in range(first, first + layouts):
             for robot in ROBOTS:
                 for structure in STRUCTURES:
                     options = (*DEFAULTS, ("robot", robot))
                     name = f"no_faults/{robot}/{structure}"
                     out.append(ClosedLoopJob(name, structure, options, False, seed))
     if "faults" in parts:
-        for seed in range(FAULT_SEEDS, FAULT_SEEDS + fault_layouts):
+        for seed in range(first_fault, first_fault + fault_layouts):
             for kind in FAULT_KINDS:
                 for structure in STRUCTURES:
                     options = (*DEFAULTS, ("inject", (kind,)), ("fault_rate", RATE))
@@ -120,6 +128,8 @@ def main() -> None:
     parser.add_argument("--parts", default="no_faults,faults", help="no_faults, faults")
     parser.add_argument("--layouts", type=int, default=100, help="per robot and structure")
     parser.add_argument("--fault-layouts", type=int, default=50, help="per kind and structure")
+    parser.add_argument("--seed", type=int, default=NO_FAULT_SEEDS, help="first no-fault seed")
+    parser.add_argument("--fault-seed", type=int, default=FAULT_SEEDS, help="first fault seed")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument("--out", type=Path, help="write the JSON here too")
     parser.add_argument("--work", type=Path, default=Path("runs/reliability"), help="job store")
@@ -131,7 +141,7 @@ def main() -> None:
     if args.out:  # before hours of work, not after
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.touch()
-    todo = jobs(parts, args.layouts, args.fault_layouts)
+    todo = jobs(parts, args.layouts, args.fault_layouts, args.seed, args.fault_seed)
     outcome = run_script_jobs(todo, args.work, args.jobs, "episodes")
     groups: dict[str, list] = {}
     for job in todo:
@@ -139,6 +149,9 @@ def main() -> None:
     report = {
         "what": "assemblyrl run's defaults (vision, qlearning, measured costs, stereo depth, "
         "5 mm / 5 deg at rest) on held-out layouts",
+        "command": "python benchmarks/reliability.py " + " ".join(sys.argv[1:]),
+        "commit": code_commit(),
+        "behaviour_version": behaviour_version(),
         "fault_rate": RATE,
         "groups": {name: group(records) for name, records in sorted(groups.items())},
     }

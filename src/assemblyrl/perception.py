@@ -119,6 +119,8 @@ class Perception:
     clutter: tuple[Clutter, ...] = ()
     #: frames with something passing between the camera and the scene (taken again)
     occluded: int = 0
+    #: where the frame and the build believed (`build`, when given) disagree, largest first
+    unlike: tuple[Unlike, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -179,9 +181,11 @@ class StateSource(Protocol):
         view: Pose,
         specs: Sequence[BlockSpec],
         known: Sequence[tuple[Pose, BlockSpec]] = (),
+        build: Build | None = None,
     ) -> Perception:
         """The blocks seen from tool pose `view` (the camera looking straight down), leaving
-        out those `known` to stand where they are (pose, size): the placed ones."""
+        out those `known` to stand where they are (pose, size): the placed ones; with the
+        `build` believed (slot -> pose and size), also where the frame shows it otherwise."""
         ...
 
     def inspect(
@@ -300,6 +304,7 @@ class VisionSource:
         view: Pose,
         specs: Sequence[BlockSpec],
         known: Sequence[tuple[Pose, BlockSpec]] = (),
+        build: Build | None = None,
     ) -> Perception:
         frame, steps, failure = take_frame(backend, view, "move to look at the blocks")
         if frame is None or failure is not None:
@@ -362,6 +367,12 @@ class VisionSource:
                     detections += split
                     if not split:
                         clutter += self._clutter(outline, points, known, specs)
+                        # no set of faces explains it: the blocks it holds whole are picked
+                        # out of it first (flat ones: a block on a side is never whole here)
+                        flat = faces[: len(specs)]
+                        detections += split_by_shape(
+                            outline, frame.depth, float(eye[2]), flat, focal, whole=False
+                        )
         blocks, unmatched, fallen = [], [], []
         i = 0
         while i < len(detections):
@@ -401,6 +412,19 @@ class VisionSource:
                 blocks.append(block)
         noisy = noise_level(to_gray(frame.rgb, "rgb")) > NOISY_FRAME
         cut = tuple(self._cut(result, frame.rgb.shape, view))
+        odd = ()
+        if build and points is not None:
+            # what this look sees loose beside the build is expected there too, on a side
+            # as long, as wide as thick, as high as wide
+            seen = [(b.pose, b.spec) for b in blocks]
+            seen += [(b.pose, _on_side(b.spec)) for b in fallen]
+            seen += [(b.block.pose, b.block.spec) for b in leaning]
+            focal = backend.intrinsics.focal_px
+            odd = unlike(points, build, seen, float(eye[2]), focal, ceiling)
+            # from this far a surface higher than believed may be any block lying about the
+            # build (knocked ones are, in a search after a knock): only a believed block that
+            # is not there is told
+            odd = tuple(u for u in odd if not u.higher)
         return Perception(
             tuple(blocks),
             frame.rgb,
@@ -414,6 +438,7 @@ class VisionSource:
             tuple(leaning),
             tuple(clutter),
             again,
+            odd,
         )
 
     def _clutter(self, outline, points, known, specs) -> list[Clutter]:
@@ -591,6 +616,13 @@ CLUTTER_MAX_WIDTH = 0.06
 #: is painted out too: slivers of their sides and edges, which would run a loose block
 #: touching the build into a blob no block's outline fits
 SLIVER_PX = 7
+
+
+def _on_side(spec: BlockSpec) -> BlockSpec:
+    """The box a block lying on a side fills: as long, as wide as it is thick, as high as it
+    is wide."""
+    length, width, height = spec.size
+    return BlockSpec((length, height, width), spec.mass)
 
 
 def _outline_points(outline, points: np.ndarray, known) -> np.ndarray:

@@ -23,6 +23,8 @@ class FakeArm:
     """A `Manipulator` that moves instantly (one timestep a move) and can miss grasps."""
 
     empty_grasps: int = 0  # the first N grasps close on nothing
+    empty_at: tuple = ()  # ... or these grasps (counted from 0)
+    grasps: int = 0
     drops: tuple = ()  # the carries (counted from 0) that lose their block
     caught: int = 0  # the first N releases stop at 29 mm, a finger caught on the block
     caught_letting_go: int = 0  # ... and the first N blocks set aside, let go low
@@ -87,6 +89,11 @@ class FakeArm:
     def grip(self, width, label, min_hold=None, wait=True) -> ActionResult:
         self.log.append(label)
         if min_hold is not None:
+            if self.grasps in self.empty_at:
+                self.grasps += 1
+                self.width = 0.0
+                return ActionResult(label, 1, f"{label}: nothing was held", width=0.0)
+            self.grasps += 1
             self.width = 0.0 if self.empty_grasps else (0.076 if self.held_wide else 0.025)
             self.stuck = 0.076 if self.held_wide and not self.empty_grasps else None
             self.held_wide -= bool(self.held_wide and not self.empty_grasps)
@@ -154,21 +161,24 @@ class FakeEyes:
     # sees hidden by something resting on it
     unlike: list = field(default_factory=list)  # then the `Unlike` patches each inspection
     # given the build believed sees (those of slots believed filled)
+    look_unlike: list = field(default_factory=list)  # each look the `Unlike` patches it sees
     glances: bool = True  # whether a glance shows the block whole (else the frame cuts it)
     offset: float = 0.0  # where the last inspection saw its block (m off its slot, along x)
     glanced: tuple | None = None  # (the arm's log length, the slot) at the last glance
 
-    def look(self, backend, view, specs, known=()) -> Perception:
+    def look(self, backend, view, specs, known=(), build=None) -> Perception:
         blocks = self.looks.pop(0) if len(self.looks) > 1 else self.looks[0]
         noisy = self.noisy_looks > 0
         self.noisy_looks -= noisy
         fallen = tuple(self.fallen.pop(0)) if self.fallen else ()
         leaning = tuple(self.leaning.pop(0)) if self.leaning else ()
         clutter = tuple(self.clutter.pop(0)) if self.clutter else ()
+        odd = tuple(self.look_unlike.pop(0)) if self.look_unlike else ()
         return Perception(
             tuple(blocks),
             noisy=noisy,
             timesteps=2,
+            unlike=tuple(u for u in odd if build and u.slot in build),
             fallen=fallen,
             leaning=leaning,
             clutter=clutter,

@@ -82,3 +82,23 @@ def test_the_final_check_finds_a_block_out_of_place_and_has_it_built_again():
         ("L1-a", False),
         ("L1-a", True),
     ]
+
+
+def test_a_search_short_of_a_block_looks_at_a_placed_one_its_frames_show_is_not_there():
+    # D2's grasp closes on nothing, and the look again sees no block for L1-b but a lower
+    # surface where L1-a's block is believed: its view finds that block 20 mm off (the block
+    # short, painted out where L1-a is believed); loose again, both slots are built
+    gone = Unlike("L1-a", False, 5e-4, (-0.2, 0.125), 0.0)
+    moved = BlockPose("K", Pose(-0.22, 0.125, 0.0075, 0.0))
+    other = BlockPose("E", Pose(-0.1, -0.2, 0.0075, 0.0))
+    eyes = FakeEyes(
+        [blocks("D1", "D2"), [], [], [], [moved, other]],
+        offsets=[0.0, 0.02],
+        look_unlike=[[], [gone]],
+    )
+    arm = FakeArm(empty_at=(1,))
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    triggers = [r.trigger for r in done.recoveries]
+    assert "unlike" in triggers and "knocked" in triggers
+    assert triggers.index("unlike") < triggers.index("knocked")

@@ -65,11 +65,16 @@ def test_without_faults_each_block_is_looked_at_once_and_judged_as_the_truth(tow
         ("L1-b", True, True),
     ]
     # each block is judged from a glance as its retreat ends, without a move of its own: the
-    # looks cost only the retreat's rise clear of the build (a few timesteps a block)
-    assert [s.timesteps for s in record.steps if s.kind == "inspect"] == [0, 0]
+    # looks cost only the retreat's rise clear of the build (a few timesteps a block), and
+    # the final check one move to the view over the build, whose frames judge both
+    glances, final = (
+        [s.timesteps for s in record.steps if s.kind == "inspect"][:2],
+        [s.timesteps for s in record.steps if s.kind == "inspect"][2:],
+    )
+    assert glances == [0, 0] and len(final) == 2 and final[1] == 0 and 0 < final[0] <= 25
     open_loop = run_episode(replace(tower1, inspect=False), seed=1)
     assert open_loop.success and open_loop.inspections == ()
-    assert open_loop.timesteps <= record.timesteps <= open_loop.timesteps + 2 * 4
+    assert open_loop.timesteps <= record.timesteps <= open_loop.timesteps + 2 * 4 + final[0]
 
 
 def test_a_block_leaning_on_a_stack_is_seen_leaning_and_set_down_flat(tower1):

@@ -259,6 +259,32 @@ def test_a_blob_no_set_of_block_faces_explains_is_not_split():
     assert split_by_shape(outline, depth, 0.4, [(0.075, 0.025, 0.015)], K.focal_px) == []
 
 
+def test_a_block_against_something_no_face_explains_is_picked_out_of_the_blob_alone():
+    # a loose block lying against a thin strip of the same height (what the painting out of
+    # a placed block left of it): no set of faces explains the blob, but one block is whole
+    scale = K.focal_px / (0.4 - 0.015)
+    length, width = 0.075 * scale, 0.025 * scale
+    depth = flat()
+    corners = _face(depth, (250, 220), 0, length, width)
+    _face(depth, (250 + length / 2 + 0.03 * scale, 220 + width / 2 - 0.003 * scale), 0,
+          0.06 * scale, 0.006 * scale)  # fmt: skip
+    blob = (depth < 0.39).astype(np.uint8)
+    contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    assert len(contours) == 1
+    outline = contours[0].reshape(-1, 2)
+    faces = [(0.075, 0.025, 0.015)]
+    assert split_by_shape(outline, depth, 0.4, faces, K.focal_px) == []
+    (found,) = split_by_shape(outline, depth, 0.4, faces, K.focal_px, whole=False)
+    assert found.center_px == pytest.approx(tuple(corners.mean(axis=0)), abs=2.0)
+    # and a disc holds no block whole
+    depth = flat()
+    cv2.circle(depth, (300, 240), int(0.03 * scale), 0.4 - 0.015, -1)
+    contours, _ = cv2.findContours((depth < 0.39).astype(np.uint8), cv2.RETR_EXTERNAL,
+                                   cv2.CHAIN_APPROX_NONE)  # fmt: skip
+    disc = contours[0].reshape(-1, 2)
+    assert split_by_shape(disc, depth, 0.4, faces, K.focal_px, whole=False) == []
+
+
 def test_noise_level_tells_a_clean_frame_from_a_noisy_one():
     rng = np.random.default_rng(0)
     clean = np.full((120, 160), 180, np.uint8)

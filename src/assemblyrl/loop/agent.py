@@ -90,7 +90,7 @@ class Agent:
         return run_waypoints(self.arm, task.waypoints, getattr(task, "following", None))
 
     def _look(self, task: Look) -> Perception:
-        return self.eyes.look(self.arm, task.view, task.specs, task.known)
+        return self.eyes.look(self.arm, task.view, task.specs, task.known, task.build)
 
     def _inspect(self, task: Inspect) -> Inspection:
         return self.eyes.inspect(

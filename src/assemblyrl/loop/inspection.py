@@ -134,7 +134,7 @@ def slot_view(ctx: Context, slot_id: str, yaw: float, also: Sequence[str] = ()) 
 def believed(ctx: Context, *also: tuple[str, Pose, BlockSpec]) -> dict:
     """The build believed: slot -> (pose, size) of each placed block where it was last seen,
     and of each of `also` (slot, pose, size: a block just let go in its slot)."""
-    build = {s: (b.pose, b.spec) for s, b in ctx.world.placed.items()}
+    build = ctx.world.build()
     build.update({slot: (pose, spec) for slot, pose, spec in also})
     return build
 
@@ -196,8 +196,9 @@ def above(ctx: Context, slot_id: str) -> list[str]:
             if below in under and s not in out:
                 out.add(s)
                 due.append(s)
-    placed = [s for s in out if s in ctx.world.placed]
-    return sorted(placed, key=lambda s: -ctx.layout.slot_pose(ctx.structure.slot(s)).z)
+    placed = [s for s in ctx.structure.ids if s in out and s in ctx.world.placed]
+    # at one height, the last in the structure's order first
+    return sorted(placed[::-1], key=lambda s: -ctx.layout.slot_pose(ctx.structure.slot(s)).z)
 
 
 def take_off(ctx: Context, slots: Sequence[str]) -> bool:

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 from assemblyrl.faults import CANNOT_FINISH
 from assemblyrl.loop.context import Context
@@ -41,6 +41,8 @@ class Search:
     noisy: bool
     problem: str
     whole: bool = True
+    #: placed slots a frame showed otherwise than believed -> what it showed
+    unlike: Mapping[str, str] = field(default_factory=dict)
 
     @property
     def awkward(self) -> bool:
@@ -55,9 +57,20 @@ def look(ctx: Context, recovery: bool) -> None:
     problem = ""
     looks = ctx.settings.max_looks if ctx.config.inspect else 1
     short: list[str] = []  # what the whole searches in a row came short by
+    checked: set[str] = set()  # placed slots looked at again for what a frame showed
     for attempt in range(looks):
         found = search(ctx, recovery or attempt > 0)
         problem = found.problem
+        odd = {s: why for s, why in found.unlike.items() if s not in checked}
+        if problem and odd and ctx.config.inspect and attempt + 1 < looks:
+            # blocks short, and a placed block seen elsewhere than believed (it may be the
+            # one short, painted out where it is believed): look at it, then search again
+            from assemblyrl.loop.inspection import verify  # (inspection imports this module)
+
+            checked |= set(odd)
+            if verify(ctx, odd):
+                short = []
+                continue
         short = [*short, problem] if problem and found.whole and not found.awkward else []
         if len(short) >= CANNOT_FINISH_SEARCHES and len(set(short)) == 1:
             ctx.journal.noticed("cannot finish", None, None, problem)
@@ -93,6 +106,7 @@ def search(ctx: Context, recovery: bool) -> Search:
     leaning: list[Leaned] = []
     clutter: list[Clutter] = []
     noisy, problem, unreachable = False, "", []
+    odd: dict[str, str] = {}
     cuts_left = False
     views = list(ctx.agent.views())
     tiles = ctx.agent.tiles()
@@ -120,6 +134,8 @@ def search(ctx: Context, recovery: bool) -> Search:
             unreachable.append(f"no look from ({view.x:.2f}, {view.y:.2f}): {perception.failure}")
             continue
         noisy |= perception.noisy
+        for u in perception.unlike:
+            odd.setdefault(u.slot, u.describe())
         seen += [b for b in loose_in(ctx, perception) if not _seen(b, seen)]
         fallen += [b for b in perception.fallen if not _seen(b, fallen)]
         leaning += [b for b in perception.leaning if not _seen(b.block, [x.block for x in leaning])]
@@ -144,13 +160,13 @@ def search(ctx: Context, recovery: bool) -> Search:
     clutter = [c for c in clutter if not _near(c.top.position[:2], explained)]
     stacked = tuple(b for b in seen if b.pose.z - b.spec.size[2] / 2 > RESTING_ON)
     sighting = Sighting(tuple(seen), tuple(fallen), tuple(leaning), stacked, tuple(clutter))
-    return Search(sighting, noisy, problem, not (unreachable or cuts_left))
+    return Search(sighting, noisy, problem, not (unreachable or cuts_left), odd)
 
 
 def look_once(ctx: Context, view: Pose, recovery: bool) -> Perception:
     """One look from `view`, leaving out the placed blocks."""
     ctx.journal.looks += 1
-    perception = ctx.do(Look(view, ctx.specs, ctx.world.standing), recovery)
+    perception = ctx.do(Look(view, ctx.specs, ctx.world.standing, ctx.world.build()), recovery)
     for _ in range(perception.occluded):  # each frame something stood in
         ctx.journal.noticed("occluded", None, None, OCCLUSION)
     ctx.journal.perceived(perception)

@@ -45,11 +45,13 @@ class Handle:
 @dataclass(frozen=True)
 class Look:
     """Look for loose blocks from tool pose `view`, leaving out those `known` to stand where
-    they are."""
+    they are; and, given the `build` believed (slot -> pose and size), at where the frame
+    shows it otherwise."""
 
     view: Pose
     specs: Sequence[BlockSpec]
     known: Sequence[tuple[Pose, BlockSpec]]
+    build: Mapping[str, tuple[Pose, BlockSpec]] | None = None
     block_id = ""
     slot = ""
     kind = "look"

@@ -67,6 +67,11 @@ class _Reads:
         """The placed blocks, as (pose, size): what every move must keep clear of."""
         return [(b.pose, b.spec) for b in self.placed.values()]
 
+    def build(self) -> dict[str, Obstacle]:
+        """The build believed: slot id -> (pose, size) of each placed block, where it was
+        last seen."""
+        return {s: (b.pose, b.spec) for s, b in self.placed.items()}
+
     def known(self) -> list[Obstacle]:
         """Every block believed somewhere: the placed ones, then the loose ones."""
         return [(b.pose, b.spec) for b in (*self.placed.values(), *self.loose.values())]

@@ -41,12 +41,13 @@ class TruthSource:
         view: Pose,
         specs: Sequence[BlockSpec],
         known: Sequence[tuple[Pose, BlockSpec]] = (),
+        build: Build | None = None,
     ) -> Perception:
         blocks, fallen = [], []
         for block, spec in self.cell.blocks.items():
             pose, tilt = self.cell.block_state(block)
             (fallen if tilt > FALLEN else blocks).append(BlockPose(block, pose, spec))
-        return Perception(tuple(blocks), fallen=tuple(fallen))
+        return Perception(tuple(blocks), fallen=tuple(fallen), unlike=self._unlike(build or {}))
 
     def inspect(
         self,

@@ -539,12 +539,15 @@ def split_by_shape(
     faces: Sequence[tuple[float, float, float]],
     focal_px: float,
     most: int | None = None,
+    whole: bool = True,
 ) -> list[Detection]:
     """Blocks of one height that touch, merged into one blob in colour and in depth, told
     apart by their known shape: the rectangle of a block's face that the blob's top pixels
     cover best is one block; its pixels are taken away and the rest is split again. Nothing
     is returned unless the rectangles explain the whole blob (what is left is under
-    `SPLIT_LEFTOVER` of a face).
+    `SPLIT_LEFTOVER` of a face), or, with `whole` False, the blocks it does hold whole (a
+    loose block against something no face explains: a sliver of a placed block the painting
+    out left, a heap; picked out, the rest is looked at again).
 
     Args:
         outline: the merged blob's outline (pixels).
@@ -561,13 +564,16 @@ def split_by_shape(
         face = mask.astype(bool) & (np.abs(height - h) < FACE_DEPTH)
         scale = focal_px / (camera_z - h)  # pixels per metre at the face's depth
         half = np.array([length, width]) * scale / 2
-        found = _fit_rectangles(face, half, _most(face, half) if most is None else most)
+        count = _most(face, half) if most is None else most
+        found = _fit_rectangles(face, half, count, whole)
         if found:
             return found
     return []
 
 
-def _fit_rectangles(face: np.ndarray, half: np.ndarray, most: int) -> list[Detection]:
+def _fit_rectangles(
+    face: np.ndarray, half: np.ndarray, most: int, whole: bool = True
+) -> list[Detection]:
     rect_area = 4 * half[0] * half[1]
     left = face.copy()
     found = []
@@ -579,7 +585,7 @@ def _fit_rectangles(face: np.ndarray, half: np.ndarray, most: int) -> list[Detec
         keep = (cx % SPLIT_GRID_PX == 0) & (cy % SPLIT_GRID_PX == 0)
         centres = np.stack([cx[keep], cy[keep]], axis=1).astype(float)
         if len(centres) == 0:
-            return []
+            break
         # coarse (every other pixel, a grid of centres, every few degrees), then fine around
         # the best
         sparse = (xs % 2 == 0) & (ys % 2 == 0)
@@ -597,7 +603,7 @@ def _fit_rectangles(face: np.ndarray, half: np.ndarray, most: int) -> list[Detec
             if not edge:
                 break
         if count < SPLIT_COVERAGE * rect_area:
-            return []
+            break
         box = (
             (float(centre[0]), float(centre[1])),
             (2 * half[0], 2 * half[1]),
@@ -610,6 +616,8 @@ def _fit_rectangles(face: np.ndarray, half: np.ndarray, most: int) -> list[Detec
         taken = np.zeros(left.shape, np.uint8)
         cv2.fillConvexPoly(taken, np.round(corners).astype(np.int32), 1)
         left &= ~cv2.dilate(taken, np.ones((3, 3), np.uint8)).astype(bool)
+    if not whole:
+        return found
     explained = left.sum() <= SPLIT_LEFTOVER * rect_area
     return found if explained and len(found) >= 2 else []
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import statistics
 import sys
 from dataclasses import asdict
@@ -98,6 +99,12 @@ def group(records: list[dict]) -> dict:
         "failures": [f"seed {r['seed']}: {r['failure']}" for r in records if not r["success"]],
         "ended_cannot_finish": sum((r["failure"] or "").startswith(CANNOT_FINISH) for r in records),
     }
+    removing = [r for r in records if any(_removal(f) for f in r["faults"])]
+    if removing:
+        # an episode a block was taken from without a spare: the right ending says it cannot
+        # be finished, and counts as many blocks short as were taken away
+        summary["with_a_removal"] = len(removing)
+        summary["right_reason"] = sum(_right_reason(r) for r in removing)
     episodes = [_episode(r) for r in records]
     verdicts = Confusion.of([i for e in episodes for i in e.inspections])
     # a false alarm: the robot's look says a block is out of place, the scorer says it is not
@@ -105,6 +112,19 @@ def group(records: list[dict]) -> dict:
     summary["unexplained_noticings"] = sum(len(e.unexplained) for e in episodes)
     summary["noticing"] = {kind: asdict(n) for kind, n in noticing(episodes, SYMPTOMS).items()}
     return summary
+
+
+def _removal(fault: dict) -> bool:
+    return fault["kind"] == "remove" and fault["effective"]
+
+
+def _right_reason(record: dict) -> bool:
+    """An episode ended saying it cannot be finished, short by as many blocks as were taken."""
+    failure = record["failure"] or ""
+    if not failure.startswith(CANNOT_FINISH):
+        return False
+    short = sum(int(n) for n in re.findall(r"(\d+) of size", failure.split(";")[0]))
+    return short == sum(_removal(f) for f in record["faults"])
 
 
 def _episode(record: dict) -> EpisodeRecord:

@@ -26,6 +26,7 @@ from assemblyrl.perception import Build, Inspection
 from assemblyrl.tasks import check_block
 from assemblyrl.types import BlockPose, BlockSpec, Pose
 from assemblyrl.viewpoints import inspection_view
+from assemblyrl.vision.build_check import Unlike
 
 #: a glance at a block just placed settles it only within the position and yaw tolerances
 #: by this much (m, degrees) to spare; a block nearer their edge is looked at from its view
@@ -61,8 +62,8 @@ def inspect(
         raise GiveUp(seen.failure)
     if verdict.ok:
         ctx.world.in_place(block, verdict)
-        others = {u.slot: u.describe() for u in reversed(seen.unlike) if u.slot != slot_id}
-        if verify(ctx, others):
+        odd = patches(ctx, seen.unlike, but=slot_id)
+        if verify(ctx, {s: u.describe() for s, u in odd.items()}, odd):
             look(ctx, recovery=True)  # where the blocks taken out are now
             return REPLAN
         return None
@@ -139,12 +140,26 @@ def believed(ctx: Context, *also: tuple[str, Pose, BlockSpec]) -> dict:
     return build
 
 
-def verify(ctx: Context, suspects: Mapping[str, str]) -> bool:
+def patches(ctx: Context, odd: Sequence[Unlike], but: str | None = None) -> dict[str, Unlike]:
+    """The first of `odd` for each placed slot (not `but`), leaving out the patches where a
+    slot's view found its block in place before (`WorldModel.dismissed`)."""
+    out: dict[str, Unlike] = {}
+    for u in odd:
+        if u.slot != but and not ctx.world.was_dismissed(u.centre, u.z):
+            out.setdefault(u.slot, u)
+    return out
+
+
+def verify(
+    ctx: Context, suspects: Mapping[str, str], odd: Mapping[str, Unlike] | None = None
+) -> bool:
     """Look again at each placed block a frame showed otherwise than believed (`suspects`:
-    slot -> what was seen): the blocks resting on a covered one taken off first
-    (`take_off`), then each from its slot's view (`recheck`). Whether any of them, or of
-    those taken off, is out of its slot now."""
-    world = ctx.world
+    slot -> what was seen; `odd`: the patches of those that are patches): the blocks
+    resting on a covered one taken off first (`take_off`), then each from its slot's view
+    (`recheck`). A patch whose slot's block is in place after all is remembered as no placed
+    block's (something loose beside the build). Whether any of them, or of those taken off,
+    is out of its slot now."""
+    world, odd = ctx.world, odd or {}
     slots = [s for s in suspects if s in world.placed]
     if not slots:
         return False
@@ -155,6 +170,9 @@ def verify(ctx: Context, suspects: Mapping[str, str]) -> bool:
     slots = [s for s in slots if s in world.placed and take_off(ctx, above(ctx, s))]
     if slots:
         recheck(ctx, only=slots)
+    for slot in slots:
+        if slot in world.placed and slot in odd:
+            world.dismissed(odd[slot].centre, odd[slot].z)
     return len(world.placed) < standing
 
 
@@ -168,6 +186,7 @@ def final_check(ctx: Context) -> bool:
     tops = [s for s in ctx.structure.ids if s in world.placed and s not in covered]
     view, build = ctx.agent.views()[-1], believed(ctx)
     suspects: dict[str, str] = {}
+    odd: dict[str, Unlike] = {}
     for i, slot in enumerate(tops):  # the first from the view, the others from there too
         block = world.placed[slot]
         beside = [
@@ -182,9 +201,10 @@ def final_check(ctx: Context) -> bool:
             raise GiveUp(seen.failure)
         if not verdict.ok and not verdict.hidden:
             suspects.setdefault(slot, verdict.reason)
-        for u in seen.unlike:
-            suspects.setdefault(u.slot, u.describe())
-    return verify(ctx, suspects)
+        for s, u in patches(ctx, seen.unlike).items():
+            odd.setdefault(s, u)
+            suspects.setdefault(s, u.describe())
+    return verify(ctx, suspects, odd)
 
 
 def above(ctx: Context, slot_id: str) -> list[str]:

@@ -99,9 +99,12 @@ class Journal:
             self.observers.on_perceived(perception)
 
     def last_reason(self, slot_id: str) -> str:
-        """The detail of the last thing noticed at `slot_id`."""
+        """The detail of the last thing noticed at `slot_id` (or, where nothing was, that its
+        blocks were taken out again for what was noticed about others)."""
         mine = [r.detail for r in self.recoveries if r.slot == slot_id]
-        return mine[-1] if mine else "no reason"
+        if mine:
+            return mine[-1]
+        return "nothing about it; its blocks were taken out again for what was seen of others"
 
     def assembly(self, failure: str | None, batches: int) -> Assembly:
         """What the run did, once it ends (with `failure`, if it gave up)."""

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 from assemblyrl.faults import CANNOT_FINISH
 from assemblyrl.loop.context import Context
@@ -18,6 +18,7 @@ from assemblyrl.loop.world import Sighting, same_place
 from assemblyrl.perception import Clutter, Leaned, Perception
 from assemblyrl.types import BlockPose, Pose
 from assemblyrl.viewpoints import recentred
+from assemblyrl.vision.build_check import Unlike
 
 #: a block cut by a frame's border this close (m) to a block seen whole is that block
 CUT_SEEN = 0.05
@@ -41,8 +42,8 @@ class Search:
     noisy: bool
     problem: str
     whole: bool = True
-    #: placed slots a frame showed otherwise than believed -> what it showed
-    unlike: Mapping[str, str] = field(default_factory=dict)
+    #: what the frames showed otherwise than the build believed
+    unlike: Sequence[Unlike] = ()
 
     @property
     def awkward(self) -> bool:
@@ -61,14 +62,14 @@ def look(ctx: Context, recovery: bool) -> None:
     for attempt in range(looks):
         found = search(ctx, recovery or attempt > 0)
         problem = found.problem
-        odd = {s: why for s, why in found.unlike.items() if s not in checked}
-        if problem and odd and ctx.config.inspect and attempt + 1 < looks:
+        if problem and found.unlike and ctx.config.inspect and attempt + 1 < looks:
             # blocks short, and a placed block seen elsewhere than believed (it may be the
             # one short, painted out where it is believed): look at it, then search again
-            from assemblyrl.loop.inspection import verify  # (inspection imports this module)
+            from assemblyrl.loop.inspection import patches, verify  # (it imports this module)
 
+            odd = {s: u for s, u in patches(ctx, found.unlike).items() if s not in checked}
             checked |= set(odd)
-            if verify(ctx, odd):
+            if odd and verify(ctx, {s: u.describe() for s, u in odd.items()}, odd):
                 short = []
                 continue
         short = [*short, problem] if problem and found.whole and not found.awkward else []
@@ -106,7 +107,7 @@ def search(ctx: Context, recovery: bool) -> Search:
     leaning: list[Leaned] = []
     clutter: list[Clutter] = []
     noisy, problem, unreachable = False, "", []
-    odd: dict[str, str] = {}
+    odd: list[Unlike] = []
     cuts_left = False
     views = list(ctx.agent.views())
     tiles = ctx.agent.tiles()
@@ -134,8 +135,7 @@ def search(ctx: Context, recovery: bool) -> Search:
             unreachable.append(f"no look from ({view.x:.2f}, {view.y:.2f}): {perception.failure}")
             continue
         noisy |= perception.noisy
-        for u in perception.unlike:
-            odd.setdefault(u.slot, u.describe())
+        odd += perception.unlike
         seen += [b for b in loose_in(ctx, perception) if not _seen(b, seen)]
         fallen += [b for b in perception.fallen if not _seen(b, fallen)]
         leaning += [b for b in perception.leaning if not _seen(b.block, [x.block for x in leaning])]
@@ -160,7 +160,7 @@ def search(ctx: Context, recovery: bool) -> Search:
     clutter = [c for c in clutter if not _near(c.top.position[:2], explained)]
     stacked = tuple(b for b in seen if b.pose.z - b.spec.size[2] / 2 > RESTING_ON)
     sighting = Sighting(tuple(seen), tuple(fallen), tuple(leaning), stacked, tuple(clutter))
-    return Search(sighting, noisy, problem, not (unreachable or cuts_left), odd)
+    return Search(sighting, noisy, problem, not (unreachable or cuts_left), tuple(odd))
 
 
 def look_once(ctx: Context, view: Pose, recovery: bool) -> Perception:

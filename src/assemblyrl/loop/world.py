@@ -29,6 +29,8 @@ SAME_BLOCK = 0.015
 #: ... if their centres' heights differ by less than this (m): half a course (a block resting
 #: on another is a block height, 15 mm or more, above it)
 SAME_LEVEL = 0.0075
+#: a patch a frame shows this close (m) in plan to one found to be no placed block's is that one
+DISMISSED_NEAR = 0.02
 #: a loose block whose footprint overlaps an empty slot's by more than this (m²) lies in it
 IN_SLOT_AREA = 1e-5
 
@@ -147,6 +149,9 @@ class WorldModel(_Reads):
     blocked: list[tuple[float, float]] = field(default_factory=list)
     slid: list[tuple[float, float]] = field(default_factory=list)
     aside: dict[str, Pose] = field(default_factory=dict)
+    #: where a frame showed the build otherwise than believed and the slot's view found its
+    #: block in place all the same: (x, y, z) of each such patch (something loose beside it)
+    dismissed_at: list[tuple[float, float, float]] = field(default_factory=list)
     #: carries made into each slot
     attempts: Counter[str] = field(default_factory=Counter)
 
@@ -231,6 +236,19 @@ class WorldModel(_Reads):
     def set_down(self, block_id: str, pose: Pose) -> None:
         """A recovery let `block_id` go at `pose`, aside; the next search sees where it lies."""
         self.aside[block_id] = pose
+
+    def dismissed(self, centre: tuple[float, float], z: float) -> None:
+        """A patch a frame showed at `centre`, `z` up, is no placed block's: its slot's view
+        found the block in place."""
+        self.dismissed_at.append((*centre, z))
+
+    def was_dismissed(self, centre: tuple[float, float], z: float) -> bool:
+        """Whether a patch there was found to be no placed block's before (`DISMISSED_NEAR`
+        in plan, the same level)."""
+        return any(
+            math.dist(centre, (x, y)) < DISMISSED_NEAR and abs(z - at) < SAME_LEVEL
+            for x, y, at in self.dismissed_at
+        )
 
     def descent_blocked(self, xy: tuple[float, float]) -> None:
         """The open fingers came down on something beside the block lying at `xy`."""

@@ -189,13 +189,8 @@ def final_check(ctx: Context) -> bool:
     odd: dict[str, Unlike] = {}
     for i, slot in enumerate(tops):  # the first from the view, the others from there too
         block = world.placed[slot]
-        beside = [
-            (b.pose, b.spec)
-            for b in (*world.placed.values(), *world.loose.values())
-            if b.id != block.id
-        ]
         seen, verdict = look_at(
-            ctx, block, slot, view if i == 0 else None, beside, False, build=build
+            ctx, block, slot, view if i == 0 else None, world.obstacles(block), False, build=build
         )
         if seen.failure is not None:
             raise GiveUp(seen.failure)

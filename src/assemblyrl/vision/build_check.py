@@ -151,20 +151,19 @@ def _whose(
     at the patch's level (one pushed or turned out from where it was believed), else the
     slot of the highest block it lies over (something rests on it)."""
     px, py = patch[:, 0], patch[:, 1]
-
-    def share(pose, spec) -> float:
-        return float(_over(px, py, [(pose, spec)], EDGE).mean())
-
+    # the highest block believed over most of the patch
+    under = [
+        (pose.z, slot)
+        for slot, (pose, spec) in build.items()
+        if float(_over(px, py, [(pose, spec)], EDGE).mean()) > 0.5
+    ]
+    highest = max(under)[1] if under else None
     if not higher:
-        under = [(pose.z, slot) for slot, (pose, spec) in build.items() if share(pose, spec) > 0.5]
-        return max(under)[1] if under else None
+        return highest
     level_with = [
         (math.dist(centre, pose.position[:2]), slot)
         for slot, (pose, spec) in build.items()
         if abs(pose.z + spec.size[2] / 2 - level) < spec.size[2] / 2
         and math.dist(centre, pose.position[:2]) < max(spec.size[:2]) / 2 + REACH
     ]
-    if level_with:
-        return min(level_with)[1]
-    under = [(pose.z, slot) for slot, (pose, spec) in build.items() if share(pose, spec) > 0.5]
-    return max(under)[1] if under else None
+    return min(level_with)[1] if level_with else highest

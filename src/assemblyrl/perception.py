@@ -40,9 +40,8 @@ from assemblyrl.vision.depth import (
     fit_cut_top,
     hidden_share,
     leaning_block,
-    lying_spec,
     measure_top,
-    nearest_spec,
+    read_face,
     split_by_height,
     split_by_shape,
     top_face,
@@ -514,14 +513,11 @@ class VisionSource:
         top = eye_z - depth
         long_side, short_side = (s * depth / focal for s in face_detection.size_px)
         measured = (long_side, short_side, top)
-        spec = nearest_spec(measured, specs, self.config.size_tolerance)
-        lying = (
-            None if spec is not None else lying_spec(measured, specs, self.config.size_tolerance)
-        )
-        if lying is not None:  # on its side: its centre is half its width below the top
+        spec, on_side = read_face(measured, specs, self.config.size_tolerance)
+        if on_side:  # its centre is half its width below the top
             center = self._at_reference(face_detection.center_px, depth, frame)
-            z = top - lying.size[1] / 2
-            return Fallen(_pose(block_id, center, face_detection.yaw, z, view, model, lying))
+            z = top - spec.size[1] / 2
+            return Fallen(_pose(block_id, center, face_detection.yaw, z, view, model, spec))
         if spec is None:
             x, y = d.center_px
             return (

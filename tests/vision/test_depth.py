@@ -27,6 +27,7 @@ from assemblyrl.vision.depth import (
     leaning_block,
     lying_spec,
     nearest_spec,
+    read_face,
     split_by_height,
     split_by_shape,
     top_face,
@@ -416,6 +417,18 @@ def test_a_block_on_its_side_is_seen_lying_on_the_table_or_on_the_build():
     assert lying_spec((0.075, 0.015, 0.025), [JENGA], 0.008) == JENGA  # on the table
     assert lying_spec((0.075, 0.015, 0.055), [JENGA], 0.008) == JENGA  # on two courses
     assert lying_spec((0.075, 0.015, 0.012), [JENGA], 0.008) is None  # lower than its width
+
+
+def test_a_face_that_fits_both_readings_is_read_as_the_block_on_the_table():
+    # seen a little obliquely, a block on its side shows a 75 x 18 mm face 25 mm up: also a
+    # flat block's face lifted 10 mm (wall, drop, seed 30107: picked as flat, built on a side)
+    assert read_face((0.075, 0.018, 0.025), [JENGA], 0.008) == (JENGA, True)
+    assert read_face((0.075, 0.025, 0.015), [JENGA], 0.008) == (JENGA, False)
+    # a flat block on another stays flat; one on its side on a course stays on its side
+    assert read_face((0.075, 0.025, 0.03), [JENGA], 0.008) == (JENGA, False)
+    assert read_face((0.075, 0.018, 0.028), [JENGA], 0.008) == (JENGA, False)
+    assert read_face((0.075, 0.015, 0.04), [JENGA], 0.008) == (JENGA, True)
+    assert read_face((0.05, 0.05, 0.02), [CUBE], 0.008) == (None, False)
 
 
 def test_slivers_beside_painted_out_blocks_go_with_them_and_loose_blocks_stay():

@@ -118,6 +118,32 @@ def lying_spec(
     return None
 
 
+def read_face(
+    measured: tuple[float, float, float], specs: Sequence[BlockSpec], tolerance: float
+) -> tuple[BlockSpec | None, bool]:
+    """The block size a top face belongs to and whether the block lies on its side.
+
+    A face may fit both readings: a 75 x 25 x 15 mm block on its side, seen a little
+    obliquely, shows a 75 x 18 mm face 25 mm up, which is also a flat block's face lifted
+    10 mm by something under it. A flat block on the table wins; then one on its side on
+    the table, unless the face is nearer the height of a flat block lying on another block
+    (a face 28 mm up is a 15 mm block's on a 15 mm block, not a 25 mm wide one's on its
+    side); then the flat reading (`nearest_spec`), then the one on its side (`lying_spec`).
+    """
+    flat = nearest_spec(measured, specs, tolerance)
+    lying = lying_spec(measured, specs, tolerance)
+    top = measured[2]
+    if flat is not None and abs(top - flat.size[2]) <= tolerance:
+        return flat, False
+    if lying is not None and abs(top - lying.size[1]) <= tolerance:
+        stacked = [flat.size[2] + s.size[2] for s in specs] if flat is not None else []
+        if all(abs(top - lying.size[1]) < abs(top - h) for h in stacked):
+            return lying, True
+    if flat is not None:
+        return flat, False
+    return lying, lying is not None
+
+
 @dataclass(frozen=True)
 class TopEstimate:
     """A block's top face as the depth image shows it.

@@ -19,14 +19,14 @@ FAULT_KINDS = {
 #: (`episode.explains`): what follows later or elsewhere (a block the falling one knocked, a
 #: block found lying on its side) is the robot seeing the world, not noticing the fault
 SYMPTOMS = {
-    "drop": ("dropped", "missing"),
+    "drop": ("dropped", "missing", "slot taken"),
     "slip": ("misplaced", "missing", "dropped"),
-    "nudge": ("misplaced", "missing", "knocked", "unlike"),
+    "nudge": ("misplaced", "missing", "knocked", "unlike", "slot taken"),
     "miss": ("too few blocks",),
     "noise": ("noisy image", "too few blocks"),
     "remove": ("missing", "knocked", "covered", "unlike", "too few blocks", "cannot finish"),
-    "add": ("covered", "stacked", "clutter", "in slot", "unlike"),
-    "displace": ("misplaced", "missing", "knocked", "covered", "unlike"),
+    "add": ("covered", "stacked", "clutter", "in slot", "unlike", "slot taken"),
+    "displace": ("misplaced", "missing", "knocked", "covered", "unlike", "slot taken"),
     "occlude": ("occluded",),
 }
 #: how an episode ends whose structure needs blocks that are not in the cell

@@ -61,7 +61,8 @@ class Recovery:
     Attributes:
         trigger: "empty grasp", "dropped", "misplaced", "missing", "knocked", "covered",
             "fallen", "leaning", "stacked", "clutter", "cramped", "blocked", "in slot", "no room",
-            "too few blocks", "noisy image", "release blocked", "occluded" (something stood
+            "too few blocks", "noisy image", "release blocked", "slot taken" (a block being
+            lowered into its slot stopped on something there), "occluded" (something stood
             between the camera and the scene), "unlike" (a frame shows the build otherwise
             than believed about a placed block) or "cannot finish" (blocks the structure
             needs are not in the cell).

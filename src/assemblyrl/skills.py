@@ -188,6 +188,7 @@ def pick_place(
     pick_z: float = 0.0,
     grasp_offset: float = 0.0,
     reach_z: float = 0.0,
+    hang: float = 0.0,
 ) -> list[Waypoint]:
     """Waypoints carrying block `block_id` from `start` to `target` (block centres, world).
 
@@ -207,6 +208,9 @@ def pick_place(
             fingers clear of something beside one end); it is placed centred all the same.
         reach_z: lowest tool height the empty fingers' travel to the block ends at (clears
             what stands near the way there); the straight descent to the grasp starts there.
+        hang: how far the held block may hang below where the grasp put it (`Hand.hang`):
+            the lowering into the slot stops that much higher, so that its lowest edge does
+            not press on the blocks under it.
     """
     q = params or SkillParams()
     half_height = spec.size[2] / 2
@@ -235,7 +239,7 @@ def pick_place(
     pick_above = at_pick(max(above, pick_z - start.z))
     place_above = at_place(max(above, travel_z - target.z))
     grasp = at_pick(q.grasp_above_center)
-    release = at_place(q.grasp_above_center + q.place_clearance)
+    release = at_place(q.grasp_above_center + q.place_clearance + hang)
     retreat = at_place(q.grasp_above_center + q.retreat_height)
     move, grip, travel, line = Action.MOVE, Action.GRIP, Motion.TRAVEL, Motion.LINE
     # Half the block's width: a held block keeps the fingers at its width, an empty grasp or a
@@ -477,7 +481,6 @@ def set_down(
     q = params or SkillParams()
     yaw = grip_yaw(where.yaw, math.pi)
     above = max(clear_z, grasp_z + q.approach_height)
-    release_z = below_tool + SET_DOWN_DROP
     hold = grip_width * 0.5
     move, grip, travel, line = Action.MOVE, Action.GRIP, Motion.TRAVEL, Motion.LINE
 
@@ -490,6 +493,34 @@ def set_down(
         Waypoint(move, f"move above block {block_id}", at(here, above), motion=travel),
         Waypoint(move, f"descend to block {block_id}", at(here, grasp_z), motion=line),
         Waypoint(grip, f"grasp block {block_id}", width=0.0, min_hold=hold),
+        *put_down(block_id, at(here, grasp_z), grip_width, below_tool, spot, clear_z, q),
+    ]
+
+
+def put_down(
+    block_id: str,
+    start: Pose,
+    grip_width: float,
+    below_tool: float,
+    spot: tuple[float, float],
+    clear_z: float,
+    params: SkillParams | None = None,
+) -> list[Waypoint]:
+    """Waypoints that take a block held across `grip_width`, the tool at `start`, up and over
+    to `spot`, and let it go low there (`below_tool`: how far its lowest point is below the
+    tool point); the tool keeps its yaw. `set_down`'s second half, and the way a block whose
+    slot turned out to be taken is put aside."""
+    q = params or SkillParams()
+    above = max(clear_z, start.z + q.approach_height)
+    release_z = below_tool + SET_DOWN_DROP
+    hold = grip_width * 0.5
+    move, grip, travel, line = Action.MOVE, Action.GRIP, Motion.TRAVEL, Motion.LINE
+
+    def at(xy: tuple[float, float], z: float) -> Pose:
+        return Pose(xy[0], xy[1], z, start.yaw)
+
+    here = (start.x, start.y)
+    return [
         Waypoint(move, f"lift block {block_id}", at(here, above), min_hold=hold, motion=line),
         Waypoint(
             move, f"carry block {block_id} aside", at(spot, above), min_hold=hold, motion=travel

@@ -165,8 +165,10 @@ class FakeEyes:
     glances: bool = True  # whether a glance shows the block whole (else the frame cuts it)
     offset: float = 0.0  # where the last inspection saw its block (m off its slot, along x)
     glanced: tuple | None = None  # (the arm's log length, the slot) at the last glance
+    looked_from: list = field(default_factory=list)  # the view of each look
 
     def look(self, backend, view, specs, known=(), build=None) -> Perception:
+        self.looked_from.append(view)
         blocks = self.looks.pop(0) if len(self.looks) > 1 else self.looks[0]
         noisy = self.noisy_looks > 0
         self.noisy_looks -= noisy

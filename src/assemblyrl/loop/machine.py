@@ -44,12 +44,13 @@ from assemblyrl.loop import carrying
 from assemblyrl.loop.agent import Agent
 from assemblyrl.loop.config import RunConfig
 from assemblyrl.loop.context import Context
-from assemblyrl.loop.inspection import REPLAN, final_check, inspect, recheck
+from assemblyrl.loop.inspection import REPLAN, final_check, inspect, recheck, slot_view
 from assemblyrl.loop.journal import Assembly, GiveUp, Journal, Observers
 from assemblyrl.loop.recovery.held import let_go_if_held
 from assemblyrl.loop.recovery.release import blocked_release, release_again
 from assemblyrl.loop.recovery.set_aside import set_aside_flat
 from assemblyrl.loop.recovery.slide import slide_flat_clear
+from assemblyrl.loop.recovery.slot_taken import slot_taken
 from assemblyrl.loop.search import look
 from assemblyrl.loop.tasks import Carry
 from assemblyrl.loop.world import WorldModel
@@ -92,7 +93,9 @@ def assemble(
     batches = feed_batches(config.structure, config.layout)
     if len(batches) > 1 and feeder is None:
         raise ValueError(f"{config.structure.name} is fed in {len(batches)} batches: no feeder")
-    carrier = Carrier.of(config.structure, config.layout, config.skills, backend.base_position)
+    carrier = Carrier.of(
+        config.structure, config.layout, config.skills, backend.base_position, backend.hand.hang
+    )
     agent = Agent(backend, source, carrier, config.layout)
     world = WorldModel(config.structure, config.layout, agents=(agent.name,))
     ctx = Context(config, world, Journal(observers or Observers()), agent)
@@ -277,6 +280,10 @@ class Loop:
             return REPLAN
         if let_go_if_held(ctx, task.waypoints[0], done):
             look(ctx, recovery=True)
+            return REPLAN
+        if slot_taken(ctx, task, done):  # the block put aside: what lies in the slot?
+            view = slot_view(ctx, slot_id, ctx.agent.tool_pose().yaw)
+            look(ctx, recovery=True, first=(view,))
             return REPLAN
         if not done.lost_hold:
             raise GiveUp(done.failure)

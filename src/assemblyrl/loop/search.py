@@ -52,15 +52,16 @@ class Search:
         return bool(seen.fallen or seen.leaning or seen.stacked or seen.clutter)
 
 
-def look(ctx: Context, recovery: bool) -> None:
+def look(ctx: Context, recovery: bool, first: Sequence[Pose] = ()) -> None:
     """Look until every empty slot has a loose block of its size (or give up); blocks seen
-    lying awkwardly are straightened (`recovery.straighten`), and the robot looks again."""
+    lying awkwardly are straightened (`recovery.straighten`), and the robot looks again.
+    The first search looks from `first` before the pick area (a slot found taken)."""
     problem = ""
     looks = ctx.settings.max_looks if ctx.config.inspect else 1
     short: list[str] = []  # what the whole searches in a row came short by
     checked: set[str] = set()  # placed slots looked at again for what a frame showed
     for attempt in range(looks):
-        found = search(ctx, recovery or attempt > 0)
+        found = search(ctx, recovery or attempt > 0, first if attempt == 0 else ())
         problem = found.problem
         if problem and found.unlike and ctx.config.inspect and attempt + 1 < looks:
             # blocks short, and a placed block seen elsewhere than believed (it may be the
@@ -96,12 +97,12 @@ def look(ctx: Context, recovery: bool) -> None:
     raise GiveUp(f"{CANNOT_FINISH}: after {looks} looks {problem}")
 
 
-def search(ctx: Context, recovery: bool) -> Search:
-    """One search: the views of the pick area, then views centred on blocks a frame cut in
-    two (not on blocks seen whole), then the views beyond the pick area (where a dropped or
-    knocked block lands), until the empty slots' blocks are all seen. Going beyond the pick
-    area is the robot noticing blocks are short ("too few blocks"); looking at a block cut
-    in two is not."""
+def search(ctx: Context, recovery: bool, first: Sequence[Pose] = ()) -> Search:
+    """One search: the views `first`, the views of the pick area, then views centred on
+    blocks a frame cut in two (not on blocks seen whole), then the views beyond the pick
+    area (where a dropped or knocked block lands), until the empty slots' blocks are all
+    seen. Going beyond the pick area is the robot noticing blocks are short ("too few
+    blocks"); looking at a block cut in two is not."""
     seen: list[BlockPose] = []
     fallen: list[BlockPose] = []
     leaning: list[Leaned] = []
@@ -113,6 +114,7 @@ def search(ctx: Context, recovery: bool) -> Search:
     tiles = ctx.agent.tiles()
     if not ctx.config.inspect:  # the paper's one look (at each part of a large area)
         views = views[:tiles]
+    views, tiles = [*first, *views], tiles + len(first)
     cuts: list[tuple[float, float]] = []  # where blocks were cut, in the order seen
     beyond = False  # whether the search has gone on past the pick area
     for _ in range(len(views) + ctx.settings.max_cut_views):

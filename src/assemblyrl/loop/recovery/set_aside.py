@@ -1,4 +1,5 @@
-"""Set a block aside: pick it up and let it go low where none of the blocks known lies."""
+"""Set a block aside: pick it up (or take the one held) and let it go low where none of the
+blocks known lies."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from assemblyrl.loop.journal import GiveUp
 from assemblyrl.loop.recovery.held import let_go_if_held
 from assemblyrl.loop.tasks import Handle
 from assemblyrl.loop.world import SAME_BLOCK, Obstacle
-from assemblyrl.skills import grip_yaw, set_down
+from assemblyrl.skills import grip_yaw, put_down, set_down
 from assemblyrl.types import BlockPose, Pose
 from assemblyrl.workcell import CellLayout
 
@@ -27,6 +28,8 @@ ASIDE_GRID = 0.01
 SET_DOWN_DESCENT = 2
 SET_DOWN_LOWER = 6
 SET_DOWN_RELEASE = 7
+#: the waypoints of `skills.set_down` before its `skills.put_down` (the pick)
+SET_DOWN_PICK = 4
 #: fingers open this much (m) wider than what they held have let go of it
 RELEASE_FREE = 0.002
 
@@ -113,10 +116,41 @@ def set_aside(
         others.append((pose, block.spec))
 
 
-def _landed(ctx: Context, block: BlockPose, task: Handle, done: Executed, grip_width) -> bool:
-    """What came of a set-aside: whether the block is taken to lie at its spot now."""
-    waypoints = task.waypoints
-    if done.failure is not None and done.failed_at is waypoints[SET_DOWN_DESCENT]:
+def put_aside_held(ctx: Context, block: BlockPose) -> None:
+    """Take `block`, held flat with the tool where it stopped, up and over to the free spot of
+    the pick area farthest from every block known, and let it go low there
+    (`skills.put_down`); the next search sees where it lies."""
+    tool, skills = ctx.agent.tool_pose(), ctx.config.skills
+    clear = ctx.agent.clear_z
+    here = BlockPose(block.id, Pose(tool.x, tool.y, block.pose.z, tool.yaw), block.spec)
+    spot = free_spot(
+        ctx.layout,
+        here,
+        ctx.world.known(),
+        lambda xy: ctx.agent.reaches(Pose(*xy, clear, tool.yaw)),
+    )
+    if spot is None:
+        raise GiveUp(f"no room in the pick area to put down block {block.id}, held")
+    grip_width = min(block.spec.size[:2])
+    below_tool = skills.grasp_above_center + block.spec.size[2] / 2
+    waypoints = put_down(block.id, tool, grip_width, below_tool, spot, clear, skills)
+    task = Handle(block.id, waypoints)
+    done = ctx.do(task, recovery=True)
+    if _landed(ctx, block, task, done, grip_width, SET_DOWN_PICK):
+        ctx.world.set_down(block.id, Pose(*spot, block.spec.size[2] / 2, tool.yaw))
+
+
+def _landed(
+    ctx: Context, block: BlockPose, task: Handle, done: Executed, grip_width, skipped: int = 0
+) -> bool:
+    """What came of a set-aside: whether the block is taken to lie at its spot now.
+    `skipped`: how many of `skills.set_down`'s first waypoints the task leaves out (a block
+    already held is not picked)."""
+
+    def waypoint(index: int):
+        return task.waypoints[index - skipped] if index >= skipped else None
+
+    if done.failure is not None and done.failed_at is waypoint(SET_DOWN_DESCENT):
         # the open fingers came down on something beside it: leave it, for the next look to
         # see it, perhaps otherwise
         ctx.journal.noticed("blocked", None, block.id, done.failure)
@@ -124,28 +158,29 @@ def _landed(ctx: Context, block: BlockPose, task: Handle, done: Executed, grip_w
         return False
     if (
         done.failure is not None
-        and done.failed_at is waypoints[SET_DOWN_LOWER]
+        and done.failed_at is waypoint(SET_DOWN_LOWER)
         and (not done.lost_hold)
     ):
         # it came down on something at its spot that no look had shown (a block the last
         # search could not make out): let it go there, low as it is; the next look sees it
         ctx.journal.noticed("blocked", None, block.id, done.failure)
-        release = waypoints[SET_DOWN_RELEASE]
+        release = waypoint(SET_DOWN_RELEASE)
         opened = ctx.agent.arm.grip(release.width, f"{release.label} where it stopped")
         ctx.record(task, opened.timesteps, opened.failure, True)
         ctx.rise("", block.id)
         return False
-    if done.failure is not None and done.failed_at is waypoints[SET_DOWN_RELEASE]:
+    if done.failure is not None and done.failed_at is waypoint(SET_DOWN_RELEASE):
         # a finger caught on it as they opened, low over the table: open once more if they
         # still pinch it, then rise from it; the next look sees where it is
         ctx.journal.noticed("release blocked", None, block.id, done.failure)
         if ctx.agent.arm.gripper_width() < grip_width + RELEASE_FREE:
-            release = waypoints[SET_DOWN_RELEASE]
+            release = waypoint(SET_DOWN_RELEASE)
             opened = ctx.agent.arm.grip(release.width, f"{release.label} again")
             ctx.record(task, opened.timesteps, opened.failure, True)
         ctx.rise("", block.id)
         return True
-    if done.failure is not None and let_go_if_held(ctx, waypoints[0], done):
+    opening = waypoint(0)
+    if done.failure is not None and opening is not None and let_go_if_held(ctx, opening, done):
         return False
     if done.failure is not None and not done.lost_hold:
         raise GiveUp(done.failure)

@@ -1,0 +1,43 @@
+"""The slot-taken recovery: a block lowered into its slot stops on something there that no
+look showed; it is put aside, still held, and the next search looks at the slot first."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from loop_fakes import STRUCTURE, FakeArm, FakeEyes, blocks, logged_moves, run
+
+from assemblyrl.types import BlockPose, Pose
+from assemblyrl.workcell import CellLayout
+
+
+def test_a_taken_slot_has_the_held_block_put_aside_and_what_lies_there_put_in_first():
+    # the lowering of D1 into L1-a stops 3 mm short (a block fell into the slot, hidden by D1
+    # on its way); the look from the slot finds it there, 10 mm off, and it is built in
+    slot = CellLayout().slot_pose(STRUCTURE.slot("L1-a"))
+    fallen = BlockPose("S", Pose(slot.x + 0.01, slot.y, 0.0075, slot.yaw))
+    arm = FakeArm(stops=["lower block D1 into slot L1-a"])
+    sent = logged_moves(arm)
+    eyes = FakeEyes([blocks("D1", "D2"), [fallen, *blocks("D1", "D2")], blocks("D2")])
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    taken = [(r.slot, r.block) for r in done.recoveries if r.trigger == "slot taken"]
+    assert taken == [("L1-a", "D1")]
+    # D1 is taken up, over to the pick area and let go low there, from where the arm stopped
+    stopped = arm.log.index("lower block D1 into slot L1-a")
+    assert arm.log[stopped + 1 : stopped + 6] == [
+        "lift block D1",
+        "carry block D1 aside",
+        "lower block D1",
+        "let go of block D1",
+        "rise from block D1",
+    ]
+    down = next(w.pose for w in sent if w.label == "lower block D1")
+    assert down.z == pytest.approx(0.006 + 0.0075 + 0.003)  # its bottom 3 mm over the table
+    assert math.dist(down.position[:2], CellLayout().pick_center) < 0.2
+    # the search after looks from over the slot first, and the block found there is built in
+    assert math.dist(eyes.looked_from[1].position[:2], slot.position[:2]) < 0.1
+    triggers = [r.trigger for r in done.recoveries]
+    assert triggers[triggers.index("slot taken") + 1] == "in slot"
+    assert ("S/2", "L1-a") in done.order

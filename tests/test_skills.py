@@ -38,6 +38,20 @@ def test_heights_are_relative_to_block_centres():
     assert release.z - 0.0114 > 0.0225 - SPEC.size[2] / 2
 
 
+def test_a_block_that_may_hang_in_the_fingers_is_let_go_that_much_higher():
+    # the Gen3's fingers let a held block roll: its lowest edge may hang 1.5 mm lower
+    from assemblyrl.robots.kinova_gen3 import gen3_model
+    from assemblyrl.robots.panda import panda_model
+
+    params, hang = SkillParams(), gen3_model().hand().hang
+    assert hang == pytest.approx(0.0015) and panda_model().hand().hang == 0.0
+    release = waypoints(hang=hang)[6].pose
+    assert release.z == pytest.approx(
+        0.0225 + params.grasp_above_center + params.place_clearance + hang
+    )
+    assert waypoints(hang=hang)[2].pose == waypoints()[2].pose  # gripped as before
+
+
 def test_travel_heights_clear_the_build_area_and_the_pick_area():
     w = waypoints(travel_z=0.2, pick_z=0.1)
     assert w[5].pose.z == pytest.approx(0.2)  # the carry ends above what may stand there

@@ -45,6 +45,8 @@ class Carrier:
         travel_z: each slot's travel height (`travel_heights`).
         skills: speeds, heights and openings.
         base: where the arm's base stands (yaws are chosen relative to it).
+        hang: how far a block held by this arm's fingers may hang below where the grasp put
+            it (`Hand.hang`): it is let go that much higher.
     """
 
     def __init__(
@@ -54,19 +56,23 @@ class Carrier:
         travel_z: Mapping[str, float],
         skills: SkillParams,
         base: tuple[float, ...],
+        hang: float = 0.0,
     ) -> None:
         self.slots = {s.id: s for s in slots}
         self.layout = layout
         self.travel_z = travel_z
         self.skills = skills
         self.base = base
+        self.hang = hang
         self.pick_z = pick_height([s.block for s in slots], skills)
 
     @classmethod
-    def of(cls, structure: Structure, layout: CellLayout, skills: SkillParams, base) -> Carrier:
+    def of(
+        cls, structure: Structure, layout: CellLayout, skills: SkillParams, base, hang: float = 0.0
+    ) -> Carrier:
         """The carrier of a whole structure (travel heights from its order constraints)."""
         travel_z = travel_heights(structure, layout, skills)
-        return cls(structure.slots, layout, travel_z, skills, tuple(base))
+        return cls(structure.slots, layout, travel_z, skills, tuple(base), hang)
 
     def retreat(self, slot_id: str) -> Pose:
         """Where the tool leaves slot `slot_id` from, whichever block went in (the yaw over
@@ -94,4 +100,5 @@ class Carrier:
             self.pick_z,
             grasp_offset,
             reach_z,
+            self.hang,
         )

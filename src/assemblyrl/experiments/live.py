@@ -200,7 +200,9 @@ def planned_poses(config: RunConfig, backend: Manipulator, workspace: Workspace)
     poses: list[tuple[str, Pose]] = []
     for k, view in enumerate(look_views(config.layout, backend)):
         poses.append((f"look {k + 1} for blocks", view))
-    carrier = Carrier.of(config.structure, config.layout, config.skills, backend.base_position)
+    carrier = Carrier.of(
+        config.structure, config.layout, config.skills, backend.base_position, backend.hand.hang
+    )
     for slot in config.structure.slots:
         # any block will do for the slot's end of the carry: one at the pick area's centre
         loose = BlockPose(

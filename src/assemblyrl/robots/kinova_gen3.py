@@ -63,6 +63,12 @@ def gen3_model(base_position: Vec3 = GEN3_BASE) -> ArmModel:
         finger_thickness=0.014,
         finger_taper=0.0,
         finger_width=0.022,
+        # A travel's accelerations roll a held block about its long axis between the pads,
+        # which touch its sides over 9.5 mm only (force-limited fingers, wedged 0.4 mm apart):
+        # in simulation up to 5 deg (2 mean), its lower edge 1.1 mm down, the block 0.4 mm
+        # lower in the grip. Let go 0.5 mm over its support, it pressed on the course under it
+        # and pushed a block there 4 mm (tower seed 11005, wall 11033).
+        hang=0.0015,
         reach=Reach(base=base_position, min_radius=0.25, max_radius=0.75, max_height=0.6),
         max_payload=0.3,
         # The colour sensor on the bracelet, 56.4 mm off the tool axis and 145 mm up it, looks

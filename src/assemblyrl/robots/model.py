@@ -96,6 +96,8 @@ class ArmModel:
         finger_thickness: a finger's extent along the closing direction at its tip (m).
         finger_taper: thickness a finger gains per metre above its tip.
         finger_width: a finger's extent across the closing direction (m).
+        hang: how far (m) a held block's lowest edge may hang below where the grasp put it
+            (`Hand.hang`).
         wrist_mount: where the wrist camera sits in the tool frame.
         camera: the wrist camera's intrinsics.
         depth_sensor: the stereo depth sensor beside it (simulated with its errors).
@@ -123,6 +125,7 @@ class ArmModel:
     finger_thickness: float
     finger_taper: float
     finger_width: float
+    hang: float = 0.0
     wrist_mount: WristMount = field(default_factory=WristMount)
     camera: Intrinsics = field(default_factory=Intrinsics)
     depth_sensor: DepthSensor = field(default_factory=DepthSensor)
@@ -148,4 +151,5 @@ class ArmModel:
             finger_thickness=self.finger_thickness,
             finger_taper=self.finger_taper,
             finger_width=self.finger_width,
+            hang=self.hang,
         )

@@ -40,6 +40,8 @@ class Hand:
         finger_thickness: a finger's extent along the closing direction at its tip.
         finger_taper: thickness the finger gains per metre above its tip.
         finger_width: a finger's extent across the closing direction (along the tool's x).
+        hang: how far (m) a held block's lowest edge may hang below where the grasp put it
+            (a block the fingers let roll a little in a fast travel).
     """
 
     stroke: float
@@ -49,6 +51,7 @@ class Hand:
     finger_thickness: float
     finger_taper: float
     finger_width: float
+    hang: float = 0.0
 
     def thickness(self, height: float) -> float:
         """A finger's thickness `height` metres above its tip (the tip's, below it)."""

@@ -150,17 +150,20 @@ def _landed(
     def waypoint(index: int):
         return task.waypoints[index - skipped] if index >= skipped else None
 
-    if done.failure is not None and done.failed_at is waypoint(SET_DOWN_DESCENT):
+    def failed_at(index: int) -> bool:
+        return (
+            done.failure is not None
+            and waypoint(index) is not None
+            and (done.failed_at is waypoint(index))
+        )
+
+    if failed_at(SET_DOWN_DESCENT):
         # the open fingers came down on something beside it: leave it, for the next look to
         # see it, perhaps otherwise
         ctx.journal.noticed("blocked", None, block.id, done.failure)
         ctx.rise("", block.id)
         return False
-    if (
-        done.failure is not None
-        and done.failed_at is waypoint(SET_DOWN_LOWER)
-        and (not done.lost_hold)
-    ):
+    if failed_at(SET_DOWN_LOWER) and not done.lost_hold:
         # it came down on something at its spot that no look had shown (a block the last
         # search could not make out): let it go there, low as it is; the next look sees it
         ctx.journal.noticed("blocked", None, block.id, done.failure)
@@ -169,7 +172,7 @@ def _landed(
         ctx.record(task, opened.timesteps, opened.failure, True)
         ctx.rise("", block.id)
         return False
-    if done.failure is not None and done.failed_at is waypoint(SET_DOWN_RELEASE):
+    if failed_at(SET_DOWN_RELEASE):
         # a finger caught on it as they opened, low over the table: open once more if they
         # still pinch it, then rise from it; the next look sees where it is
         ctx.journal.noticed("release blocked", None, block.id, done.failure)
@@ -179,8 +182,7 @@ def _landed(
             ctx.record(task, opened.timesteps, opened.failure, True)
         ctx.rise("", block.id)
         return True
-    opening = waypoint(0)
-    if done.failure is not None and opening is not None and let_go_if_held(ctx, opening, done):
+    if failed_at(0) and let_go_if_held(ctx, waypoint(0), done):
         return False
     if done.failure is not None and not done.lost_hold:
         raise GiveUp(done.failure)

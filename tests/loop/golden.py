@@ -10,7 +10,10 @@ robot's own verdicts judge with the same tolerance; and every vision case when t
 depth became the stereo sensor's, with its noise and missing pixels, issue 32; and every case
 when the robot began to check the whole build before calling it done, 14 to 20 more timesteps at
 the end, and to look at blocks a frame cut in two before looking beyond the pick area, which
-changed `wall-drop-nudge-fixed-5` from its 26th step, issue 32);
+changed `wall-drop-nudge-fixed-5` from its 26th step, issue 32; and every vision case when a
+top face became the readings within 4 mm of a band's median rather than a band from the
+shallowest reading, which moved each block's estimate by a little: each episode built as before,
+within 6 timesteps, `wall-drop-nudge-fixed-5` in 990 instead of 1217, issue 32);
 `test_golden.py` checks
 that the code today makes the same. A change that alters behaviour on purpose writes the file
 again in the same commit and says why:

@@ -75,6 +75,22 @@ def test_the_top_face_of_a_tall_block_leaves_its_sides_out():
     assert face.size_px == pytest.approx((60.0, 60.0), abs=1.5)
 
 
+def test_a_face_read_by_a_noisy_sensor_is_found_whole():
+    # half a metre up the Gen3's stereo readings of one face spread over 5 mm in 1 mm steps,
+    # a few missing: the face is still the whole 88 x 30 px rectangle, at its median depth
+    rng = np.random.default_rng(0)
+    depth = flat(0.55)
+    noisy = 0.535 + np.round(rng.normal(0.0, 0.0013, (30, 88)), 3)
+    noisy[rng.random((30, 88)) < 0.05] = np.nan
+    depth[200:230, 300:388] = noisy
+    outline = ((300.0, 200.0), (388.0, 200.0), (388.0, 230.0), (300.0, 230.0))
+    detection = Detection((344.0, 215.0), outline, 0.0, 88 * 30, (88.0, 30.0))
+    face, top = top_face(detection, depth)
+    assert top == pytest.approx(0.535, abs=0.0005)
+    assert face.size_px == pytest.approx((88.0, 30.0), abs=2.5)
+    assert face.center_px == pytest.approx((344.0, 215.0), abs=1.0)
+
+
 def test_sizes_are_matched_by_footprint_and_height():
     assert nearest_spec((0.075, 0.025, 0.015), [JENGA, CUBE], 0.008) == JENGA
     assert nearest_spec((0.051, 0.049, 0.05), [JENGA, CUBE], 0.008) == CUBE

@@ -58,7 +58,19 @@ def top_face(detection: Detection, depth: np.ndarray) -> tuple[Detection, float]
     # none (a tilted face spreads over depths): the densest band
     first = int(np.argmax(enough)) if enough.any() else int(np.argmax(share))
     top = float(values[first])
-    face = (inside & (depth >= top) & (depth <= top + FACE_DEPTH)).astype(np.uint8)
+    band = inside & (depth >= top) & (depth <= top + FACE_DEPTH)
+    # a stereo sensor's readings of one face scatter over a few millimetres (the Gen3's, half
+    # a metre up: 530-540 mm in 1 mm steps), so a band from the shallowest reading holds half
+    # the face's pixels, strewn: the face is what lies within `FACE_DEPTH` of that band's
+    # median, its holes (a pixel read deeper, or not at all) closed
+    level = float(np.median(depth[band]))
+    with np.errstate(invalid="ignore"):
+        near = inside & (np.abs(depth - level) <= FACE_DEPTH)
+    # (closed, it may reach past the block's edge: kept within a pixel of the outline)
+    square = np.ones((3, 3), np.uint8)
+    face = cv2.morphologyEx(near.astype(np.uint8), cv2.MORPH_CLOSE, square) & cv2.dilate(
+        mask, square
+    )
     contours, _ = cv2.findContours(face, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
         return None
@@ -71,7 +83,7 @@ def top_face(detection: Detection, depth: np.ndarray) -> tuple[Detection, float]
     centroid = (moments["m10"] / moments["m00"] + 0.5, moments["m01"] / moments["m00"] + 0.5)
     geom = CORNER_RULES["min_area_rect"](contour, polygon, centroid)
     face_detection = Detection(geom.center, geom.corners, geom.yaw, area, geom.size)
-    return face_detection, float(np.median(depth[face.astype(bool)]))
+    return face_detection, float(np.median(depth[near]))
 
 
 def nearest_spec(

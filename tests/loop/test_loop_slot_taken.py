@@ -41,3 +41,33 @@ def test_a_taken_slot_has_the_held_block_put_aside_and_what_lies_there_put_in_fi
     triggers = [r.trigger for r in done.recoveries]
     assert triggers[triggers.index("slot taken") + 1] == "in slot"
     assert ("S/2", "L1-a") in done.order
+
+
+def test_the_look_at_a_taken_slot_keeps_the_search_views_height_and_yaw():
+    # loose blocks are located through the calibration made at the search views' height and
+    # yaw: the look at the slot is a search view moved over it, not the slot's own view
+    arm = FakeArm(stops=["lower block D1 into slot L1-a"])
+    eyes = FakeEyes([blocks("D1", "D2")])
+    run(arm=arm, eyes=eyes)
+    first, at_slot = eyes.looked_from[0], eyes.looked_from[1]
+    assert at_slot.z == pytest.approx(first.z) and at_slot.yaw == pytest.approx(first.yaw)
+
+
+def test_a_block_that_slips_out_on_its_way_aside_has_the_build_looked_at_again():
+    # D1 stands in L1-a; D2's lowering into L1-b stops on something, and on its way aside,
+    # over the build, D2 slips out of the fingers: every placed block is looked at again
+    slot_a = CellLayout().slot_pose(STRUCTURE.slot("L1-a"))
+
+    def views_of_slot_a(drops):
+        arm = FakeArm(stops=["lower block D2 into slot L1-b"], drops=drops)
+        eyes = FakeEyes([blocks("D1", "D2"), blocks("D2")])
+        done, *_ = run(arm=arm, eyes=eyes)
+        assert done.failure is None
+        looked = [t for t, _ in eyes.views if math.dist(t.position[:2], slot_a.position[:2]) < 1e-6]
+        return done, len(looked)
+
+    done, slipped = views_of_slot_a(drops=(2,))
+    taken = [r.trigger for r in done.recoveries].index("slot taken")
+    assert done.recoveries[taken + 1].trigger == "dropped"
+    _, held = views_of_slot_a(drops=())
+    assert slipped == held + 1  # the recheck's view of D1

@@ -25,8 +25,10 @@ from assemblyrl.skills import Waypoint
 from assemblyrl.types import BlockPose, Pose
 from assemblyrl.viewpoints import clearing_height
 
-#: the pick-and-place's descent to the block (`skills.pick_place`)
+#: the pick-and-place's descent to the block, and its lowering into the slot
+#: (`skills.pick_place`)
 DESCENT = 2
+LOWER = 6
 #: a grip moved off a block's centre: this fraction of its length, then this (the Panda's
 #: 22 mm fingers then span 14-36 mm of a Jenga block's 37.5 mm half)
 GRASP_SHIFT = 0.25

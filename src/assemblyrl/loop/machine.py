@@ -44,7 +44,7 @@ from assemblyrl.loop import carrying
 from assemblyrl.loop.agent import Agent
 from assemblyrl.loop.config import RunConfig
 from assemblyrl.loop.context import Context
-from assemblyrl.loop.inspection import REPLAN, final_check, inspect, recheck, slot_view
+from assemblyrl.loop.inspection import REPLAN, final_check, inspect, recheck
 from assemblyrl.loop.journal import Assembly, GiveUp, Journal, Observers
 from assemblyrl.loop.recovery.held import let_go_if_held
 from assemblyrl.loop.recovery.release import blocked_release, release_again
@@ -281,9 +281,11 @@ class Loop:
         if let_go_if_held(ctx, task.waypoints[0], done):
             look(ctx, recovery=True)
             return REPLAN
-        if slot_taken(ctx, task, done):  # the block put aside: what lies in the slot?
-            view = slot_view(ctx, slot_id, ctx.agent.tool_pose().yaw)
-            look(ctx, recovery=True, first=(view,))
+        taken = slot_taken(ctx, task, done)
+        if taken is not None:  # the block put aside: what lies in the slot?
+            if taken.dropped or knocks:  # it fell on its way over the build, or the fingers
+                recheck(ctx)  # knocked it
+            look(ctx, recovery=True, first=(taken.view,))
             return REPLAN
         if not done.lost_hold:
             raise GiveUp(done.failure)

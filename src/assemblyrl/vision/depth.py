@@ -27,7 +27,8 @@ import numpy as np
 from assemblyrl.types import BlockSpec, Detection, Pose
 from assemblyrl.vision.corners import CORNER_RULES
 
-#: pixels within this depth (m) of the nearest one inside an outline belong to the top face
+#: the top face is the shallowest band this deep (m) that holds `TOP_SHARE` of an outline's
+#: pixels, then the pixels within this depth of that band's median
 FACE_DEPTH = 0.004
 #: the outline is grown by this many pixels before looking for the face (its edge pixels mix
 #: the block and the table)

@@ -28,8 +28,8 @@ ASIDE_GRID = 0.01
 SET_DOWN_DESCENT = 2
 SET_DOWN_LOWER = 6
 SET_DOWN_RELEASE = 7
-#: the waypoints of `skills.set_down` before its `skills.put_down` (the pick)
-SET_DOWN_PICK = 4
+#: how many of `skills.set_down`'s waypoints come before its `skills.put_down` (the pick)
+SET_DOWN_PICKING = 4
 #: fingers open this much (m) wider than what they held have let go of it
 RELEASE_FREE = 0.002
 
@@ -116,28 +116,31 @@ def set_aside(
         others.append((pose, block.spec))
 
 
-def put_aside_held(ctx: Context, block: BlockPose) -> None:
-    """Take `block`, held flat with the tool where it stopped, up and over to the free spot of
-    the pick area farthest from every block known, and let it go low there
-    (`skills.put_down`); the next search sees where it lies."""
+def put_aside_held(ctx: Context, block: BlockPose, shift: tuple[float, float]) -> bool:
+    """Take `block`, held flat with the tool where it stopped (`shift` off the block's centre,
+    in the world's x and y), up and over so that its centre comes to the free spot of the pick
+    area farthest from every block known, and let it go low there (`skills.put_down`); the
+    next search sees where it lies. Whether it slipped out of the fingers on the way."""
     tool, skills = ctx.agent.tool_pose(), ctx.config.skills
     clear = ctx.agent.clear_z
-    here = BlockPose(block.id, Pose(tool.x, tool.y, block.pose.z, tool.yaw), block.spec)
-    spot = free_spot(
-        ctx.layout,
-        here,
-        ctx.world.known(),
-        lambda xy: ctx.agent.reaches(Pose(*xy, clear, tool.yaw)),
-    )
+    centre = (tool.x - shift[0], tool.y - shift[1])
+    here = BlockPose(block.id, Pose(*centre, block.pose.z, tool.yaw), block.spec)
+
+    def reaches(xy: tuple[float, float]) -> bool:
+        return ctx.agent.reaches(Pose(xy[0] + shift[0], xy[1] + shift[1], clear, tool.yaw))
+
+    spot = free_spot(ctx.layout, here, ctx.world.known(), reaches)
     if spot is None:
         raise GiveUp(f"no room in the pick area to put down block {block.id}, held")
     grip_width = min(block.spec.size[:2])
     below_tool = skills.grasp_above_center + block.spec.size[2] / 2
-    waypoints = put_down(block.id, tool, grip_width, below_tool, spot, clear, skills)
+    over = (spot[0] + shift[0], spot[1] + shift[1])
+    waypoints = put_down(block.id, tool, grip_width, below_tool, over, clear, skills)
     task = Handle(block.id, waypoints)
     done = ctx.do(task, recovery=True)
-    if _landed(ctx, block, task, done, grip_width, SET_DOWN_PICK):
+    if _landed(ctx, block, task, done, grip_width, SET_DOWN_PICKING) and not done.lost_hold:
         ctx.world.set_down(block.id, Pose(*spot, block.spec.size[2] / 2, tool.yaw))
+    return done.lost_hold
 
 
 def _landed(

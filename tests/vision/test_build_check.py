@@ -109,3 +109,24 @@ def test_a_covered_block_turned_15_degrees_shows_four_small_corners_that_count_t
     found = check(wall(C1_2=turned), wall())
     assert {u.slot for u in found} == {"C1-2"}
     assert all(u.area < MIN_AREA for u in found) and len(found) >= 2
+
+
+def test_the_table_under_a_bridge_seen_from_aside_is_nothing_but_a_missing_pillar_is_found():
+    from assemblyrl.types import BlockSpec
+
+    cube, plank = BlockSpec((0.04, 0.04, 0.04)), BlockSpec((0.15, 0.03, 0.015))
+    bridge = {
+        "left": (Pose(-0.055, 0.0, 0.02, 0.0), cube),
+        "right": (Pose(0.055, 0.0, 0.02, 0.0), cube),
+        "plank": (Pose(0.0, 0.0, 0.0475, 0.0), plank),
+    }
+    # from aside the camera sees the table under the span, 35 mm either side of the middle
+    seen = height_map(bridge.values(), 0.001)
+    span = (np.abs(seen[..., 0]) < 0.03) & (np.abs(seen[..., 1]) < 0.015)
+    seen[..., 2] = np.where(span, 0.0, seen[..., 2])
+    assert unlike(seen, bridge, eye_z=1.0, focal_px=1000.0) == []
+    # the table where the left pillar is believed, under the plank's end: that pillar is gone
+    gone = (np.abs(seen[..., 0] + 0.055) < 0.015) & (np.abs(seen[..., 1]) < 0.015)
+    seen[..., 2] = np.where(gone, 0.0, seen[..., 2])
+    found = unlike(seen, bridge, eye_z=1.0, focal_px=1000.0)
+    assert [(u.slot, u.higher) for u in found] == [("left", False)]

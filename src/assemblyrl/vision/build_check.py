@@ -9,7 +9,8 @@ block's half height:
 - a surface *higher* than anything believed there: a block pushed or turned out of its place
   (a covered one shows the corners that now stick out from under the blocks on it), or
   something resting on the build;
-- a surface *lower* than the blocks believed there: a block that is not where it was.
+- a surface *lower* than the blocks believed there: a block that is not where it was (unless
+  it lies below every block believed over it: the table under a bridge's span, seen from aside).
 
 Near every believed edge the expected height is taken from `EDGE` around it either way (the
 side faces a camera sees obliquely, the sensor's mixed pixels at a step, and the few
@@ -98,13 +99,18 @@ def unlike(
     near = finite & _over(x, y, build.values(), AROUND) & (z < ceiling)
     highest = np.zeros(z.shape)  # the expected height at its highest within EDGE ...
     lowest = np.zeros(z.shape)  # ... and at its lowest
+    floor = np.full(z.shape, np.inf)  # the lowest bottom of the blocks over a point
     for pose, spec in blocks:
-        top = pose.z + spec.size[2] / 2
+        top, bottom = pose.z + spec.size[2] / 2, pose.z - spec.size[2] / 2
+        inside = _over(x, y, [(pose, spec)], -EDGE)
         highest = np.where(_over(x, y, [(pose, spec)], EDGE), np.maximum(highest, top), highest)
-        lowest = np.where(_over(x, y, [(pose, spec)], -EDGE), np.maximum(lowest, top), lowest)
+        lowest = np.where(inside, np.maximum(lowest, top), lowest)
+        floor = np.where(inside, np.minimum(floor, bottom), floor)
     with np.errstate(invalid="ignore"):
         higher = near & (z > highest + STEP)
-        lower = near & (z < lowest - STEP)
+        # lower, but under every block believed over it: the space under an overhang (a plank
+        # across two pillars), seen from aside, not a block that is not there
+        lower = near & (z < lowest - STEP) & ~(z < floor - STEP)
     found = []
     for mask, is_higher in ((higher, True), (lower, False)):
         opened = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
@@ -147,15 +153,17 @@ def _whose(
     higher: bool,
 ) -> str | None:
     """The slot a patch concerns. Lower than believed: the slot of the highest block believed
-    over most of it (the one not there). Higher: the slot of the nearest block whose top is
-    at the patch's level (one pushed or turned out from where it was believed), else the
-    slot of the highest block it lies over (something rests on it)."""
+    over most of it that reaches down to its level (the one not there; one whose bottom is
+    higher overhangs it). Higher: the slot of the nearest block whose top is at the patch's
+    level (one pushed or turned out from where it was believed), else the slot of the highest
+    block it lies over (something rests on it)."""
     px, py = patch[:, 0], patch[:, 1]
     # the highest block believed over most of the patch
     under = [
         (pose.z, slot)
         for slot, (pose, spec) in build.items()
         if float(_over(px, py, [(pose, spec)], EDGE).mean()) > 0.5
+        and (higher or pose.z - spec.size[2] / 2 <= level + STEP)
     ]
     highest = max(under)[1] if under else None
     if not higher:

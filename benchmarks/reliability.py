@@ -7,7 +7,12 @@ drawn from a seed no test, tuning or earlier measurement used:
 - `no_faults/<robot>/<structure>`: seeds 11000.. (`--layouts`, 100 by default);
 - `faults/<kind>/<structure>`: the Panda, one fault kind at rate 0.2, seeds 30000..
   (`--fault-layouts`, 50 by default); `remove` takes blocks no spare replaces, so its
-  episodes cannot build: `ended_cannot_finish` counts those that end saying so.
+  episodes cannot build: `ended_cannot_finish` counts those that end saying so;
+- `sizes/<structure file>/<vision|truth>`: structures of other block sizes, the Panda, no
+  faults, seeds 20700.. (`--size-layouts`, 10 by default): the cube staircase and the
+  mixed-size structure the loop was developed on, and the cube columns and the bridge it was
+  not; the runs whose looks read the simulator (`truth`) report no verdicts (theirs agree by
+  construction, and are no evidence of the robot's own).
 
 Each group reports its success with a Wilson 95 % interval, the seed and reason of each
 failure, the robot's verdicts against the scorer's (a false alarm: its look says a block is
@@ -26,6 +31,7 @@ again what other code made.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import re
 import statistics
@@ -52,6 +58,14 @@ from assemblyrl.provenance import behaviour_version
 #: check covered blocks and the whole build (issue 32, item 4), so they are held out no longer
 NO_FAULT_SEEDS = 11_000
 FAULT_SEEDS = 30_000
+SIZE_SEEDS = 20_700
+#: structures of other block sizes: two the loop was developed on, two it was not
+SIZES = (
+    "examples/cube_stairs.yaml",
+    "examples/mixed.yaml",
+    "examples/cube_columns.yaml",
+    "examples/bridge.yaml",
+)
 RATE = 0.2
 ROBOTS = ("panda", "kinova")
 STRUCTURES = ("tower", "wall")
@@ -65,6 +79,8 @@ def jobs(
     fault_layouts: int,
     first: int = NO_FAULT_SEEDS,
     first_fault: int = FAULT_SEEDS,
+    size_layouts: int = 0,
+    first_size: int = SIZE_SEEDS,
 ) -> list[ClosedLoopJob]:
     out = []
     # seed by seed, so that a run cut short has some of every group
@@ -82,10 +98,20 @@ def jobs(
                     options = (*DEFAULTS, ("inject", (kind,)), ("fault_rate", RATE))
                     name = f"faults/{kind}/{structure}"
                     out.append(ClosedLoopJob(name, structure, options, False, seed))
+    if "sizes" in parts:
+        for seed in range(first_size, first_size + size_layouts):
+            for structure in SIZES:
+                digest = hashlib.sha256(Path(structure).read_bytes()).hexdigest()[:8]
+                for state in ("vision", "truth"):
+                    options = (*DEFAULTS, ("state", state))
+                    name = f"sizes/{structure}/{state}"
+                    out.append(ClosedLoopJob(name, structure, options, False, seed, digest))
     return out
 
 
-def group(records: list[dict]) -> dict:
+def group(records: list[dict], truth: bool = False) -> dict:
+    """A group's summary (see the module); `truth`: its looks read the simulator, so its
+    verdicts are left out."""
     n = len(records)
     built = sum(r["success"] for r in records)
     seeds = [r["seed"] for r in records]
@@ -108,7 +134,7 @@ def group(records: list[dict]) -> dict:
     episodes = [_episode(r) for r in records]
     verdicts = Confusion.of([i for e in episodes for i in e.inspections])
     # a false alarm: the robot's look says a block is out of place, the scorer says it is not
-    summary["verdicts"] = {**asdict(verdicts), "agreement": verdicts.agreement}
+    summary["verdicts"] = None if truth else {**asdict(verdicts), "agreement": verdicts.agreement}
     summary["unexplained_noticings"] = sum(len(e.unexplained) for e in episodes)
     summary["noticing"] = {kind: asdict(n) for kind, n in noticing(episodes, SYMPTOMS).items()}
     return summary
@@ -145,23 +171,35 @@ def _episode(record: dict) -> EpisodeRecord:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--parts", default="no_faults,faults", help="no_faults, faults")
+    parser.add_argument(
+        "--parts", default="no_faults,faults,sizes", help="no_faults, faults, sizes"
+    )
     parser.add_argument("--layouts", type=int, default=100, help="per robot and structure")
     parser.add_argument("--fault-layouts", type=int, default=50, help="per kind and structure")
     parser.add_argument("--seed", type=int, default=NO_FAULT_SEEDS, help="first no-fault seed")
     parser.add_argument("--fault-seed", type=int, default=FAULT_SEEDS, help="first fault seed")
+    parser.add_argument("--size-layouts", type=int, default=10, help="per structure and state")
+    parser.add_argument("--size-seed", type=int, default=SIZE_SEEDS, help="first sizes seed")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument("--out", type=Path, help="write the JSON here too")
     parser.add_argument("--work", type=Path, default=Path("runs/reliability"), help="job store")
     args = parser.parse_args()
     parts = {p.strip() for p in args.parts.split(",") if p.strip()}
-    unknown = parts - {"no_faults", "faults"}
+    unknown = parts - {"no_faults", "faults", "sizes"}
     if unknown:
         parser.error(f"unknown part(s): {', '.join(sorted(unknown))}")
     if args.out:  # before hours of work, not after
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.touch()
-    todo = jobs(parts, args.layouts, args.fault_layouts, args.seed, args.fault_seed)
+    todo = jobs(
+        parts,
+        args.layouts,
+        args.fault_layouts,
+        args.seed,
+        args.fault_seed,
+        args.size_layouts,
+        args.size_seed,
+    )
     outcome = run_script_jobs(todo, args.work, args.jobs, "episodes")
     groups: dict[str, list] = {}
     for job in todo:
@@ -173,7 +211,10 @@ def main() -> None:
         "commit": code_commit(),
         "behaviour_version": behaviour_version(),
         "fault_rate": RATE,
-        "groups": {name: group(records) for name, records in sorted(groups.items())},
+        "groups": {
+            name: group(records, name.endswith("/truth"))
+            for name, records in sorted(groups.items())
+        },
     }
     text = json.dumps(report, indent=2)
     print(text)

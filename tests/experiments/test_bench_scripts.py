@@ -176,3 +176,19 @@ def test_the_closed_loop_jobs_are_named_by_all_their_settings_and_their_files(mo
     other_rate = type(job)(job.name, job.structure, (("fault_rate", 0.3),), False, 0)
     other_file = type(job)(job.name, job.structure, job.options, False, 0, "0badf00d")
     assert len({job.key, other_rate.key, other_file.key}) == 3
+
+
+def test_the_reliability_sizes_are_other_block_sizes_from_vision_and_truth(monkeypatch):
+    monkeypatch.chdir(BENCHMARKS.parent)  # the structure files' paths are the repository's
+    script = _script("reliability", monkeypatch)
+    jobs = script.jobs({"sizes"}, 0, 0, size_layouts=2)
+    assert len({job.key for job in jobs}) == len(jobs) == 2 * len(script.SIZES) * 2
+    assert {job.seed for job in jobs} == {script.SIZE_SEEDS, script.SIZE_SEEDS + 1}
+    assert all(len(job.inputs) == 8 for job in jobs)  # a new version of a file: new jobs
+    states = {dict(job.options)["state"] for job in jobs}
+    assert states == {"vision", "truth"}
+    # runs whose looks read the simulator report no verdicts: theirs agree by construction
+    record = {"seed": 1, "success": True, "timesteps": 10, "failure": None, "faults": []}
+    record["inspections"] = [{"slot": "s1", "block": "B1", "robot_ok": True, "truth_ok": True}]
+    assert script.group([record], truth=True)["verdicts"] is None
+    assert script.group([record])["verdicts"]["both_ok"] == 1

@@ -24,25 +24,16 @@ another version of a structure file ran.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import statistics
 from dataclasses import asdict
 from pathlib import Path
 
-from assemblyrl.experiments.bench.jobs import ClosedLoopJob
+from assemblyrl.experiments.bench.jobs import ClosedLoopJob, structure_inputs
 from assemblyrl.experiments.bench.runner import run_script_jobs
 from assemblyrl.metrics import Confusion, FaultRecord, InspectionRecord
 
 RATE = 0.2
-
-
-def _inputs(structure: str) -> str:
-    """What of a structure file the behaviour version does not cover: its bytes."""
-    path = Path(structure)
-    if not path.is_file():
-        return ""
-    return hashlib.sha256(path.read_bytes()).hexdigest()[:8]
 
 
 def _jobs(episodes: int) -> list[ClosedLoopJob]:
@@ -58,7 +49,7 @@ def _jobs(episodes: int) -> list[ClosedLoopJob]:
             options = (("inject", (kind,)), ("fault_rate", RATE))
             jobs.append(ClosedLoopJob(f"kinds/{kind}", "tower", options, False, seed))
     for structure in ("examples/cube_stairs.yaml", "examples/mixed.yaml"):
-        digest = _inputs(structure)
+        digest = structure_inputs(structure)
         for state in ("truth", "vision"):
             for seed in range(episodes // 2):
                 name, options = f"sizes/{structure}/{state}", (("state", state),)

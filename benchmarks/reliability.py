@@ -31,7 +31,6 @@ again what other code made.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import re
 import statistics
@@ -39,7 +38,7 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from assemblyrl.experiments.bench.jobs import ClosedLoopJob
+from assemblyrl.experiments.bench.jobs import ClosedLoopJob, structure_inputs
 from assemblyrl.experiments.bench.runner import code_commit, run_script_jobs
 from assemblyrl.experiments.bench.tables import wilson
 from assemblyrl.faults import CANNOT_FINISH, FAULT_KINDS, SYMPTOMS
@@ -99,9 +98,9 @@ def jobs(
                     name = f"faults/{kind}/{structure}"
                     out.append(ClosedLoopJob(name, structure, options, False, seed))
     if "sizes" in parts:
+        digests = {structure: structure_inputs(structure) for structure in SIZES}
         for seed in range(first_size, first_size + size_layouts):
-            for structure in SIZES:
-                digest = hashlib.sha256(Path(structure).read_bytes()).hexdigest()[:8]
+            for structure, digest in digests.items():
                 for state in ("vision", "truth"):
                     options = (*DEFAULTS, ("state", state))
                     name = f"sizes/{structure}/{state}"

@@ -158,7 +158,8 @@ def _whose(
     level (one pushed or turned out from where it was believed), else the slot of the highest
     block it lies over (something rests on it)."""
     px, py = patch[:, 0], patch[:, 1]
-    # the highest block believed over most of the patch
+    # the highest block believed over most of the patch (for a lower patch, of those that
+    # reach down to it)
     under = [
         (pose.z, slot)
         for slot, (pose, spec) in build.items()

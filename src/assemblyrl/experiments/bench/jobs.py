@@ -125,6 +125,17 @@ class RecordResult(Result):
     record: dict
 
 
+def structure_inputs(structure: str) -> str:
+    """What of a structure the behaviour version does not cover, for `ClosedLoopJob.inputs`:
+    a digest of its file's bytes ("" for a built-in)."""
+    import hashlib
+
+    path = Path(structure)
+    if not path.is_file():
+        return ""
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:8]
+
+
 @dataclass(frozen=True)
 class ClosedLoopJob:
     """One episode of a group of `benchmarks/closed_loop.py` or `reliability.py`: `assemblyrl

@@ -154,11 +154,8 @@ def _landed(
         return task.waypoints[index - skipped] if index >= skipped else None
 
     def failed_at(index: int) -> bool:
-        return (
-            done.failure is not None
-            and waypoint(index) is not None
-            and (done.failed_at is waypoint(index))
-        )
+        at = waypoint(index)
+        return done.failure is not None and at is not None and done.failed_at is at
 
     if failed_at(SET_DOWN_DESCENT):
         # the open fingers came down on something beside it: leave it, for the next look to

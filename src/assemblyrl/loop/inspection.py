@@ -81,6 +81,7 @@ def inspect(
         ctx.journal.noticed("misplaced", slot_id, block.id, verdict.reason)
         return BlockPose(block.id, verdict.pose, block.spec)
     ctx.journal.noticed("missing", slot_id, block.id, verdict.reason)
+    ctx.world.went_missing(slot_id, block)
     recheck(ctx)  # where it went, it may have knocked others
     look(ctx, recovery=True)
     return REPLAN
@@ -227,8 +228,7 @@ def take_off(ctx: Context, slots: Sequence[str]) -> bool:
     for slot_id in slots:
         block = world.placed[slot_id]
         world.knocked(slot_id)  # it is no longer believed to stand there
-        set_aside_flat(ctx, block, others)
-        if block.id not in world.aside:  # left where it was: it stands there still
+        if not set_aside_flat(ctx, block, others):  # left where it was: it stands there still
             world.placed_in(slot_id, block)
             return False
     return True

@@ -55,7 +55,30 @@ class Search:
 def look(ctx: Context, recovery: bool, first: Sequence[Pose] = ()) -> None:
     """Look until every empty slot has a loose block of its size (or give up); blocks seen
     lying awkwardly are straightened (`recovery.straighten`), and the robot looks again.
-    The first search looks from `first` before the pick area (a slot found taken)."""
+    The first search looks from `first` before the pick area (a slot found taken). Searches
+    that come short of blocks lost from the build have those picked where they were placed
+    (`recovery.dismantle`: a heap no look makes out may hold them), and look again."""
+    from assemblyrl.loop.recovery.dismantle import dismantle  # (it imports this module)
+
+    while True:
+        try:
+            return _look(ctx, recovery, first)
+        except _Short as short:
+            if not dismantle(ctx):
+                ctx.journal.noticed("cannot finish", None, None, short.problem)
+                raise GiveUp(str(short)) from None
+        recovery, first = True, ()
+
+
+class _Short(Exception):
+    """The searches came short (`CANNOT_FINISH`), by `problem`."""
+
+    def __init__(self, message: str, problem: str):
+        super().__init__(message)
+        self.problem = problem
+
+
+def _look(ctx: Context, recovery: bool, first: Sequence[Pose]) -> None:
     problem = ""
     looks = ctx.settings.max_looks if ctx.config.inspect else 1
     short: list[str] = []  # what the whole searches in a row came short by
@@ -75,10 +98,10 @@ def look(ctx: Context, recovery: bool, first: Sequence[Pose] = ()) -> None:
                 continue
         short = [*short, problem] if problem and found.whole and not found.awkward else []
         if len(short) >= CANNOT_FINISH_SEARCHES and len(set(short)) == 1:
-            ctx.journal.noticed("cannot finish", None, None, problem)
-            raise GiveUp(
+            raise _Short(
                 f"{CANNOT_FINISH}: {problem}, in {len(short)} searches "
-                "of the whole pick area in a row"
+                "of the whole pick area in a row",
+                problem,
             )
         if problem and found.awkward and attempt + 1 < looks and ctx.config.inspect:
             ctx.world.sighted(found.sighting)
@@ -93,8 +116,7 @@ def look(ctx: Context, recovery: bool, first: Sequence[Pose] = ()) -> None:
         ctx.journal.noticed("too few blocks", None, None, problem)
     if not ctx.config.inspect:  # the paper's open loop: one look, no conclusions drawn
         raise GiveUp(problem)
-    ctx.journal.noticed("cannot finish", None, None, problem)
-    raise GiveUp(f"{CANNOT_FINISH}: after {looks} looks {problem}")
+    raise _Short(f"{CANNOT_FINISH}: after {looks} looks {problem}", problem)
 
 
 def search(ctx: Context, recovery: bool, first: Sequence[Pose] = ()) -> Search:

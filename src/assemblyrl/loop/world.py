@@ -112,6 +112,8 @@ class Belief(_Reads):
         blocked: where pick descents were blocked, (x, y), once for each time.
         slid: where blocks were slid from, (x, y), once for each time.
         aside: block id -> where a recovery set it down since the last search.
+        lost: slot id -> the block placed there that a look found out of it, no search since
+            having seen every block the empty slots need.
     """
 
     placed: Mapping[str, BlockPose]
@@ -124,6 +126,7 @@ class Belief(_Reads):
     blocked: tuple[tuple[float, float], ...]
     slid: tuple[tuple[float, float], ...]
     aside: Mapping[str, Pose]
+    lost: Mapping[str, BlockPose]
 
 
 @dataclass
@@ -149,6 +152,10 @@ class WorldModel(_Reads):
     blocked: list[tuple[float, float]] = field(default_factory=list)
     slid: list[tuple[float, float]] = field(default_factory=list)
     aside: dict[str, Pose] = field(default_factory=dict)
+    #: slot id -> the block placed there that a look found out of it (knocked, or gone from
+    #: it as it was let go), until a search sees every block the empty slots need or the slot
+    #: is filled again: where a heap no look can make out may hold it
+    lost: dict[str, BlockPose] = field(default_factory=dict)
     #: where a frame showed the build otherwise than believed and the slot's view found its
     #: block in place all the same: (x, y, z) of each such patch (something loose beside it)
     dismissed_at: list[tuple[float, float, float]] = field(default_factory=list)
@@ -171,6 +178,7 @@ class WorldModel(_Reads):
             tuple(self.blocked),
             tuple(self.slid),
             MappingProxyType(dict(self.aside)),
+            MappingProxyType(dict(self.lost)),
         )
 
     # -- what perception says ------------------------------------------------------------
@@ -184,6 +192,7 @@ class WorldModel(_Reads):
         self.loose = {b.id: b for b in blocks}
         self.sighting = Sighting()
         self.aside.clear()
+        self.lost.clear()
 
     def sighted(self, sighting: Sighting) -> None:
         """A search saw awkward things (on a side, leaning, stacked, clutter) to deal with."""
@@ -195,6 +204,7 @@ class WorldModel(_Reads):
         self.placed[verdict.slot] = BlockPose(block.id, verdict.pose, block.spec)
         self.verdicts[verdict.slot] = verdict
         self.covered.discard(verdict.slot)
+        self.lost.pop(verdict.slot, None)
 
     def judged(self, verdict: Verdict) -> None:
         """The last verdict on a slot's block, whatever it was."""
@@ -207,8 +217,13 @@ class WorldModel(_Reads):
     def knocked(self, slot_id: str) -> None:
         """The block of `slot_id` is not where it was placed: it is loose somewhere, for the
         next look to find."""
-        del self.placed[slot_id]
+        self.lost[slot_id] = self.placed.pop(slot_id)
         self.covered.discard(slot_id)
+
+    def went_missing(self, slot_id: str, block: BlockPose) -> None:
+        """`block`, just let go in `slot_id`, is not there: it is loose somewhere, for the
+        next look to find."""
+        self.lost[slot_id] = block
 
     # -- what actions did ----------------------------------------------------------------
 
@@ -224,6 +239,7 @@ class WorldModel(_Reads):
         """`block` was let go in `slot_id` and is believed there (as the look that follows
         sees it, where one does)."""
         self.placed[slot_id] = block
+        self.lost.pop(slot_id, None)
 
     def carrying(self, slot_id: str) -> None:
         """A carry into `slot_id` starts."""
@@ -236,6 +252,7 @@ class WorldModel(_Reads):
     def set_down(self, block_id: str, pose: Pose) -> None:
         """A recovery let `block_id` go at `pose`, aside; the next search sees where it lies."""
         self.aside[block_id] = pose
+        self.lost = {s: b for s, b in self.lost.items() if b.id != block_id}
 
     def dismissed(self, centre: tuple[float, float], z: float) -> None:
         """A patch a frame showed at `centre`, `z` up, is no placed block's: its slot's view

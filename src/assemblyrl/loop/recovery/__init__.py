@@ -10,5 +10,7 @@ of them:
 - `slide`: slide a block the fingers cannot come down to, clear of the build;
 - `clutter`: grip what no block's face explains at its top and let it fall flat;
 - `uncover`: set aside what rests on the build, hiding a placed block;
-- `straighten`: all of the above for what one search saw lying awkwardly.
+- `straighten`: all of the above for what one search saw lying awkwardly;
+- `slot_taken`: a held block whose slot is found taken is put aside, and the slot looked at;
+- `dismantle`: searches short of blocks lost from the build pick each where it was placed.
 """

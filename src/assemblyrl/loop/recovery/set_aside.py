@@ -23,9 +23,10 @@ from assemblyrl.workcell import CellLayout
 ASIDE_CLEARANCE = 0.015
 #: candidate spots for it, on a grid this fine (m) over the pick area
 ASIDE_GRID = 0.01
-#: the descent to a block `skills.set_down` picks up where it lies, the lowering of it to its
-#: spot, and the opening that lets it go
+#: the descent to a block `skills.set_down` picks up where it lies, the grasp, the lowering
+#: of it to its spot, and the opening that lets it go
 SET_DOWN_DESCENT = 2
+SET_DOWN_GRASP = 3
 SET_DOWN_LOWER = 6
 SET_DOWN_RELEASE = 7
 #: how many of `skills.set_down`'s waypoints come before its `skills.put_down` (the pick)
@@ -99,21 +100,32 @@ def set_aside(
     others: list[Obstacle],
     lift: float = 0.0,
     drop: float = 0.0,
-) -> None:
-    """Set `block` aside (`set_aside_task`) and add it where it was let go to `others`."""
+    blind: bool = False,
+) -> bool:
+    """Set `block` aside (`set_aside_task`) and add it where it was let go to `others`.
+    `blind`: a pick where no look has seen it (`recovery.dismantle`): fingers that come down
+    on something else or close on nothing there rise again, nothing noticed (it lies
+    elsewhere, or under what is in the way). Whether it came away from where it lay (a block
+    that slipped out of the fingers on the way lies somewhere about it, for the next search:
+    not at its spot, and if it was lost from the build it is so still)."""
     planned = set_aside_task(ctx, block, grip_width, below_centre, others, lift, drop)
     if planned is None:
         ctx.journal.noticed(
             "no room", None, block.id, f"no room in the pick area for block {block.id}"
         )
-        return
+        return False
     task, spot = planned
     done = ctx.do(task, recovery=True)
+    picking = (task.waypoints[SET_DOWN_DESCENT], task.waypoints[SET_DOWN_GRASP])
+    if blind and done.failure is not None and any(done.failed_at is w for w in picking):
+        ctx.rise("", block.id)  # something else in the way, or nothing there
+        return False
     landed = _landed(ctx, block, task, done, grip_width)
-    if landed:
+    if landed and not done.lost_hold:
         pose = Pose(*spot, block.spec.size[2] / 2, block.pose.yaw)
         ctx.world.set_down(block.id, pose)
         others.append((pose, block.spec))
+    return landed
 
 
 def put_aside_held(ctx: Context, block: BlockPose, shift: tuple[float, float]) -> bool:
@@ -191,7 +203,7 @@ def _landed(
     return True
 
 
-def set_aside_flat(ctx: Context, block: BlockPose, others: list[Obstacle]) -> None:
+def set_aside_flat(ctx: Context, block: BlockPose, others: list[Obstacle]) -> bool:
     """`set_aside` for a block lying flat: gripped across its width, its bottom half its
     height down."""
-    set_aside(ctx, block, min(block.spec.size[:2]), block.spec.size[2] / 2, others)
+    return set_aside(ctx, block, min(block.spec.size[:2]), block.spec.size[2] / 2, others)

@@ -14,7 +14,7 @@ from assemblyrl.loop import LoopSettings, Observers, RunConfig, assemble  # noqa
 from assemblyrl.loop.recovery.release import RELEASE_PRESS
 from assemblyrl.perception import Leaned
 from assemblyrl.skills import RELEASE
-from assemblyrl.types import BlockPose, Pose
+from assemblyrl.types import ActionResult, BlockPose, Pose
 
 
 def test_a_release_caught_on_the_block_presses_it_onto_its_support_and_opens_again():
@@ -95,3 +95,28 @@ def test_a_pick_whose_fingers_cannot_come_in_lets_go_of_what_they_hold_first():
     assert [r.trigger for r in done.recoveries] == ["release blocked"]
     assert "something is still between the fingers" in done.recoveries[0].detail
     assert [s.kind for s in done.steps].count("look") >= 2
+
+
+def test_a_pick_whose_fingers_cannot_open_rises_off_what_pinches_them_and_opens_again():
+    # the first pick's opening leaves the fingers shut (their tips pinched on a block under
+    # them, as when one slipped out as it was lowered): the arm rises off it, they open, and
+    # the robot looks and plans again
+    arm = FakeArm()
+    grip = arm.grip
+    pinched = []
+
+    def shut_once(width, label, min_hold=None, wait=True):
+        if label == "open for block D1" and not pinched:
+            pinched.append(label)
+            arm.log.append(label)
+            arm.width = 0.0
+            return ActionResult(label, 1, f"{label}: the fingers stopped at 0.0 mm", width=0.0)
+        return grip(width, label, min_hold, wait)
+
+    arm.grip = shut_once
+    done, *_ = run(arm=arm)
+    assert done.failure is None and len(done.order) == 2
+    assert [r.trigger for r in done.recoveries] == ["release blocked"]
+    assert "pinched" in done.recoveries[0].detail
+    opened = arm.log.index("open for block D1")
+    assert arm.log[opened + 1 : opened + 3] == ["rise to look again", "open for block D1, risen"]

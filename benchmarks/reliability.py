@@ -16,7 +16,9 @@ drawn from a seed no test, tuning or earlier measurement used:
 
 Each group reports its success with a Wilson 95 % interval, the seed and reason of each
 failure, the robot's verdicts against the scorer's (a false alarm: its look says a block is
-out of place, the scorer says it is not), the noticings no fault explains, and per fault kind
+out of place, the scorer says it is not; `alarm_precision`: the share of its verdicts "out of
+place" the scorer confirms, `alarm_recall`: the share of the blocks the scorer finds out of
+place when looked at that it said were), the noticings no fault explains, and per fault kind
 the noticing's recall and precision, median time to notice and to recover
 (`metrics.noticing`).
 
@@ -132,8 +134,18 @@ def group(records: list[dict], truth: bool = False) -> dict:
         summary["right_reason"] = sum(_right_reason(r) for r in removing)
     episodes = [_episode(r) for r in records]
     verdicts = Confusion.of([i for e in episodes for i in e.inspections])
-    # a false alarm: the robot's look says a block is out of place, the scorer says it is not
-    summary["verdicts"] = None if truth else {**asdict(verdicts), "agreement": verdicts.agreement}
+    # a false alarm: the robot's look says a block is out of place, the scorer says it is not;
+    # a miss: the look passed a block the scorer finds out of place (`Confusion`)
+    summary["verdicts"] = (
+        None
+        if truth
+        else {
+            **asdict(verdicts),
+            "agreement": verdicts.agreement,
+            "alarm_precision": verdicts.alarm_precision,
+            "alarm_recall": verdicts.alarm_recall,
+        }
+    )
     summary["unexplained_noticings"] = sum(len(e.unexplained) for e in episodes)
     summary["noticing"] = {kind: asdict(n) for kind, n in noticing(episodes, SYMPTOMS).items()}
     return summary

@@ -58,3 +58,19 @@ def test_a_frame_s_fault_is_noticed_by_a_symptom_about_no_slot():
     assert fault.recovered_after is None  # no slot to see settled
     # both views a block short are the miss's doing; the look at slot L1-a is no symptom of it
     assert [r.trigger for r in unexplained] == ["missing"]
+
+
+def test_the_robot_s_alarms_are_scored_against_the_truth_at_each_look():
+    from assemblyrl.metrics import Confusion
+
+    inspections = [
+        InspectionRecord("L1-a", "B1", False, False),  # out of place, said so
+        InspectionRecord("L1-b", "B2", False, True),  # a false alarm
+        InspectionRecord("L2-a", "B3", True, False),  # missed
+        InspectionRecord("L2-b", "B4", False, False),
+        InspectionRecord("L3-a", "B5", True, True),
+    ]
+    verdicts = Confusion.of(inspections)
+    assert verdicts.alarm_precision == 2 / 3 and verdicts.alarm_recall == 2 / 3
+    assert Confusion.of(inspections[-1:]).alarm_precision is None
+    assert Confusion.of(inspections[-1:]).alarm_recall is None

@@ -256,6 +256,20 @@ class Confusion:
         """The fraction of placements the two verdicts agree on (None without any)."""
         return (self.both_ok + self.both_failed) / self.total if self.total else None
 
+    @property
+    def alarm_precision(self) -> float | None:
+        """Of the robot's verdicts that a block is out of place, the share the truth confirms
+        (None without any)."""
+        alarms = self.both_failed + self.false_alarm
+        return self.both_failed / alarms if alarms else None
+
+    @property
+    def alarm_recall(self) -> float | None:
+        """Of the blocks the truth finds out of place when looked at, the share the robot
+        said were (None without any)."""
+        wrong = self.both_failed + self.missed
+        return self.both_failed / wrong if wrong else None
+
     @classmethod
     def of(cls, inspections: Sequence[InspectionRecord]) -> Confusion:
         count = {(robot, truth): 0 for robot in (True, False) for truth in (True, False)}

@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from loop_fakes import FakeArm, FakeEyes, blocks, logged_moves, run
 
 from assemblyrl.loop import LoopSettings, Observers, RunConfig, assemble  # noqa: F401
 from assemblyrl.loop.recovery import push_over
-from assemblyrl.loop.recovery.set_aside import ASIDE_CLEARANCE, free_spot
+from assemblyrl.loop.recovery.set_aside import ASIDE_BEYOND, ASIDE_CLEARANCE, aside_spot, free_spot
 from assemblyrl.perception import Leaned
+from assemblyrl.structures import resolve_structure
 from assemblyrl.types import BlockPose, BlockSpec, Pose
 from assemblyrl.workcell import CellLayout
 
@@ -64,3 +66,26 @@ def test_a_block_is_set_aside_where_the_arm_reaches():
     assert math.dist(spot, base) >= 0.42
     assert math.dist(spot, layout.pick_center) - 0.075 >= ASIDE_CLEARANCE
     assert free_spot(layout, block, others, lambda xy: False) is None
+
+
+def test_a_block_with_no_room_in_the_pick_area_is_set_down_beside_it_clear_of_the_slots():
+    # a pick area blocks fill (a person added some): D9, on the build, goes beside it, within
+    # ASIDE_BEYOND of its edges, clear of every block and of every slot's place
+    layout = CellLayout()
+    (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
+    full = [
+        (Pose(float(x), float(y), 0.0075, 0.0), BlockSpec())
+        for x in np.linspace(cx - sx / 2 + 0.04, cx + sx / 2 - 0.04, 6)
+        for y in np.linspace(cy - sy / 2 + 0.04, cy + sy / 2 - 0.04, 4)
+    ]
+    block = BlockPose("D9", Pose(-0.2, 0.125, 0.0225, 0.0))
+    assert free_spot(layout, block, full) is None
+    structure = resolve_structure("tower:2")
+    spot = aside_spot(layout, structure, block, full, lambda xy: True)
+    assert spot is not None
+    inside = abs(spot[0] - cx) <= sx / 2 and abs(spot[1] - cy) <= sy / 2
+    assert not inside
+    assert abs(spot[0] - cx) <= sx / 2 + ASIDE_BEYOND and abs(spot[1] - cy) <= sy / 2 + ASIDE_BEYOND
+    half = 0.075 / 2
+    for pose, spec in full + [(layout.slot_pose(s), s.block) for s in structure.slots]:
+        assert math.dist(spot, pose.position[:2]) - half - max(spec.size[:2]) / 2 >= ASIDE_CLEARANCE

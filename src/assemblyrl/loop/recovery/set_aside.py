@@ -15,6 +15,7 @@ from assemblyrl.loop.recovery.held import let_go_if_held
 from assemblyrl.loop.tasks import Handle
 from assemblyrl.loop.world import SAME_BLOCK, Obstacle
 from assemblyrl.skills import grip_yaw, put_down, set_down
+from assemblyrl.structures.spec import Structure
 from assemblyrl.types import BlockPose, Pose
 from assemblyrl.workcell import CellLayout
 
@@ -23,6 +24,9 @@ from assemblyrl.workcell import CellLayout
 ASIDE_CLEARANCE = 0.015
 #: candidate spots for it, on a grid this fine (m) over the pick area
 ASIDE_GRID = 0.01
+#: where the pick area has no room, it goes beside it, up to this far (m) beyond its edges
+#: (a block's length and clearance beyond the blocks lying along them)
+ASIDE_BEYOND = 0.12
 #: the descent to a block `skills.set_down` picks up where it lies, the grasp, the lowering
 #: of it to its spot, and the opening that lets it go
 SET_DOWN_DESCENT = 2
@@ -40,11 +44,14 @@ def free_spot(
     block: BlockPose,
     others: Sequence[Obstacle],
     reaches: Callable[[tuple[float, float]], bool] = lambda xy: True,
+    beyond: float = 0.0,
 ) -> tuple[float, float] | None:
-    """The point of the pick area farthest from every other block that the arm `reaches`, if
-    it is far enough that `block` set down there, at any yaw, touches none (None otherwise)."""
+    """The point of the pick area (grown by `beyond`, m, each way) farthest from every other
+    block that the arm `reaches`, if it is far enough that `block` set down there, at any
+    yaw, touches none (None otherwise)."""
     half = max(block.spec.size[:2]) / 2
     (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
+    sx, sy = sx + 2 * beyond, sy + 2 * beyond
     xs = np.arange(cx - sx / 2 + half, cx + sx / 2 - half + 1e-9, ASIDE_GRID)
     ys = np.arange(cy - sy / 2 + half, cy + sy / 2 - half + 1e-9, ASIDE_GRID)
     spots = []
@@ -64,6 +71,23 @@ def free_spot(
     return next((xy for _, xy in spots if reaches(xy)), None)
 
 
+def aside_spot(
+    layout: CellLayout,
+    structure: Structure,
+    block: BlockPose,
+    others: Sequence[Obstacle],
+    reaches: Callable[[tuple[float, float]], bool],
+) -> tuple[float, float] | None:
+    """Where to set `block` down (`free_spot`): in the pick area, or where it has no room
+    (blocks a person added fill it), beside it within `ASIDE_BEYOND`, clear of every slot's
+    place as well (the searches beyond the pick area find it there, if it is needed)."""
+    spot = free_spot(layout, block, others, reaches)
+    if spot is not None:
+        return spot
+    slots = [(layout.slot_pose(s), s.block) for s in structure.slots]
+    return free_spot(layout, block, [*others, *slots], reaches, ASIDE_BEYOND)
+
+
 def set_aside_task(
     ctx: Context,
     block: BlockPose,
@@ -80,7 +104,13 @@ def set_aside_task(
     clear, yaw = ctx.agent.clear_z + lift, grip_yaw(block.pose.yaw, math.pi)  # as set_down
     # where the arm reaches at the travel's height: one set down on its side is pushed over
     # there next, and near the arm's base the rise from it takes a joint past its limit
-    spot = free_spot(ctx.layout, block, others, lambda xy: ctx.agent.reaches(Pose(*xy, clear, yaw)))
+    spot = aside_spot(
+        ctx.layout,
+        ctx.structure,
+        block,
+        others,
+        lambda xy: ctx.agent.reaches(Pose(*xy, clear, yaw)),
+    )
     if spot is None:
         return None
     skills = ctx.config.skills
@@ -141,7 +171,7 @@ def put_aside_held(ctx: Context, block: BlockPose, shift: tuple[float, float]) -
     def reaches(xy: tuple[float, float]) -> bool:
         return ctx.agent.reaches(Pose(xy[0] + shift[0], xy[1] + shift[1], clear, tool.yaw))
 
-    spot = free_spot(ctx.layout, here, ctx.world.known(), reaches)
+    spot = aside_spot(ctx.layout, ctx.structure, here, ctx.world.known(), reaches)
     if spot is None:
         raise GiveUp(f"no room in the pick area to put down block {block.id}, held")
     grip_width = min(block.spec.size[:2])

@@ -185,6 +185,26 @@ def test_blocks_the_cell_does_not_hold_end_the_episode_with_what_is_missing():
     assert [r.trigger for r in done.recoveries][-1] == "cannot finish"
 
 
+def test_searches_short_by_the_same_blocks_end_it_whatever_else_their_frames_show():
+    # every other look also shows a speck no block explains: the searches come short by the
+    # same block all the same, and three in a row end it
+    from dataclasses import replace
+
+    from assemblyrl.loop.search import CANNOT_FINISH_SEARCHES
+
+    class Specks(FakeEyes):
+        def look(self, *args, **kwargs):
+            seen = super().look(*args, **kwargs)
+            speck = ("S1 at pixel (10, 10): too small",) if len(self.looked_from) % 2 else ()
+            return replace(seen, unmatched=speck)
+
+    done, *_ = run(eyes=Specks([blocks("D1")]))
+    assert done.failure.endswith(
+        f"in {CANNOT_FINISH_SEARCHES} searches of the whole pick area in a row"
+    )
+    assert [r.trigger for r in done.recoveries][-1] == "cannot finish"
+
+
 def test_a_block_found_again_by_a_later_search_is_no_reason_to_stop():
     # two whole searches (three looks each) come short (a block left out of their frames),
     # the third sees it

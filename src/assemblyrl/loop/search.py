@@ -81,7 +81,7 @@ class _Short(Exception):
 def _look(ctx: Context, recovery: bool, first: Sequence[Pose]) -> None:
     problem = ""
     looks = ctx.settings.max_looks if ctx.config.inspect else 1
-    short: list[str] = []  # what the whole searches in a row came short by
+    short: list[str] = []  # the blocks the whole searches in a row came short by
     checked: set[str] = set()  # placed slots looked at again for what a frame showed
     for attempt in range(looks):
         found = search(ctx, recovery or attempt > 0, first if attempt == 0 else ())
@@ -96,7 +96,10 @@ def _look(ctx: Context, recovery: bool, first: Sequence[Pose]) -> None:
             if odd and verify(ctx, {s: u.describe() for s, u in odd.items()}, odd):
                 short = []
                 continue
-        short = [*short, problem] if problem and found.whole and not found.awkward else []
+        # what they came short by: the blocks, not what the frames' rejects were (a speck the
+        # sensor's noise makes comes and goes)
+        needs = problem.split("; ")[0]
+        short = [*short, needs] if problem and found.whole and not found.awkward else []
         if len(short) >= CANNOT_FINISH_SEARCHES and len(set(short)) == 1:
             raise _Short(
                 f"{CANNOT_FINISH}: {problem}, in {len(short)} searches "

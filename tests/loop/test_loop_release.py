@@ -120,3 +120,25 @@ def test_a_pick_whose_fingers_cannot_open_rises_off_what_pinches_them_and_opens_
     assert "pinched" in done.recoveries[0].detail
     opened = arm.log.index("open for block D1")
     assert arm.log[opened + 1 : opened + 3] == ["rise to look again", "open for block D1, risen"]
+
+
+def test_fingers_that_cannot_open_wide_off_a_block_held_across_its_length_rise_all_the_same():
+    # as above, D1 held across 76 mm; opening wide stops at 45 mm (a block of the build beside
+    # them): the arm rises, the build is looked at again, and the robot plans from what it sees
+    arm = FakeArm(held_wide=1)
+    grip = arm.grip
+
+    def blocked_wide(width, label, min_hold=None, wait=True):
+        if label == f"{RELEASE} D1 wide":
+            arm.log.append(label)
+            arm.width = 0.045
+            failure = f"{label}: the fingers stopped at 45.0 mm of {width * 1000:.1f} mm asked for"
+            return ActionResult(label, 1, failure, width=0.045)
+        return grip(width, label, min_hold, wait)
+
+    arm.grip = blocked_wide
+    done, *_ = run(arm=arm)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries][:2] == ["release blocked", "release blocked"]
+    wide = arm.log.index(f"{RELEASE} D1 wide")
+    assert arm.log[wide + 1] == "rise to look again"

@@ -55,7 +55,13 @@ def release_again(ctx: Context, task: Carry, done: Executed) -> bool:
             steps, failure = steps + left.timesteps, left.failure
         ctx.record(task, steps, failure, True)
         if failure is not None:
-            raise GiveUp(failure)
+            # they cannot open out (a block beside them in the build): rise all the same; where
+            # the block is and what it knocked the next looks tell
+            journal.noticed("release blocked", slot_id, block.id, failure)
+            ctx.rise(slot_id, block.id)
+            recheck(ctx)
+            look(ctx, recovery=True)
+            return True
         return False
     here = arm.tool_pose()
     down = Pose(here.x, here.y, here.z - RELEASE_PRESS, here.yaw)

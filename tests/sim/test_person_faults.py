@@ -125,3 +125,27 @@ def test_what_stays_in_every_frame_is_part_of_the_scene_not_a_hand():
         # taken again 3 times, then the last frame as it is: nothing counts as occluded
         frame, seen, steps = clear_frame(arm, arm.capture(), ceiling=0.1)
         assert seen == 0 and steps == 3 and np.isnan(frame.depth[:, 0]).all()
+
+
+def test_a_miss_of_a_block_an_earlier_frame_of_the_search_showed_whole_changes_nothing():
+    # every frame paints one of the two blocks under the camera out: the first paints out a
+    # block no frame showed before; the second one the first showed whole changes nothing
+    # unless it is the same block again; a new pick begins another search
+    from assemblyrl.camera import camera_pose
+
+    with Cell() as cell:
+        arm = FaultyManipulator(cell, {"miss"}, 1.0, np.random.default_rng(0))
+        eye, rotation = camera_pose(arm.tool_pose(), arm.mount)
+        centre = eye - eye[2] / rotation[2, 2] * rotation[:, 2]  # under the camera's axis
+        for block, dx in (("B1", -0.04), ("B2", 0.04)):
+            cell.add_block(block, BlockSpec(), Pose(centre[0] + dx, centre[1], 0.0075, 0.0))
+        for _ in range(4):
+            arm.capture()
+        shown: set[str] = set()
+        for fault in arm.injected:
+            assert fault.kind == "miss" and fault.effective == (fault.block not in shown)
+            shown |= {"B1", "B2"} - {fault.block}  # the other was whole in that frame
+        assert any(f.effective for f in arm.injected) and not all(f.effective for f in arm.injected)
+        arm.grip(0.037, "open for block B1")  # a pick: the looks after it are another search
+        arm.capture()
+        assert arm.injected[-1].effective

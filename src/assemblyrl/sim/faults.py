@@ -12,7 +12,9 @@ notice what follows from it.
 - ``nudge``: after the retreat from a slot, the block just placed there is pushed 10-30 mm or
   turned 10-30 degrees on its support (to a place no other block takes).
 - ``miss``: one block in view is painted out of a frame of a look for loose blocks (colour
-  and depth), as if the detector had not seen it.
+  and depth), as if the detector had not seen it; it changes nothing (it is not effective)
+  where an earlier frame of the same search (the looks since the last pick began) showed
+  that block whole.
 - ``noise``: a camera frame is rendered under another light and gets Gaussian sensor noise.
 
 And what a person in the cell does, as the recovery literature tests it (objects removed,
@@ -122,6 +124,10 @@ class FaultyManipulator(SimManipulator):
         self._slipped: int | None = None  # the slip of the block held, its slot not yet known
         self._heading: str | None = None  # the slot the held block is carried to
         self._last_move = ""
+        #: the blocks whole in a frame of a look for loose blocks since the last pick began
+        #: (the frames of one search, as far as this arm can tell): a block an earlier frame
+        #: of the search showed whole was seen already, and painting it out changes nothing
+        self._in_view: set[str] = set()
 
     def _chance(self, kind: str, rng: np.random.Generator | None = None) -> bool:
         # every chance draws, whatever the kinds, so a kind's faults fall on the same chances
@@ -149,6 +155,7 @@ class FaultyManipulator(SimManipulator):
         result = super().grip(width, label, min_hold, wait)
         if label.startswith(OPEN_FOR):  # a new pick: for no slot until a carry names one
             self._heading = None
+            self._in_view.clear()  # and the looks after it are another search
         if min_hold is not None and result.ok:
             self._held = self._between_fingers()
             if self._held is not None and self._chance("slip"):
@@ -363,6 +370,8 @@ class FaultyManipulator(SimManipulator):
         # of a look at the build
         if self._chance("miss") and not self._of_build():
             frame = self._paint_out(frame)
+        elif not self._of_build():
+            self._in_view.update(block for block, _ in self._whole_in_view())
         if self._chance("occlude", self.person):
             frame = self._hand_over(frame)
         return frame
@@ -396,8 +405,8 @@ class FaultyManipulator(SimManipulator):
         block just placed as the retreat from its slot ends."""
         return self._last_move == LOOK_AT_BUILD or self._last_move.startswith(RETREAT)
 
-    def _paint_out(self, frame: Frame) -> Frame:
-        """The frame with one block in view replaced by the table around it."""
+    def _whole_in_view(self) -> list[tuple[str, np.ndarray]]:
+        """The blocks whole in the camera's view now, with their outlines in the image."""
         view, camera = self.cell.wrist_view(), self.cell.camera
         shown = []
         for block, spec in self.cell.blocks.items():
@@ -405,6 +414,12 @@ class FaultyManipulator(SimManipulator):
             inside = (hull >= 2).all() and (hull[:, 0] < camera.width - 2).all()
             if inside and (hull[:, 1] < camera.height - 2).all():
                 shown.append((block, hull))
+        return shown
+
+    def _paint_out(self, frame: Frame) -> Frame:
+        """The frame with one block in view replaced by the table around it (a miss that
+        changes nothing where an earlier frame of the search showed that block whole)."""
+        shown = self._whole_in_view()
         if not shown:
             return frame
         block, hull = shown[int(self.rng.integers(len(shown)))]
@@ -415,7 +430,9 @@ class FaultyManipulator(SimManipulator):
         rgb, depth = frame.rgb.copy(), frame.depth.copy()
         rgb[mask] = np.median(rgb[ring], axis=0).astype(np.uint8)
         depth[mask] = np.nanmedian(depth[ring])
-        self._note("miss", f"block {block} painted out of the frame", block=block)
+        seen = block in self._in_view
+        self._in_view.update(b for b, _ in shown if b != block)
+        self._note("miss", f"block {block} painted out of the frame", not seen, block)
         return Frame(rgb, depth)
 
     def _outline(self, block: str, spec, view, camera) -> np.ndarray:

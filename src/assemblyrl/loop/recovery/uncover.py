@@ -1,6 +1,5 @@
 """Uncover: look at the build from over it and set aside each loose block seen lying on a
-placed block that something hides (a block that fell onto the build), flat, on a side or
-leaning on it."""
+placed block that something hides (a block that fell onto the build)."""
 
 from __future__ import annotations
 
@@ -8,7 +7,6 @@ from collections.abc import Sequence
 
 from assemblyrl.loop.context import Context
 from assemblyrl.loop.recovery.set_aside import set_aside, set_aside_flat
-from assemblyrl.loop.recovery.straighten import set_aside_leaning
 from assemblyrl.loop.search import look_once, loose_in
 from assemblyrl.loop.world import SAME_LEVEL
 from assemblyrl.types import BlockPose
@@ -49,10 +47,3 @@ def uncover(ctx: Context, hidden: Sequence[str]) -> None:
             )
             ctx.journal.noticed("fallen", None, block.id, detail)
             set_aside(ctx, block, thickness, width / 2, others)
-    for leaned in perception.leaning:
-        block = leaned.block
-        # leaning on a hidden block, its centre higher than that block's top
-        if any(
-            ctx.world.lies_in(block, slot) and block.pose.z >= slot_top(ctx, slot) for slot in slots
-        ):
-            set_aside_leaning(ctx, leaned, others)

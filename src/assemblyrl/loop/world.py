@@ -225,6 +225,11 @@ class WorldModel(_Reads):
         next look to find."""
         self.lost[slot_id] = block
 
+    def picked_where_placed(self, slot_id: str) -> None:
+        """The block lost from `slot_id` was picked for where its slot is (found there or
+        not): it is looked for there no more."""
+        del self.lost[slot_id]
+
     # -- what actions did ----------------------------------------------------------------
 
     def taken(self, block_id: str) -> BlockPose:

@@ -370,7 +370,7 @@ class FaultyManipulator(SimManipulator):
         # of a look at the build
         if self._chance("miss") and not self._of_build():
             frame = self._paint_out(frame)
-        elif not self._of_build():
+        elif "miss" in self.kinds and not self._of_build():  # (only a miss asks)
             self._in_view.update(block for block, _ in self._whole_in_view())
         if self._chance("occlude", self.person):
             frame = self._hand_over(frame)

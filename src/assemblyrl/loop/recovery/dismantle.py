@@ -32,7 +32,7 @@ def dismantle(ctx: Context) -> bool:
     due = heaped(ctx)
     others = ctx.world.known()
     for slot_id, block in due:
-        del ctx.world.lost[slot_id]
+        ctx.world.picked_where_placed(slot_id)
         size = block.spec.size
         set_aside(ctx, block, min(size[:2]), size[2] / 2, others, blind=True)
     return bool(due)

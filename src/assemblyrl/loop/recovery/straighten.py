@@ -11,8 +11,6 @@ from assemblyrl.loop.context import Context
 from assemblyrl.loop.recovery.clutter import clear_clutter
 from assemblyrl.loop.recovery.push_over import push_over
 from assemblyrl.loop.recovery.set_aside import set_aside, set_aside_flat
-from assemblyrl.loop.world import Obstacle
-from assemblyrl.perception import Leaned
 
 
 def straighten(ctx: Context) -> None:
@@ -28,17 +26,11 @@ def straighten(ctx: Context) -> None:
         ctx.journal.noticed("stacked", None, block.id, detail)
         set_aside_flat(ctx, block, others)
     for leaned in seen.leaning:
-        set_aside_leaning(ctx, leaned, others)
+        block, tilt = leaned.block, leaned.tilt
+        length, width = max(block.spec.size[:2]), min(block.spec.size[:2])
+        height = block.spec.size[2]
+        below = length / 2 * math.sin(tilt) + height / 2 * math.cos(tilt)
+        detail = f"block {block.id} leans, tilted {math.degrees(tilt):.0f}°"
+        ctx.journal.noticed("leaning", None, block.id, detail)
+        set_aside(ctx, block, width, below, others)
     push_over(ctx, seen.fallen, others)
-
-
-def set_aside_leaning(ctx: Context, leaned: Leaned, others: list[Obstacle]) -> None:
-    """Set a leaning block down flat where there is room, gripped across its width (its side
-    faces stay upright as it leans on an end)."""
-    block, tilt = leaned.block, leaned.tilt
-    length, width = max(block.spec.size[:2]), min(block.spec.size[:2])
-    height = block.spec.size[2]
-    below = length / 2 * math.sin(tilt) + height / 2 * math.cos(tilt)
-    detail = f"block {block.id} leans, tilted {math.degrees(tilt):.0f}°"
-    ctx.journal.noticed("leaning", None, block.id, detail)
-    set_aside(ctx, block, width, below, others)

@@ -74,3 +74,30 @@ def test_the_robot_s_alarms_are_scored_against_the_truth_at_each_look():
     assert verdicts.alarm_precision == 2 / 3 and verdicts.alarm_recall == 2 / 3
     assert Confusion.of(inspections[-1:]).alarm_precision is None
     assert Confusion.of(inspections[-1:]).alarm_recall is None
+
+
+def test_an_added_block_resting_across_two_slots_is_noticed_about_either():
+    injected = [Injected("add", 50, "block X1 dropped", True, "X1", "L3-a", slots=("L3-b",))]
+    noticed = [Recovery("covered", "L3-b", "D4", "something rests on it", 60)]
+    (fault,), unexplained = fault_records(injected, noticed, [], start=0, built=True)
+    assert fault.detected and fault.trigger == "covered" and unexplained == ()
+
+
+def test_precision_counts_a_claim_no_fault_explains_as_right_only_where_the_truth_agrees():
+    from assemblyrl.metrics import EpisodeRecord, FaultRecord, noticing
+
+    fault = FaultRecord("displace", 100, "block B2 moved 30 mm", True, True, "knocked", True)
+    unexplained = (
+        # the block the displaced one pushed: out of place, truly
+        Recovery("knocked", "L1-b", "D3", "ended 9 mm from its slot", 120, confirmed=True),
+        Recovery("misplaced", "L2-a", "D4", "ended 6 mm from its slot", 140, confirmed=False),
+        Recovery("unlike", None, None, "no slot: no truth judges it", 150),
+        Recovery("occluded", None, None, "not a symptom of a displacement", 160),
+    )
+    record = EpisodeRecord(
+        seed=0, success=True, timesteps=200, dt=0.0, order=(), steps=(), blocks=(),
+        faults=(fault,), unexplained=unexplained,
+    )  # fmt: skip
+    ((kind, n),) = noticing([record], {"displace": ("knocked", "misplaced", "unlike")}).items()
+    assert kind == "displace" and (n.noticed, n.unexplained, n.false_alarms) == (1, 3, 2)
+    assert n.recall == 1.0 and n.precision == 2 / 4

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.faults import SYMPTOMS, FaultyManipulator, Injected
 from assemblyrl.sim.lab import MoveLab, model_key, scene_key
 from assemblyrl.sim.robots import ARMS
-from assemblyrl.sim.scorer import settle_blocks, slot_ok, verify
+from assemblyrl.sim.scorer import in_place, settle_blocks, slot_ok, slot_trouble, verify
 from assemblyrl.sim.truth import TruthSource
 from assemblyrl.sim.world import Cell, sample_layout
 from assemblyrl.skills import SkillParams, grasp_variant
@@ -313,8 +313,23 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
             ok = slot_ok(cell, config.structure, config.layout, config.tolerances, verdict.slot)
             truths.append((ok, cell.clock.timesteps - start))
 
+        confirmed: list[bool | None] = []
+
+        def claimed(recovery) -> None:  # the scorer's truth on a claim about a slot, then
+            filled = SLOT_CLAIMS.get(recovery.trigger)
+            if recovery.slot is None or filled is None:
+                confirmed.append(None)
+                return
+            trouble = slot_trouble(
+                cell, config.structure, config.layout, config.tolerances, recovery.slot, filled
+            )
+            confirmed.append(trouble is not None)
+
         observers = Observers(
-            on_perceived=hooks.on_perceived, on_placed=cell.remove_ghost, on_inspected=judged
+            on_perceived=hooks.on_perceived,
+            on_placed=cell.remove_ghost,
+            on_inspected=judged,
+            on_noticed=claimed,
         )
         measured = config.planner in COST_AWARE or config.measure_all
         costs = (lambda blocks, start: cost_model(config, blocks, start)) if measured else None
@@ -335,7 +350,10 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
         built = failure is None and success(checks, len(config.structure.slots))
         injected = getattr(backend, "injected", ())
         inspections = _inspections(done, truths)
-        faults, unexplained = fault_records(injected, done.recoveries, inspections, start, built)
+        recoveries = tuple(
+            replace(r, confirmed=c) for r, c in zip(done.recoveries, confirmed, strict=True)
+        )
+        faults, unexplained = fault_records(injected, recoveries, inspections, start, built)
         return EpisodeRecord(
             seed=seed,
             success=built,
@@ -349,7 +367,7 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
             predicted_timesteps=done.predicted,
             cost_failures=tuple(f"{f.segment} {f.key}: {f.reason}" for f in done.cost_failures),
             inspections=inspections,
-            recoveries=done.recoveries,
+            recoveries=recoveries,
             faults=faults,
             unexplained=unexplained,
             extra_timesteps=done.extra_timesteps,
@@ -365,7 +383,15 @@ def _backend(cell: Cell, config: RunConfig, seed: int) -> SimManipulator:
     person = np.random.default_rng([seed, 0xFA17, 1])  # a person in the cell: their own stream
     specs = tuple(dict.fromkeys(slot.block for slot in config.structure.slots))
     return FaultyManipulator(
-        cell, config.faults, config.fault_rate, rng, config.max_faults, person, specs
+        cell,
+        config.faults,
+        config.fault_rate,
+        rng,
+        config.max_faults,
+        person,
+        specs,
+        # a person moves, takes or drops onto the blocks standing in the build now
+        standing=lambda: in_place(cell, config.structure, config.layout, config.tolerances),
     )
 
 
@@ -376,6 +402,17 @@ def _inspections(done: Assembly, truths) -> tuple[InspectionRecord, ...]:
     )
 
 
+#: the robot's claims about a slot the scorer can check (`sim.scorer.slot_trouble`), each
+#: with whether it is about a placed block (True) or about an empty slot (False)
+SLOT_CLAIMS = {
+    "misplaced": True,
+    "missing": True,
+    "knocked": True,
+    "covered": True,
+    "unlike": True,
+    "in slot": False,
+    "slot taken": False,
+}
 #: faults that can leave their block within tolerance, so that nothing is wrong to notice
 MAYBE_HARMLESS = frozenset({"slip", "nudge"})
 #: a fault is noticed only by a symptom this many timesteps after it at most (a look again
@@ -385,13 +422,14 @@ NOTICE_WINDOW = 300
 
 def explains(fault: Injected, recovery: Recovery, start: int) -> bool:
     """Whether `recovery` is the robot noticing `fault`: a symptom of its kind, within
-    `NOTICE_WINDOW` after it, about the same slot (a fault about a frame, or a block carried
-    to no slot, is noticed by a symptom about no slot)."""
+    `NOTICE_WINDOW` after it, about the same slot, or one of the slots an added block came to
+    rest on (a fault about a frame, or a block carried to no slot, is noticed by a symptom
+    about no slot)."""
     at = fault.at_timestep - start
     return (
         recovery.trigger in SYMPTOMS[fault.kind]
         and at <= recovery.at_timestep <= at + NOTICE_WINDOW
-        and recovery.slot == fault.slot
+        and recovery.slot in fault.concerns
     )
 
 
@@ -477,7 +515,7 @@ def consequences(fault: Injected, noticed: Sequence[Recovery], start: int) -> se
             continue
         if r.at_timestep > last + NOTICE_WINDOW:
             break
-        if r.trigger in SYMPTOMS[fault.kind] and r.slot in (fault.slot, None):
+        if r.trigger in SYMPTOMS[fault.kind] and r.slot in (*fault.concerns, None):
             out.add(i)
             last = r.at_timestep
     return out

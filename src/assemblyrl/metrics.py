@@ -69,6 +69,9 @@ class Recovery:
         slot, block: what it concerned, where known.
         detail: what was seen, in words.
         at_timestep: the loop's timesteps when it was noticed.
+        confirmed: in simulation, the scorer's truth on a claim about a slot at that moment
+            (`episode.SLOT_CLAIMS`): True where something was wrong there, False where nothing
+            was (a false alarm); None for a claim about no slot, or one no truth judges.
     """
 
     trigger: str
@@ -76,6 +79,7 @@ class Recovery:
     block: str | None
     detail: str
     at_timestep: int
+    confirmed: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -315,10 +319,15 @@ class Noticing:
             wrong (`FaultRecord.effective`).
         noticed: the effective ones the robot noticed (`FaultRecord.detected`).
         unexplained: noticings of one of the kind's symptoms that no injected fault explains,
-            in the episodes that injected the kind (each counts against precision, even one
-            that saw a real consequence elsewhere).
+            in the episodes that injected the kind.
+        false_alarms: those of them the truth did not confirm: a claim about a slot the
+            scorer found nothing wrong at (`Recovery.confirmed`), or a claim about no slot
+            (no truth judges those: each counts as false).
         recall: noticed / effective (None without an effective fault).
-        precision: noticed / (noticed + unexplained) (None without any noticing).
+        precision: the share of claims that were right: (noticed + unexplained -
+            false_alarms) / (noticed + unexplained) (None without any noticing); a claim no
+            fault explains is right where it saw something really wrong (a block a displaced
+            one knocked, a placement of the robot's own that went wrong).
         median_notice_timesteps: from a fault to its noticing.
         median_recovery_timesteps: from a fault to its slot found in tolerance again.
     """
@@ -327,6 +336,7 @@ class Noticing:
     effective: int
     noticed: int
     unexplained: int
+    false_alarms: int
     recall: float | None
     precision: float | None
     median_notice_timesteps: float | None
@@ -343,17 +353,19 @@ def noticing(records: Sequence[EpisodeRecord], symptoms: dict) -> dict[str, Noti
         faults = [f for r in runs for f in r.faults if f.kind == kind]
         effective = [f for f in faults if f.effective]
         noticed = [f for f in effective if f.detected]
-        unexplained = sum(u.trigger in symptoms[kind] for r in runs for u in r.unexplained)
+        unexplained = [u for r in runs for u in r.unexplained if u.trigger in symptoms[kind]]
+        false_alarms = sum(u.confirmed is not True for u in unexplained)
         times = [f.noticed_after for f in noticed if f.noticed_after is not None]
         settled = [f.recovered_after for f in noticed if f.recovered_after is not None]
-        claims = len(noticed) + unexplained
+        claims = len(noticed) + len(unexplained)
         out[kind] = Noticing(
             injected=len(faults),
             effective=len(effective),
             noticed=len(noticed),
-            unexplained=unexplained,
+            unexplained=len(unexplained),
+            false_alarms=false_alarms,
             recall=len(noticed) / len(effective) if effective else None,
-            precision=len(noticed) / claims if claims else None,
+            precision=(claims - false_alarms) / claims if claims else None,
             median_notice_timesteps=statistics.median(times) if times else None,
             median_recovery_timesteps=statistics.median(settled) if settled else None,
         )

@@ -76,6 +76,63 @@ def test_an_added_block_is_a_spare_in_the_pick_area_and_a_fault_only_if_it_stays
             (fault,) = arm.injected
             lowest = cell.client.getAABB(arm._body("X1"))[0][2]
             assert fault.effective == (lowest > 0.004)
+            if fault.effective:  # on the build: on B1, the one standing block
+                assert fault.slot == "L1-a" and "resting on block B1 in slot L1-a" in fault.detail
+
+
+def test_a_block_dropped_over_a_covered_one_concerns_the_slot_of_the_block_it_lands_on():
+    above = Pose(SLOT.x, SLOT.y, SLOT.z + 0.015, 0.0)  # B2 lies on B1, in line with it
+    standing = {"B1": "L1-a", "B2": "L2-a"}
+    for seed in range(12):
+        with Cell() as cell:
+            cell.add_block("B1", BlockSpec(), SLOT)
+            cell.add_block("B2", BlockSpec(), above)
+            arm = FaultyManipulator(
+                cell, {"add"}, 1.0, np.random.default_rng(0), most=1, standing=standing.copy
+            )
+            arm.person = np.random.default_rng(seed)
+            arm._add()
+            (fault,) = arm.injected
+            if "over block B1" not in fault.detail:
+                continue
+            assert fault.slot == "L1-a"  # before it lands, the block it was dropped over
+            arm.wait(1.0, "let it land")
+            arm.capture()
+            (fault,) = arm.injected
+            if fault.effective:
+                assert fault.slot == "L2-a" and "resting on block B2 in slot L2-a" in fault.detail
+                return
+    pytest.fail("no seed dropped a block over B1 that stayed on the build")
+
+
+def test_the_truth_checks_a_claim_about_a_slot():
+    from assemblyrl.sim.scorer import slot_trouble
+    from assemblyrl.structures.library import tower
+    from assemblyrl.tasks import Tolerances
+    from assemblyrl.workcell import CellLayout
+
+    structure, layout = tower(), CellLayout()
+    with Cell() as cell:
+        slot = layout.slot_pose(structure.slot("L1-a"))
+        cell.add_block("B1", BlockSpec(), slot)
+        cell.add_block("B2", BlockSpec(), Pose(0.1, -0.25, 0.0075, 0.3))  # loose, far off
+
+        def trouble(slot_id, filled):
+            return slot_trouble(cell, structure, layout, Tolerances(), slot_id, filled)
+
+        assert trouble("L1-a", True) is None  # a claim there is wrong: a false alarm
+        assert trouble("L1-b", False) is None  # the empty slot is empty
+        assert "no block stands" in trouble("L1-b", True)  # believed placed: it is not
+        # a loose block laid on B1's top: something rests on the block in L1-a
+        cell.client.resetBasePositionAndOrientation(
+            cell.block_body("B2"), (slot.x, slot.y, slot.z + 0.015), (0, 0, 0, 1)
+        )
+        assert "lies in slot L1-a or on its block" in trouble("L1-a", True)
+        # B1 pushed 12 mm: no block stands in L1-a within tolerance
+        cell.client.resetBasePositionAndOrientation(
+            cell.block_body("B1"), (slot.x + 0.012, slot.y, slot.z), (0, 0, 0, 1)
+        )
+        assert "no block stands in slot L1-a" in trouble("L1-a", True)
 
 
 def test_a_hand_over_the_view_is_seen_and_the_frame_taken_again():

@@ -19,6 +19,7 @@ class Observers:
     on_perceived: Callable[[Perception], None] | None = None
     on_placed: Callable[[str], None] | None = None
     on_inspected: Callable[[Verdict], None] | None = None
+    on_noticed: Callable[[Recovery], None] | None = None
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,10 @@ class Journal:
 
     def noticed(self, trigger: str, slot: str | None, block: str | None, detail: str) -> None:
         """Something went wrong, of kind `trigger` (`metrics.Recovery`), noticed now."""
-        self.recoveries.append(Recovery(trigger, slot, block, " ".join(detail.split()), self.now))
+        recovery = Recovery(trigger, slot, block, " ".join(detail.split()), self.now)
+        self.recoveries.append(recovery)
+        if self.observers.on_noticed is not None:
+            self.observers.on_noticed(recovery)
 
     def verdict(self, verdict: Verdict) -> None:
         self.verdicts.append(verdict)

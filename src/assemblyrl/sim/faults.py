@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import cv2
@@ -83,6 +83,13 @@ class Injected:
     effective: bool = True
     block: str | None = None
     slot: str | None = None
+    #: the other slots it concerns: an added block resting across the blocks of two
+    slots: tuple[str, ...] = ()
+
+    @property
+    def concerns(self) -> tuple[str | None, ...]:
+        """Every slot it concerns (`slot` first)."""
+        return (self.slot, *self.slots)
 
 
 #: the slot a move is for, as the skills name it ("carry block B1 above slot L1-a", "lower
@@ -105,6 +112,7 @@ class FaultyManipulator(SimManipulator):
         most: int | None = None,
         person: np.random.Generator | None = None,
         specs: Sequence[BlockSpec] = (),
+        standing: Callable[[], dict[str, str]] | None = None,
     ) -> None:
         super().__init__(cell)
         self.kinds, self.rate, self.rng, self.most = frozenset(kinds), rate, rng, most
@@ -116,6 +124,9 @@ class FaultyManipulator(SimManipulator):
         self.injected: list[Injected] = []
         #: the slot each placed block was released in (the simulator's ids)
         self.in_slot: dict[str, str] = {}
+        #: the blocks standing in a slot within tolerance now, with their slots (the scorer's
+        #: truth): what a person finds placed; without it, where each block was released
+        self.standing = standing or (lambda: dict(self.in_slot))
         self._added = 0
         #: blocks dropped onto the build, not yet seen to rest (their fault's index)
         self._landing: dict[str, int] = {}
@@ -258,8 +269,13 @@ class FaultyManipulator(SimManipulator):
         if self._chance("displace", self.person):
             self._displace()
 
-    def _placed_blocks(self) -> list[str]:
-        return [b for b in self.in_slot if b in self.cell.blocks and b != self._held]
+    def _placed_blocks(self) -> dict[str, str]:
+        """The blocks standing in the build now (not the one held), with their slots."""
+        return {
+            b: slot
+            for b, slot in self.standing().items()
+            if b in self.cell.blocks and b != self._held
+        }
 
     def _remove(self) -> None:
         """A loose or a placed block taken out of the cell (what rested on it falls)."""
@@ -267,8 +283,9 @@ class FaultyManipulator(SimManipulator):
         if not blocks:
             return
         block = blocks[int(self.person.integers(len(blocks)))]
-        slot = self.in_slot.pop(block, None)
-        where = f"from slot {slot}" if slot else "from the pick area"
+        slot = self._placed_blocks().get(block)
+        self.in_slot.pop(block, None)
+        where = f"from slot {slot}" if slot else "(a loose one)"
         self.cell.remove_block(block)
         self._note("remove", f"block {block} taken away {where}", block=block, slot=slot)
 
@@ -279,13 +296,13 @@ class FaultyManipulator(SimManipulator):
         block = f"X{self._added}"
         placed = self._placed_blocks()
         if placed and self.person.random() < 0.5:
-            under = placed[int(self.person.integers(len(placed)))]
+            under = list(placed)[int(self.person.integers(len(placed)))]
             pose, _ = self.cell.block_state(under)
             top = pose.z + self.cell.blocks[under].size[2] / 2
             yaw = float(self.person.uniform(-math.pi, math.pi))
             drop = Pose(pose.x, pose.y, top + spec.size[2] / 2 + 0.05, yaw)
-            slot = self.in_slot[under]
-            where = f"onto block {under} in slot {slot}"
+            slot = placed[under]
+            where = f"over block {under} in slot {slot}"
         else:
             occupied = [(self.cell.block_state(b)[0], s) for b, s in self.cell.blocks.items()]
             try:
@@ -297,7 +314,7 @@ class FaultyManipulator(SimManipulator):
             slot, where = None, "into the pick area"
         self.cell.add_block(block, spec, drop)
         # one in the pick area puts nothing wrong (a spare); one onto the build, if it stays
-        # there (`_landed`)
+        # there (`_landed`, which names the slots of the blocks it came to rest on)
         self._note("add", f"block {block} dropped {where}", slot is not None, block, slot)
         if slot is not None:
             self._landing[block] = len(self.injected) - 1
@@ -305,7 +322,9 @@ class FaultyManipulator(SimManipulator):
     def _landed(self) -> None:
         """A block dropped onto the build that has come to rest puts something wrong only if
         it rests there, off the table; one that fell off is a spare (seen at a frame at least
-        `LANDING_SECONDS` after the drop)."""
+        `LANDING_SECONDS` after the drop). One that stays concerns the slots of the standing
+        blocks it rests on (not the one it was dropped over: from over a covered block it
+        lands on those above)."""
         for block, index in list(self._landing.items()):
             fault = self.injected[index]
             waited = (self.cell.clock.timesteps - fault.at_timestep) * self.cell.clock.dt
@@ -316,6 +335,32 @@ class FaultyManipulator(SimManipulator):
             if lowest < ON_TABLE:
                 detail = f"{fault.detail}, and fell off onto the table"
                 self.injected[index] = replace(fault, detail=detail, effective=False)
+                continue
+            under = self._resting_on(block)
+            if not under:
+                detail = f"{fault.detail}, and came to rest on no standing block"
+                self.injected[index] = replace(fault, detail=detail, slot=None)
+                continue
+            named = ", ".join(f"block {b} in slot {s}" for b, s in under)
+            self.injected[index] = replace(
+                fault,
+                detail=f"{fault.detail}, resting on {named}",
+                slot=under[0][1],
+                slots=tuple(s for _, s in under[1:]),
+            )
+
+    def _resting_on(self, block: str) -> list[tuple[str, str]]:
+        """The standing blocks `block` touches from above, highest first, with their slots."""
+        body, client = self._body(block), self.cell.client
+        lowest = client.getAABB(body)[0][2]
+        under = []
+        for other, slot in self._placed_blocks().items():
+            if other == block or not client.getContactPoints(body, self._body(other)):
+                continue
+            top = client.getAABB(self._body(other))[1][2]
+            if top <= lowest + 0.005:  # beneath it, not beside it
+                under.append((top, other, slot))
+        return [(b, s) for _, b, s in sorted(under, reverse=True)]
 
     def _displace(self) -> None:
         """A placed block (a covered one too) moved 10-40 mm or turned 10-45 degrees by hand
@@ -323,14 +368,14 @@ class FaultyManipulator(SimManipulator):
         placed = self._placed_blocks()
         if not placed:
             return
-        block = placed[int(self.person.integers(len(placed)))]
+        block = list(placed)[int(self.person.integers(len(placed)))]
         body, client = self._body(block), self.cell.client
         position, orientation = client.getBasePositionAndOrientation(body)
         offset, turn, detail = _push_or_turn(self.person, (0.010, 0.040), (10, 45), "moved")
         rotated = _turned(orientation, turn)
         client.resetBasePositionAndOrientation(body, np.asarray(position) + offset, rotated)
         client.resetBaseVelocity(body, (0, 0, 0), (0, 0, 0))
-        slot = self.in_slot[block]
+        slot = placed[block]
         self._note("displace", f"block {block} in slot {slot} {detail}", block=block, slot=slot)
 
     def _free(self, block: str, position, yaw: float, spec) -> bool:

@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from assemblyrl.sim.world import Cell
+from assemblyrl.structures.geometry import overlap_area, rectangle
 from assemblyrl.structures.spec import Structure
 from assemblyrl.tasks import BlockCheck, Tolerances, check_block, greedy_match
 from assemblyrl.workcell import CellLayout
@@ -86,3 +87,56 @@ def slot_ok(
 ) -> bool:
     """The truth's verdict on one slot now (as `verify` would judge it)."""
     return any(c.slot == slot_id and c.ok for c in verify(cell, structure, layout, tolerances))
+
+
+def in_place(
+    cell: Cell, structure: Structure, layout: CellLayout, tolerances: Tolerances
+) -> dict[str, str]:
+    """Each block standing in a slot within tolerance now, with its slot (as `verify` judges)."""
+    return {c.block: c.slot for c in verify(cell, structure, layout, tolerances) if c.ok}
+
+
+#: a body counts as in a slot, or on the block in it, where its footprint shares this much
+#: (m²) with the slot's and its height range reaches into the slot's, or onto its top ...
+INTRUDES_AREA = 25e-6
+#: ... within this much (m): a block resting on the slot's block reaches its top
+INTRUDES_REACH = 0.003
+
+
+def slot_trouble(
+    cell: Cell,
+    structure: Structure,
+    layout: CellLayout,
+    tolerances: Tolerances,
+    slot_id: str,
+    filled: bool,
+) -> str | None:
+    """What the truth finds wrong at one slot now, in words, or None: the robot's claim that
+    something is wrong there, checked.
+
+    `filled`: the claim is about a placed block (pushed, gone, covered, unlike what the robot
+    believed), which is right when no block stands in the slot within tolerance; for either
+    claim, a block standing in no slot within tolerance (knocked, fallen, added, set down
+    wrong) in the slot or on the block in it is something wrong there.
+    """
+    checks = verify(cell, structure, layout, tolerances)
+    if filled and not any(c.slot == slot_id and c.ok for c in checks):
+        return f"no block stands in slot {slot_id} within tolerance"
+    standing = {c.block for c in checks if c.ok}
+    slot = structure.slot(slot_id)
+    target = layout.slot_pose(slot)
+    size = slot.block.size
+    footprint = rectangle(target.position[:2], (size[0] / 2, size[1] / 2), target.yaw)
+    low, high = target.z - size[2] / 2, target.z + size[2] / 2 + INTRUDES_REACH
+    for block, spec in cell.blocks.items():
+        if block in standing:
+            continue
+        pose, _ = cell.block_state(block)
+        (_, _, bottom), (_, _, top) = cell.client.getAABB(cell.block_body(block))
+        if bottom >= high or top <= low + INTRUDES_REACH:
+            continue
+        theirs = rectangle((pose.x, pose.y), (spec.size[0] / 2, spec.size[1] / 2), pose.yaw)
+        shared = overlap_area(footprint, theirs)
+        if shared >= INTRUDES_AREA:
+            return f"block {block} lies in slot {slot_id} or on its block ({shared * 1e6:.0f} mm²)"
+    return None

@@ -297,9 +297,13 @@ class Cell:
         if body is not None:
             self.client.removeBody(body)
 
+    def block_body(self, block_id: str) -> int:
+        """A block's PyBullet body id."""
+        return self.sim._bodies_idx[f"block:{block_id}"]
+
     def block_state(self, block_id: str) -> tuple[Pose, float]:
         """A block's true pose and its tilt (see `pose_and_tilt`)."""
-        body = self.sim._bodies_idx[f"block:{block_id}"]
+        body = self.block_body(block_id)
         position, orientation = self.client.getBasePositionAndOrientation(body)
         return pose_and_tilt(position, orientation, self.blocks[block_id].size)
 

@@ -241,6 +241,30 @@ def test_five_blocks_of_one_height_touching_are_all_told_apart():
     assert np.asarray(split) == pytest.approx(np.asarray(centres), abs=0.5)
 
 
+def test_blocks_touching_are_told_apart_where_a_stereo_sensor_reads_nothing_along_their_edges():
+    # three end to end, the middle one a third of a width aside: the sensor reads nothing
+    # on a band of pixels along every edge, the shared ones too (seed 30707's wall)
+    scale = K.focal_px / (0.4 - 0.015)
+    length, width = 0.075 * scale, 0.025 * scale
+    depth = flat()
+    placement = [
+        ((200, 200), 0),
+        ((200 + length, 200 + width / 3), 0),
+        ((200 + 2 * length, 200), 0),
+    ]
+    corners = [_face(depth, c, a, length, width) for c, a in placement]
+    blob = (depth < 0.39).astype(np.uint8)
+    contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    (outline,) = [c.reshape(-1, 2) for c in contours]
+    for c in corners:  # two pixels unread along each block's outline
+        cv2.polylines(depth, [np.round(c).astype(np.int32)], True, float("nan"), 2)
+    found = split_by_shape(outline, depth, 0.4, [(0.075, 0.025, 0.015)], K.focal_px)
+    centres = sorted(tuple(d.center_px) for d in found)
+    truth = sorted(tuple(c.mean(axis=0)) for c in corners)
+    # each within 3 px (2 mm) of its block's centre, where the unread ends leave some play
+    assert len(found) == 3 and np.asarray(centres) == pytest.approx(np.asarray(truth), abs=3.0)
+
+
 def test_a_face_of_one_blocks_size_with_a_bite_out_of_it_is_that_block():
     # a block on its side (75 x 15 mm face, 25 mm up) whose face a painted-out neighbour bit
     scale = K.focal_px / (0.4 - 0.025)

@@ -560,7 +560,9 @@ def _most(face: np.ndarray, half: np.ndarray) -> int:
     return int(face.sum() / (4 * half[0] * half[1])) + 1
 
 
-#: `split_by_shape` accepts a block's rectangle where the blob covers this much of it ...
+#: `split_by_shape` accepts a block's rectangle where the blob covers this much of what the
+#: depth sensor read of it (a stereo sensor reads nothing on many pixels along the edges
+#: where blocks meet: those count neither way) ...
 SPLIT_COVERAGE = 0.9
 #: ... and gives up where more than this fraction of a block's face is left unexplained
 SPLIT_LEFTOVER = 0.25
@@ -599,20 +601,28 @@ def split_by_shape(
     mask = np.zeros(depth.shape, np.uint8)
     cv2.fillPoly(mask, [np.round(np.asarray(outline)).astype(np.int32)], 1)
     height = camera_z - depth
+    unread = mask.astype(bool) & np.isnan(depth)
     for length, width, h in dict.fromkeys(faces):
         face = mask.astype(bool) & (np.abs(height - h) < FACE_DEPTH)
         scale = focal_px / (camera_z - h)  # pixels per metre at the face's depth
         half = np.array([length, width]) * scale / 2
         count = _most(face, half) if most is None else most
-        found = _fit_rectangles(face, half, count, whole)
+        found = _fit_rectangles(face, half, count, whole, unread)
         if found:
             return found
     return []
 
 
 def _fit_rectangles(
-    face: np.ndarray, half: np.ndarray, most: int, whole: bool = True
+    face: np.ndarray,
+    half: np.ndarray,
+    most: int,
+    whole: bool = True,
+    unread: np.ndarray | None = None,
 ) -> list[Detection]:
+    """Block rectangles (half sides `half`, pixels) fitted one by one to the `face` pixels,
+    best first (see `split_by_shape`); `unread`: the pixels the depth sensor read nothing
+    on, which count neither for nor against a rectangle."""
     rect_area = 4 * half[0] * half[1]
     left = face.copy()
     found = []
@@ -641,19 +651,20 @@ def _fit_rectangles(
             centre, angle = best, turned
             if not edge:
                 break
-        if count < SPLIT_COVERAGE * rect_area:
-            break
         box = (
             (float(centre[0]), float(centre[1])),
             (2 * half[0], 2 * half[1]),
             math.degrees(angle),
         )
         corners = cv2.boxPoints(box).astype(np.float32)
+        taken = np.zeros(left.shape, np.uint8)
+        cv2.fillConvexPoly(taken, np.round(corners).astype(np.int32), 1)
+        blind = 0 if unread is None else int((taken.astype(bool) & unread).sum())
+        if count < SPLIT_COVERAGE * (rect_area - blind):
+            break
         contour = corners.reshape(-1, 1, 2)
         geom = CORNER_RULES["min_area_rect"](contour, contour.astype(np.int32), None)
         found.append(Detection(geom.center, geom.corners, geom.yaw, rect_area, geom.size))
-        taken = np.zeros(left.shape, np.uint8)
-        cv2.fillConvexPoly(taken, np.round(corners).astype(np.int32), 1)
         left &= ~cv2.dilate(taken, np.ones((3, 3), np.uint8)).astype(bool)
     if not whole:
         return found

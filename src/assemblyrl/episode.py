@@ -492,6 +492,7 @@ def fault_records(
                 built and detected,
                 block=fault.block,
                 slot=fault.slot,
+                slots=fault.slots,
                 noticed_after=noticed[match].at_timestep - at if detected else None,
                 recovered_after=settled - at if detected and settled is not None else None,
             )

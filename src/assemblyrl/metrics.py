@@ -111,6 +111,7 @@ class FaultRecord:
         recovered: the robot noticed it, carried on and built the structure.
         block: the block it concerns (the simulator's id), if one.
         slot: the slot it concerns (the one its block was carried to or placed in), if one.
+        slots: the other slots it concerns (an added block resting on the blocks of two).
         noticed_after: timesteps from the fault to the noticing.
         recovered_after: timesteps from the fault until the robot and the scorer next found
             its slot holding a block in tolerance.
@@ -125,6 +126,7 @@ class FaultRecord:
     recovered: bool
     block: str | None = None
     slot: str | None = None
+    slots: tuple[str, ...] = ()
     noticed_after: int | None = None
     recovered_after: int | None = None
 

@@ -123,6 +123,12 @@ def test_the_truth_checks_a_claim_about_a_slot():
         assert trouble("L1-a", True) is None  # a claim there is wrong: a false alarm
         assert trouble("L1-b", False) is None  # the empty slot is empty
         assert "no block stands" in trouble("L1-b", True)  # believed placed: it is not
+        # the block of slot L2-a, on B1 as the tower puts it but 6 mm off: L2-a's trouble,
+        # not L1-a's
+        upper = layout.slot_pose(structure.slot("L2-a"))
+        cell.add_block("B3", BlockSpec(), Pose(upper.x + 0.006, upper.y, upper.z, upper.yaw))
+        assert trouble("L1-a", True) is None and "no block stands" in trouble("L2-a", True)
+        cell.remove_block("B3")
         # a loose block laid on B1's top: something rests on the block in L1-a
         cell.client.resetBasePositionAndOrientation(
             cell.block_body("B2"), (slot.x, slot.y, slot.z + 0.015), (0, 0, 0, 1)

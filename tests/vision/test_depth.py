@@ -265,6 +265,18 @@ def test_blocks_touching_are_told_apart_where_a_stereo_sensor_reads_nothing_alon
     assert len(found) == 3 and np.asarray(centres) == pytest.approx(np.asarray(truth), abs=3.0)
 
 
+def test_a_rectangle_the_depth_read_a_third_of_is_no_block():
+    # the colour outline of a block the depth sensor read only a third of (a shadow over the
+    # rest): the rectangle that third allows is mostly guesswork, not a block found
+    scale = K.focal_px / (0.4 - 0.015)
+    length, width = 0.075 * scale, 0.025 * scale
+    depth = flat()
+    corners = _face(depth, (200, 200), 0, length, width)
+    depth[:, round(200 - length / 2 + length / 3) :] = float("nan")
+    faces = [(0.075, 0.025, 0.015)]
+    assert split_by_shape(corners.tolist(), depth, 0.4, faces, K.focal_px, whole=False) == []
+
+
 def test_a_face_of_one_blocks_size_with_a_bite_out_of_it_is_that_block():
     # a block on its side (75 x 15 mm face, 25 mm up) whose face a painted-out neighbour bit
     scale = K.focal_px / (0.4 - 0.025)

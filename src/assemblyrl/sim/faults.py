@@ -283,7 +283,8 @@ class FaultyManipulator(SimManipulator):
         if not blocks:
             return
         block = blocks[int(self.person.integers(len(blocks)))]
-        slot = self._placed_blocks().get(block)
+        # a placed block out of place is still one the robot believes placed
+        slot = self._placed_blocks().get(block) or self.in_slot.get(block)
         self.in_slot.pop(block, None)
         where = f"from slot {slot}" if slot else "(a loose one)"
         self.cell.remove_block(block)
@@ -337,9 +338,9 @@ class FaultyManipulator(SimManipulator):
                 self.injected[index] = replace(fault, detail=detail, effective=False)
                 continue
             under = self._resting_on(block)
-            if not under:
+            if not under:  # on blocks out of place: the slot it was dropped over, still
                 detail = f"{fault.detail}, and came to rest on no standing block"
-                self.injected[index] = replace(fault, detail=detail, slot=None)
+                self.injected[index] = replace(fault, detail=detail)
                 continue
             named = ", ".join(f"block {b} in slot {s}" for b, s in under)
             self.injected[index] = replace(

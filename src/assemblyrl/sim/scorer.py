@@ -17,6 +17,7 @@ from assemblyrl.sim.world import Cell
 from assemblyrl.structures.geometry import overlap_area, rectangle
 from assemblyrl.structures.spec import Structure
 from assemblyrl.tasks import BlockCheck, Tolerances, check_block, greedy_match
+from assemblyrl.types import Pose
 from assemblyrl.workcell import CellLayout
 
 #: the blocks are at rest for the check when none moves faster than this (m/s, rad/s) ...
@@ -101,6 +102,8 @@ def in_place(
 INTRUDES_AREA = 25e-6
 #: ... within this much (m): a block resting on the slot's block reaches its top
 INTRUDES_REACH = 0.003
+#: a block this many tolerances or less off a slot's place is that slot's block, out of place
+NEAR_SLOT = 2
 
 
 def slot_trouble(
@@ -115,28 +118,48 @@ def slot_trouble(
     something is wrong there, checked.
 
     `filled`: the claim is about a placed block (pushed, gone, covered, unlike what the robot
-    believed), which is right when no block stands in the slot within tolerance; for either
+    believed), which is right when no block stands in the slot within tolerance. For either
     claim, a block standing in no slot within tolerance (knocked, fallen, added, set down
-    wrong) in the slot or on the block in it is something wrong there.
+    wrong) that lies in the slot, or on the block in it, is something wrong there; not the
+    block the fingers hold, nor the block of a slot that rests on this one a little off its
+    own place (`NEAR_SLOT`: that slot's trouble, not this one's).
     """
     checks = verify(cell, structure, layout, tolerances)
     if filled and not any(c.slot == slot_id and c.ok for c in checks):
         return f"no block stands in slot {slot_id} within tolerance"
     standing = {c.block for c in checks if c.ok}
+    near = {  # the blocks a little off a slot's place (`NEAR_SLOT`): those slots' blocks
+        c.block: c.slot
+        for c in checks
+        if c.position_error_m <= NEAR_SLOT * tolerances.position
+        and c.yaw_error_deg <= NEAR_SLOT * tolerances.yaw_deg
+    }
     slot = structure.slot(slot_id)
     target = layout.slot_pose(slot)
+    footprint = _footprint(target, slot.block.size)
+    above = {
+        other.id
+        for other in structure.slots
+        if other.position[2] > slot.position[2]
+        and overlap_area(footprint, _footprint(layout.slot_pose(other), other.block.size)) > 0
+    }
     size = slot.block.size
-    footprint = rectangle(target.position[:2], (size[0] / 2, size[1] / 2), target.yaw)
-    low, high = target.z - size[2] / 2, target.z + size[2] / 2 + INTRUDES_REACH
+    low, top_face = target.z - size[2] / 2, target.z + size[2] / 2
     for block, spec in cell.blocks.items():
-        if block in standing:
+        body = cell.block_body(block)
+        if block in standing or cell.client.getContactPoints(cell.arm.body, body):
             continue
+        (_, _, bottom), (_, _, top) = cell.client.getAABB(body)
+        if bottom >= top_face + INTRUDES_REACH or top <= low + INTRUDES_REACH:
+            continue
+        if bottom >= top_face - INTRUDES_REACH and near.get(block) in above:
+            continue  # on this block, about as a slot above puts it: that slot's trouble
         pose, _ = cell.block_state(block)
-        (_, _, bottom), (_, _, top) = cell.client.getAABB(cell.block_body(block))
-        if bottom >= high or top <= low + INTRUDES_REACH:
-            continue
-        theirs = rectangle((pose.x, pose.y), (spec.size[0] / 2, spec.size[1] / 2), pose.yaw)
-        shared = overlap_area(footprint, theirs)
+        shared = overlap_area(footprint, _footprint(pose, spec.size))
         if shared >= INTRUDES_AREA:
             return f"block {block} lies in slot {slot_id} or on its block ({shared * 1e6:.0f} mm²)"
     return None
+
+
+def _footprint(pose: Pose, size) -> np.ndarray:
+    return rectangle((pose.x, pose.y), (size[0] / 2, size[1] / 2), pose.yaw)

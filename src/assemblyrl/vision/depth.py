@@ -562,8 +562,10 @@ def _most(face: np.ndarray, half: np.ndarray) -> int:
 
 #: `split_by_shape` accepts a block's rectangle where the blob covers this much of what the
 #: depth sensor read of it (a stereo sensor reads nothing on many pixels along the edges
-#: where blocks meet: those count neither way) ...
+#: where blocks meet: those count neither way), ...
 SPLIT_COVERAGE = 0.9
+#: ... and it read at least this much of it (a rectangle over a hole in the depth is none)
+SPLIT_READ = 0.75
 #: ... and gives up where more than this fraction of a block's face is left unexplained
 SPLIT_LEFTOVER = 0.25
 SPLIT_ANGLE_STEP = 4  # degrees between the angles tried first
@@ -626,6 +628,8 @@ def _fit_rectangles(
     rect_area = 4 * half[0] * half[1]
     left = face.copy()
     found = []
+    ys, xs = np.nonzero(unread) if unread is not None else ((), ())
+    blind_points = np.stack([xs, ys], axis=1).astype(float) if len(xs) else np.zeros((0, 2))
     while left.sum() > SPLIT_LEFTOVER * rect_area and len(found) < most:
         ys, xs = np.nonzero(left)
         points = np.stack([xs, ys], axis=1).astype(float)
@@ -657,11 +661,12 @@ def _fit_rectangles(
             math.degrees(angle),
         )
         corners = cv2.boxPoints(box).astype(np.float32)
+        # the unread pixels inside it, counted as `_best` counts the read ones
+        blind = _count_in_rectangle(blind_points, centre, angle, half)
+        if blind > (1 - SPLIT_READ) * rect_area or count < SPLIT_COVERAGE * (rect_area - blind):
+            break
         taken = np.zeros(left.shape, np.uint8)
         cv2.fillConvexPoly(taken, np.round(corners).astype(np.int32), 1)
-        blind = 0 if unread is None else int((taken.astype(bool) & unread).sum())
-        if count < SPLIT_COVERAGE * (rect_area - blind):
-            break
         contour = corners.reshape(-1, 1, 2)
         geom = CORNER_RULES["min_area_rect"](contour, contour.astype(np.int32), None)
         found.append(Detection(geom.center, geom.corners, geom.yaw, rect_area, geom.size))
@@ -670,6 +675,17 @@ def _fit_rectangles(
         return found
     explained = left.sum() <= SPLIT_LEFTOVER * rect_area
     return found if explained and len(found) >= 2 else []
+
+
+def _count_in_rectangle(points: np.ndarray, centre, angle: float, half) -> int:
+    """How many of `points` (N x 2 pixels) a rectangle of half sides `half` at `centre`,
+    turned `angle`, holds."""
+    if len(points) == 0:
+        return 0
+    axis = np.array([math.cos(angle), math.sin(angle)])
+    offset = points - np.asarray(centre, dtype=float)
+    u, v = np.abs(offset @ axis), np.abs(offset @ np.array([-axis[1], axis[0]]))
+    return int(((u <= half[0]) & (v <= half[1])).sum())
 
 
 def _best(points, weight: float, centres, angles, half) -> tuple[float, np.ndarray, float, float]:

@@ -18,7 +18,9 @@ Each group reports its success with a Wilson 95 % interval, the seed and reason 
 failure, the robot's verdicts against the scorer's (a false alarm: its look says a block is
 out of place, the scorer says it is not; `alarm_precision`: the share of its verdicts "out of
 place" the scorer confirms, `alarm_recall`: the share of the blocks the scorer finds out of
-place when looked at that it said were), the noticings no fault explains, and per fault kind
+place when looked at that it said were; a verdict that a block is hidden, something resting
+on it, is no claim either way: `hidden_in_place`, `hidden_out_of_place`), the noticings no
+fault explains, and per fault kind
 the noticing's recall and precision, median time to notice and to recover
 (`metrics.noticing`).
 

@@ -72,6 +72,11 @@ def test_the_robot_s_alarms_are_scored_against_the_truth_at_each_look():
     ]
     verdicts = Confusion.of(inspections)
     assert verdicts.alarm_precision == 2 / 3 and verdicts.alarm_recall == 2 / 3
+    # "something rests on it": the robot cannot tell, and says neither (it looks again)
+    hidden = [InspectionRecord("L1-a", "B1", False, True, "hidden", hidden=True)]
+    both = Confusion.of([*inspections, *hidden])
+    assert (both.hidden_in_place, both.false_alarm, both.total) == (1, 1, 5)
+    assert both.alarm_precision == 2 / 3
     assert Confusion.of(inspections[-1:]).alarm_precision is None
     assert Confusion.of(inspections[-1:]).alarm_recall is None
 

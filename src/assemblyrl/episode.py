@@ -397,7 +397,7 @@ def _backend(cell: Cell, config: RunConfig, seed: int) -> SimManipulator:
 
 def _inspections(done: Assembly, truths) -> tuple[InspectionRecord, ...]:
     return tuple(
-        InspectionRecord(v.slot, v.block, v.ok, truth, v.reason, at)
+        InspectionRecord(v.slot, v.block, v.ok, truth, v.reason, at, v.hidden)
         for v, (truth, at) in zip(done.verdicts, truths, strict=True)
     )
 

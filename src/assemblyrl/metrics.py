@@ -92,6 +92,8 @@ class InspectionRecord:
     truth_ok: bool
     reason: str | None = None
     at_timestep: int = 0
+    #: the robot could not tell where the block is: something rests on it (`Verdict.hidden`)
+    hidden: bool = False
 
 
 @dataclass(frozen=True)
@@ -246,15 +248,21 @@ class Confusion:
         missed: the robot says so, the truth does not (a fault it did not see).
         false_alarm: the robot says it is not, the truth says it is.
         both_failed: both say it is not.
+        hidden_in_place, hidden_out_of_place: the robot could not tell (something rests on
+            the block: it takes that off to look), with the block within tolerance or not;
+            no claim either way, so in none of the four above.
     """
 
     both_ok: int = 0
     missed: int = 0
     false_alarm: int = 0
     both_failed: int = 0
+    hidden_in_place: int = 0
+    hidden_out_of_place: int = 0
 
     @property
     def total(self) -> int:
+        """The verdicts that said whether a block is in place."""
         return self.both_ok + self.missed + self.false_alarm + self.both_failed
 
     @property
@@ -279,10 +287,19 @@ class Confusion:
     @classmethod
     def of(cls, inspections: Sequence[InspectionRecord]) -> Confusion:
         count = {(robot, truth): 0 for robot in (True, False) for truth in (True, False)}
+        hidden = {True: 0, False: 0}
         for i in inspections:
-            count[(i.robot_ok, i.truth_ok)] += 1
+            if i.hidden and not i.robot_ok:
+                hidden[i.truth_ok] += 1
+            else:
+                count[(i.robot_ok, i.truth_ok)] += 1
         return cls(
-            count[(True, True)], count[(True, False)], count[(False, True)], count[(False, False)]
+            count[(True, True)],
+            count[(True, False)],
+            count[(False, True)],
+            count[(False, False)],
+            hidden[True],
+            hidden[False],
         )
 
 

@@ -97,6 +97,8 @@ def test_closed_loop_runs_on_the_bench_runner_and_reruns_only_stale_records(
         "missed": 0,
         "false_alarm": 0,
         "both_failed": 0,
+        "hidden_in_place": 0,
+        "hidden_out_of_place": 0,
         "agreement": 1.0,
     }
     for job in jobs:  # every episode is a record of the runner's store, by this code

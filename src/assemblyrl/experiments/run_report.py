@@ -136,7 +136,14 @@ def print_summary(console: Console, result: RunResult, out: Path) -> None:
             f"robot's verdict vs the truth over {confusion.total} placements: "
             f"{confusion.agreement:.1%} agree ({confusion.both_ok} both ok, "
             f"{confusion.both_failed} both failed, {confusion.missed} missed, "
-            f"{confusion.false_alarm} false alarms)",
+            f"{confusion.false_alarm} false alarms"
+            + (
+                f"; {confusion.hidden_in_place + confusion.hidden_out_of_place} hidden, "
+                "looked at again"
+                if confusion.hidden_in_place + confusion.hidden_out_of_place
+                else ""
+            )
+            + ")",
             soft_wrap=True,
         )
     if summary.faults_injected:

@@ -42,6 +42,30 @@ def test_a_travel_reaches_its_target_with_the_velocity_asked_for_within_the_limi
     assert trajectory.duration < 1.2 / v[6] + v[6] / a[6] + 0.05
 
 
+def test_a_travel_to_where_the_arm_rests_up_to_rounding_is_no_motion_not_a_failure():
+    # the look at the build of seed 20800's cube columns: the arm at its target, each joint
+    # "moving" at 1e-16 rad/s (Ruckig: "error in step 2 in dof: 5 for t sync: 0.000000")
+    q = np.array(
+        [
+            0.3715172540712957,
+            -0.13238573736642995,
+            -1.9441901918981528e-09,
+            -2.673203055614856,
+            6.977344882562759e-09,
+            2.5408173138985033,
+            1.156911594549735,
+        ]
+    )
+    dq = np.array([1.98e-16, -5.72e-17, 3.31e-24, -2.78e-16, 0.0, 8.29e-16, -2.88e-16])
+    target = q + np.array([0.0, 9e-17, 0.0, 4e-16, -6e-24, -4e-16, 0.0])
+    limits = ARMS["panda"].model().limits()
+    bounds = (np.full(7, -3.2), np.full(7, 3.9))
+    trajectory = plan_travel(
+        JointState(q, dq, np.zeros(7)), target, np.zeros(7), limits, DT, bounds
+    )
+    assert trajectory.duration == pytest.approx(0.0, abs=1e-9)
+
+
 def test_a_travel_can_be_held_to_a_minimum_duration():
     start = JointState.at_rest(np.zeros(7))
     quick = plan_travel(start, np.full(7, 0.1), np.zeros(7), LIMITS, DT, BOUNDS)

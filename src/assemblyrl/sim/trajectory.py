@@ -55,6 +55,10 @@ class JointState:
         return bool(np.any(np.abs(self.dq) > 1e-9) or np.any(np.abs(self.ddq) > 1e-9))
 
 
+#: a joint velocity or acceleration this small (rad/s, rad/s²) is rounding, not motion
+ROUNDING = 1e-12
+
+
 class PlanningFailed(Exception):
     """No trajectory within the limits: the message says why."""
 
@@ -79,7 +83,19 @@ def _ruckig(
         inp.min_position, inp.max_position = bounds
     if min_duration > 0.0:
         inp.minimum_duration = min_duration
-    return _calculate(inp, dt, "trajectory")
+    try:
+        return _calculate(inp, dt, "trajectory")
+    except PlanningFailed:
+        # a joint at rest up to rounding is at rest: Ruckig's synchronisation fails on a start
+        # at its target moving at 1e-16 rad/s ("error in step 2 ... t sync: 0.000000"; the
+        # look at the build of seed 20800's cube columns ended its episode there)
+        _, velocity, acceleration = start
+        rest = [0.0 if abs(v) < ROUNDING else v for v in velocity]
+        still = [0.0 if abs(a) < ROUNDING else a for a in acceleration]
+        if (rest, still) == (list(velocity), list(acceleration)):
+            raise
+        inp.current_velocity, inp.current_acceleration = rest, still
+        return _calculate(inp, dt, "trajectory")
 
 
 def _calculate(inp: InputParameter, dt: float, what: str) -> Trajectory:

@@ -7,6 +7,7 @@ import pytest
 
 from assemblyrl.errors import ConfigError
 from assemblyrl.sim.clock import MotionConfig
+from assemblyrl.sim.motion import cartesian_excess
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.trajectory import (
     JointState,
@@ -64,6 +65,8 @@ def test_a_travel_to_where_the_arm_rests_up_to_rounding_is_no_motion_not_a_failu
         JointState(q, dq, np.zeros(7)), target, np.zeros(7), limits, DT, bounds
     )
     assert trajectory.duration == pytest.approx(0.0, abs=1e-9)
+    # and the tool keeps its Cartesian limits: it does not move (no 0 / 0 to slow it down by)
+    assert cartesian_excess(None, (1.0, 1.0, 1.0), trajectory) == (0.0, 0.0)
 
 
 def test_a_travel_can_be_held_to_a_minimum_duration():

@@ -480,7 +480,9 @@ def within_limits(ik, q: np.ndarray) -> tuple[np.ndarray, str | None]:
 def cartesian_excess(ik, cartesian: tuple[float, float, float], trajectory) -> tuple[float, float]:
     """How far the tool's planned speed, acceleration and jerk (10 ms differences) go past
     the Cartesian limits (a ratio the motion must be slowed by, <= 1 when within), and its
-    sag below the lower end."""
+    sag below the lower end (none for a travel that takes no time: the arm is there)."""
+    if trajectory.duration <= 0.0:
+        return 0.0, 0.0
     n = max(3, math.ceil(trajectory.duration / SAMPLE_SECONDS) + 1)
     ts = np.linspace(0.0, trajectory.duration, n)
     points = np.asarray([ik.forward(trajectory.at(t).q)[0] for t in ts])

@@ -137,12 +137,7 @@ def slot_trouble(
     slot = structure.slot(slot_id)
     target = layout.slot_pose(slot)
     footprint = _footprint(target, slot.block.size)
-    above = {
-        other.id
-        for other in structure.slots
-        if other.position[2] > slot.position[2]
-        and overlap_area(footprint, _footprint(layout.slot_pose(other), other.block.size)) > 0
-    }
+    above = {s for s, under in structure.supports.items() if slot_id in under}
     size = slot.block.size
     low, top_face = target.z - size[2] / 2, target.z + size[2] / 2
     for block, spec in cell.blocks.items():

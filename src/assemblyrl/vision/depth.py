@@ -662,7 +662,7 @@ def _fit_rectangles(
         )
         corners = cv2.boxPoints(box).astype(np.float32)
         # the unread pixels inside it, counted as `_best` counts the read ones
-        blind = _count_in_rectangle(blind_points, centre, angle, half)
+        _, _, _, blind = _best(blind_points, 1.0, np.array([centre]), [angle], half)
         if blind > (1 - SPLIT_READ) * rect_area or count < SPLIT_COVERAGE * (rect_area - blind):
             break
         taken = np.zeros(left.shape, np.uint8)
@@ -675,17 +675,6 @@ def _fit_rectangles(
         return found
     explained = left.sum() <= SPLIT_LEFTOVER * rect_area
     return found if explained and len(found) >= 2 else []
-
-
-def _count_in_rectangle(points: np.ndarray, centre, angle: float, half) -> int:
-    """How many of `points` (N x 2 pixels) a rectangle of half sides `half` at `centre`,
-    turned `angle`, holds."""
-    if len(points) == 0:
-        return 0
-    axis = np.array([math.cos(angle), math.sin(angle)])
-    offset = points - np.asarray(centre, dtype=float)
-    u, v = np.abs(offset @ axis), np.abs(offset @ np.array([-axis[1], axis[0]]))
-    return int(((u <= half[0]) & (v <= half[1])).sum())
 
 
 def _best(points, weight: float, centres, angles, half) -> tuple[float, np.ndarray, float, float]:

@@ -28,7 +28,14 @@ from assemblyrl.sim.clock import MotionConfig
 from assemblyrl.sim.faults import SYMPTOMS, FaultyManipulator, Injected
 from assemblyrl.sim.lab import MoveLab, model_key, scene_key
 from assemblyrl.sim.robots import ARMS
-from assemblyrl.sim.scorer import in_place, settle_blocks, slot_ok, slot_trouble, verify
+from assemblyrl.sim.scorer import (
+    in_place,
+    lies_at,
+    settle_blocks,
+    slot_ok,
+    slot_trouble,
+    verify,
+)
 from assemblyrl.sim.truth import TruthSource
 from assemblyrl.sim.world import Cell, sample_layout
 from assemblyrl.skills import SkillParams, grasp_variant
@@ -315,15 +322,16 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
 
         confirmed: list[bool | None] = []
 
-        def claimed(recovery) -> None:  # the scorer's truth on a claim about a slot, then
+        def claimed(recovery) -> None:  # the scorer's truth on the claim, then
             filled = SLOT_CLAIMS.get(recovery.trigger)
-            if recovery.slot is None or filled is None:
+            judged = recovery.slot is not None and filled is not None
+            if not judged and recovery.where is None:
                 confirmed.append(None)
                 return
-            trouble = slot_trouble(
-                cell, config.structure, config.layout, config.tolerances, recovery.slot, filled
-            )
-            confirmed.append(trouble is not None)
+            args = (cell, config.structure, config.layout, config.tolerances)
+            trouble = judged and slot_trouble(*args, recovery.slot, filled) is not None
+            seen = recovery.where is not None and lies_at(*args, recovery.where) is not None
+            confirmed.append(trouble or seen)
 
         observers = Observers(
             on_perceived=hooks.on_perceived,

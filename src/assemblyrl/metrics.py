@@ -69,9 +69,13 @@ class Recovery:
         slot, block: what it concerned, where known.
         detail: what was seen, in words.
         at_timestep: the loop's timesteps when it was noticed.
-        confirmed: in simulation, the scorer's truth on a claim about a slot at that moment
-            (`episode.SLOT_CLAIMS`): True where something was wrong there, False where nothing
-            was (a false alarm); None for a claim about no slot, or one no truth judges.
+        where: the world point (m) of what was seen, for a claim that something lies where
+            the robot believed nothing (a surface higher than the build believed, a block
+            lying on the build or in an empty slot, clutter); None for the others.
+        confirmed: in simulation, the scorer's truth on the claim at that moment: about a
+            slot (`episode.SLOT_CLAIMS`), True where something was wrong there; about a
+            point (`where`), True where a block out of every slot lay there; False where the
+            truth found neither (a false alarm); None for a claim no truth judges.
     """
 
     trigger: str
@@ -80,6 +84,7 @@ class Recovery:
     detail: str
     at_timestep: int
     confirmed: bool | None = None
+    where: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -339,9 +344,10 @@ class Noticing:
         noticed: the effective ones the robot noticed (`FaultRecord.detected`).
         unexplained: noticings of one of the kind's symptoms that no injected fault explains,
             in the episodes that injected the kind.
-        false_alarms: those of them the truth did not confirm: a claim about a slot the
-            scorer found nothing wrong at (`Recovery.confirmed`), or a claim about no slot
-            (no truth judges those: each counts as false).
+        false_alarms: those of them the truth did not confirm (`Recovery.confirmed`): a
+            claim about a slot the scorer found nothing wrong at, or that something lies at a
+            point where no block out of its slot lay; a claim about neither (no truth judges
+            those) counts as false.
         recall: noticed / effective (None without an effective fault).
         precision: the share of claims that were right: (noticed + unexplained -
             false_alarms) / (noticed + unexplained) (None without any noticing); a claim no

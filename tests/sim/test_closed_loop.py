@@ -194,7 +194,7 @@ def test_a_drop_whose_block_the_closing_fingers_catch_again_had_no_effect():
         cell.add_block("B1", BlockSpec(), Pose(-0.2, -0.2, 0.0075, 0.0))
         for caught, effective in (("B1", False), (None, True)):
             arm = FaultyManipulator(cell, {"drop"}, 1.0, np.random.default_rng(0))
-            arm._between_fingers = lambda caught=caught: caught
+            cell.between_fingers = lambda caught=caught: caught
             dropper = _Dropper(arm, "B1", np.zeros(3), np.ones(3), 0.5, "L1-a")
             dropper.released = True
             arm._note("drop", "block B1 let go 50% of the way")

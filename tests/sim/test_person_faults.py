@@ -4,6 +4,8 @@ in its view and takes the frame again."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -122,6 +124,9 @@ def test_the_truth_checks_a_claim_about_a_slot():
 
         assert trouble("L1-a", True) is None  # a claim there is wrong: a false alarm
         assert trouble("L1-b", False) is None  # the empty slot is empty
+        # believed empty, L1-a holds B1 within tolerance (a block the robot lost track of):
+        # a claim that something lies in it, or stopped a block lowered into it, is right
+        assert "block B1 stands in slot L1-a" in trouble("L1-a", False)
         assert "no block stands" in trouble("L1-b", True)  # believed placed: it is not
         # the block of slot L2-a, on B1 as the tower puts it but 6 mm off: L2-a's trouble,
         # not L1-a's
@@ -139,6 +144,30 @@ def test_the_truth_checks_a_claim_about_a_slot():
             cell.block_body("B1"), (slot.x + 0.012, slot.y, slot.z), (0, 0, 0, 1)
         )
         assert "no block stands in slot L1-a" in trouble("L1-a", True)
+
+
+def test_the_truth_checks_a_claim_that_something_lies_at_a_point():
+    from assemblyrl.sim.scorer import lies_at
+    from assemblyrl.structures.library import tower
+    from assemblyrl.tasks import Tolerances
+    from assemblyrl.workcell import CellLayout
+
+    structure, layout = tower(), CellLayout()
+    with Cell() as cell:
+        slot = layout.slot_pose(structure.slot("L1-a"))
+        cell.add_block("B1", BlockSpec(), slot)
+        cell.add_block("B2", BlockSpec(), Pose(0.1, -0.25, 0.0075, 0.3))  # loose
+
+        def seen(*point):
+            return lies_at(cell, structure, layout, Tolerances(), point)
+
+        assert "block B2 lies at" in seen(0.1, -0.25, 0.015)  # on the loose block's top
+        # its end, 37.5 mm along its long axis, and 4 mm beyond it: the reading near an edge
+        end = 0.0375 + 0.004
+        assert "block B2" in seen(0.1 + end * math.cos(0.3), -0.25 + end * math.sin(0.3), 0.01)
+        assert seen(0.1, -0.22, 0.015) is None  # 2 cm aside of its long side: nothing
+        assert seen(0.1, -0.25, 0.03) is None  # 15 mm over its top: nothing
+        assert seen(slot.x, slot.y, 0.015) is None  # B1 stands in its slot: nothing wrong
 
 
 def test_a_hand_over_the_view_is_seen_and_the_frame_taken_again():

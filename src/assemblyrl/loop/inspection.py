@@ -166,7 +166,11 @@ def verify(
         return False
     standing = len(world.placed)
     for slot in slots:
-        ctx.journal.noticed("unlike", slot, world.placed[slot].id, f"slot {slot}: {suspects[slot]}")
+        # a surface higher than believed is something lying there: where it was seen
+        patch = odd.get(slot)
+        where = (*patch.centre, patch.z) if patch is not None and patch.higher else None
+        detail = f"slot {slot}: {suspects[slot]}"
+        ctx.journal.noticed("unlike", slot, world.placed[slot].id, detail, where)
     # what rests on one stays where a pick finds no room beside it: the next check tells
     slots = [s for s in slots if s in world.placed and take_off(ctx, above(ctx, s))]
     if slots:

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from assemblyrl.metrics import Recovery, StepRecord, Verdict
@@ -81,9 +81,18 @@ class Journal:
     def record(self, step: StepRecord) -> None:
         self.steps.append(step)
 
-    def noticed(self, trigger: str, slot: str | None, block: str | None, detail: str) -> None:
-        """Something went wrong, of kind `trigger` (`metrics.Recovery`), noticed now."""
-        recovery = Recovery(trigger, slot, block, " ".join(detail.split()), self.now)
+    def noticed(
+        self,
+        trigger: str,
+        slot: str | None,
+        block: str | None,
+        detail: str,
+        where: Sequence[float] | None = None,
+    ) -> None:
+        """Something went wrong, of kind `trigger` (`metrics.Recovery`), noticed now; `where`:
+        the world point of what was seen, for a claim that something lies there."""
+        point = None if where is None else tuple(round(float(v), 4) for v in where)
+        recovery = Recovery(trigger, slot, block, " ".join(detail.split()), self.now, where=point)
         self.recoveries.append(recovery)
         if self.observers.on_noticed is not None:
             self.observers.on_noticed(recovery)

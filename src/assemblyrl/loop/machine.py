@@ -183,7 +183,7 @@ class Loop:
             if squatter is None or any(s not in world.placed for s in supports[slot_id]):
                 continue
             detail = f"block {squatter.id} lies partly in empty slot {slot_id}"
-            ctx.journal.noticed("in slot", slot_id, squatter.id, detail)
+            ctx.journal.noticed("in slot", slot_id, squatter.id, detail, squatter.pose.position)
             if squatter.spec == ctx.structure.slot(slot_id).block:
                 self.place(world.taken(squatter.id), slot_id, None)
             else:  # of another size: out of the way, then look again

@@ -168,7 +168,7 @@ class FaultyManipulator(SimManipulator):
             self._heading = None
             self._in_view.clear()  # and the looks after it are another search
         if min_hold is not None and result.ok:
-            self._held = self._between_fingers()
+            self._held = self.cell.between_fingers()
             if self._held is not None and self._chance("slip"):
                 self._slip(self._held)
         elif min_hold is None:  # the fingers open: a placement if they held a block and wait
@@ -205,19 +205,6 @@ class FaultyManipulator(SimManipulator):
                 self._nudge(placed, self.in_slot.get(placed))
             self._person_acts()
         return result
-
-    def _between_fingers(self) -> str | None:
-        """The block both fingers touch, if any."""
-        arm, client = self.cell.arm, self.cell.client
-        for block in self.cell.blocks:
-            body = self._body(block)
-            touching = [
-                client.getContactPoints(arm.body, body, linkIndexA=finger)
-                for finger in arm.model.finger_joints
-            ]
-            if all(touching):
-                return block
-        return None
 
     def _slip(self, block: str) -> None:
         spec = self.cell.blocks[block]
@@ -558,7 +545,7 @@ class _Dropper:
         if self.step in drivers:
             drivers.remove(self.step)
         self._close()
-        if self.noted is not None and self.arm._between_fingers() == self.block:
+        if self.noted is not None and self.arm.cell.between_fingers() == self.block:
             injected = self.arm.injected[self.noted]
             detail = f"{injected.detail}, and caught again as the fingers closed"
             self.arm.injected[self.noted] = replace(injected, detail=detail, effective=False)

@@ -118,15 +118,21 @@ def slot_trouble(
     something is wrong there, checked.
 
     `filled`: the claim is about a placed block (pushed, gone, covered, unlike what the robot
-    believed), which is right when no block stands in the slot within tolerance. For either
-    claim, a block standing in no slot within tolerance (knocked, fallen, added, set down
-    wrong) that lies in the slot, or on the block in it, is something wrong there; not the
-    block the fingers hold, nor the block of a slot that rests on this one a little off its
-    own place (`NEAR_SLOT`: that slot's trouble, not this one's).
+    believed), which is right when no block stands in the slot within tolerance; else it is
+    about a slot the robot believes empty (something lies in it, stopped a block lowered
+    into it), which is right when a block stands in it (one the robot lost track of). For
+    either claim, a block standing in no slot within tolerance (knocked, fallen, added, set
+    down wrong) that lies in the slot, or on the block in it, is something wrong there; not
+    the block between the fingers (one the fingertips press on from above is no held
+    block), nor the block of a slot that rests on this one a little off its own place
+    (`NEAR_SLOT`: that slot's trouble, not this one's).
     """
     checks = verify(cell, structure, layout, tolerances)
-    if filled and not any(c.slot == slot_id and c.ok for c in checks):
+    own = next((c.block for c in checks if c.slot == slot_id and c.ok), None)
+    if filled and own is None:
         return f"no block stands in slot {slot_id} within tolerance"
+    if not filled and own is not None and own != cell.between_fingers():
+        return f"block {own} stands in slot {slot_id}"
     standing = {c.block for c in checks if c.ok}
     near = {  # the blocks a little off a slot's place (`NEAR_SLOT`): those slots' blocks
         c.block: c.slot
@@ -140,10 +146,11 @@ def slot_trouble(
     above = {s for s, under in structure.supports.items() if slot_id in under}
     size = slot.block.size
     low, top_face = target.z - size[2] / 2, target.z + size[2] / 2
+    held = cell.between_fingers()
     for block, spec in cell.blocks.items():
-        body = cell.block_body(block)
-        if block in standing or cell.client.getContactPoints(cell.arm.body, body):
+        if block in standing or block == held:
             continue
+        body = cell.block_body(block)
         (_, _, bottom), (_, _, top) = cell.client.getAABB(body)
         if bottom >= top_face + INTRUDES_REACH or top <= low + INTRUDES_REACH:
             continue
@@ -153,6 +160,33 @@ def slot_trouble(
         shared = overlap_area(footprint, _footprint(pose, spec.size))
         if shared >= INTRUDES_AREA:
             return f"block {block} lies in slot {slot_id} or on its block ({shared * 1e6:.0f} mm²)"
+    return None
+
+
+#: a block lies at a point the robot saw something at where the point is this close (m) to
+#: the block's box: the tolerance a placement is judged by, for a reading near an edge
+SEEN_NEAR = 0.005
+
+
+def lies_at(
+    cell: Cell, structure: Structure, layout: CellLayout, tolerances: Tolerances, point
+) -> str | None:
+    """What the truth finds at a world point where the robot saw something lying that it
+    believed nothing of (a surface higher than the build believed, a block on the build or
+    in an empty slot), in words, or None: a block standing in no slot within tolerance, not
+    the one between the fingers, whose box comes within `SEEN_NEAR` of the point."""
+    standing = set(in_place(cell, structure, layout, tolerances))
+    held = cell.between_fingers()
+    for block, spec in cell.blocks.items():
+        if block in standing or block == held:
+            continue
+        position, orientation = cell.client.getBasePositionAndOrientation(cell.block_body(block))
+        rotation = np.reshape(cell.client.getMatrixFromQuaternion(orientation), (3, 3))
+        local = rotation.T @ (np.asarray(point, float) - np.asarray(position))
+        outside = np.maximum(np.abs(local) - np.asarray(spec.size) / 2, 0.0)
+        if float(np.linalg.norm(outside)) <= SEEN_NEAR:
+            x, y, z = point
+            return f"block {block} lies at ({x:.3f}, {y:.3f}, {z:.3f})"
     return None
 
 

@@ -307,6 +307,18 @@ class Cell:
         position, orientation = self.client.getBasePositionAndOrientation(body)
         return pose_and_tilt(position, orientation, self.blocks[block_id].size)
 
+    def between_fingers(self) -> str | None:
+        """The block both fingers touch (the one held), if any: a block only one finger
+        touches, or that the fingertips press on from above, is not held."""
+        for block in self.blocks:
+            body = self.block_body(block)
+            if all(
+                self.client.getContactPoints(self.arm.body, body, linkIndexA=finger)
+                for finger in self.arm.model.finger_joints
+            ):
+                return block
+        return None
+
     def blocks_at_rest(self, speed: float, turn: float) -> bool:
         """True if no block moves faster than `speed` (m/s) nor turns faster than `turn` (rad/s)."""
         return self.moving_block(speed, turn) is None

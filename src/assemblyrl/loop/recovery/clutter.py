@@ -29,9 +29,11 @@ def clear_clutter(ctx: Context, thing: Clutter, others: list[Obstacle]) -> None:
     opening = thing.width + skills.pregrasp_margin
     if not fingers_clear(tool, opening, ctx.agent.hand, ctx.world.standing):
         detail = f"something no block explains {where}, with no room to grip it"
-        ctx.journal.noticed("clutter", None, None, detail)
+        ctx.journal.noticed("clutter", None, None, detail, thing.top.position)
         return
-    ctx.journal.noticed("clutter", None, None, f"something no block explains {where}")
+    ctx.journal.noticed(
+        "clutter", None, None, f"something no block explains {where}", thing.top.position
+    )
     # a spot with room for it to fall over whichever way: a block's length all round
     spec = BlockSpec((2 * length, thing.width, min(s.size[2] for s in specs)))
     # it may hang from the fingers by its whole length once lifted; let go with its lowest

@@ -84,7 +84,8 @@ def push_over(ctx: Context, fallen: Sequence[BlockPose], others: list[Obstacle])
         if not free:
             _cannot_push(ctx, block, others, bool(roomy))
             continue
-        ctx.journal.noticed("fallen", None, block.id, f"block {block.id} lies on a side")
+        detail = f"block {block.id} lies on a side"
+        ctx.journal.noticed("fallen", None, block.id, detail, block.pose.position)
         side, task = next(iter(free.items()))
         done = ctx.do(task, recovery=True)
         if done.failure is not None and done.failed_at in task.waypoints[PUSH_DESCENT:-1]:
@@ -106,7 +107,8 @@ def _cannot_push(ctx: Context, block: BlockPose, others: list[Obstacle], roomy: 
         why = "where the arm cannot push it over"
     else:
         why = "with no room beside it to push it over"
-    ctx.journal.noticed("fallen", None, block.id, f"block {block.id} lies on a side, {why}")
+    detail = f"block {block.id} lies on a side, {why}"
+    ctx.journal.noticed("fallen", None, block.id, detail, block.pose.position)
     known = ctx.world.standing
     slid = slide_lying_clear(ctx, block, known, others) if on_table(block) else None
     if slid is not None:  # the next look sees it in the open, to push over

@@ -23,7 +23,7 @@ def straighten(ctx: Context) -> None:
         clear_clutter(ctx, thing, others)
     for block in seen.stacked:
         detail = f"block {block.id} rests on another, {block.pose.z * 1000:.0f} mm up"
-        ctx.journal.noticed("stacked", None, block.id, detail)
+        ctx.journal.noticed("stacked", None, block.id, detail, block.pose.position)
         set_aside_flat(ctx, block, others)
     for leaned in seen.leaning:
         block, tilt = leaned.block, leaned.tilt
@@ -31,6 +31,6 @@ def straighten(ctx: Context) -> None:
         height = block.spec.size[2]
         below = length / 2 * math.sin(tilt) + height / 2 * math.cos(tilt)
         detail = f"block {block.id} leans, tilted {math.degrees(tilt):.0f}°"
-        ctx.journal.noticed("leaning", None, block.id, detail)
+        ctx.journal.noticed("leaning", None, block.id, detail, block.pose.position)
         set_aside(ctx, block, width, below, others)
     push_over(ctx, seen.fallen, others)

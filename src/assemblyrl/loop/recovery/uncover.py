@@ -37,7 +37,7 @@ def uncover(ctx: Context, hidden: Sequence[str]) -> None:
     for block in loose_in(ctx, perception):
         if on_hidden(block, block.spec.size[2]):
             detail = f"block {block.id} rests on the build, {block.pose.z * 1000:.0f} mm up"
-            ctx.journal.noticed("stacked", None, block.id, detail)
+            ctx.journal.noticed("stacked", None, block.id, detail, block.pose.position)
             set_aside_flat(ctx, block, others)
     for block in perception.fallen:
         width, thickness = min(block.spec.size[:2]), block.spec.size[2]
@@ -45,5 +45,5 @@ def uncover(ctx: Context, hidden: Sequence[str]) -> None:
             detail = (
                 f"block {block.id} lies on a side on the build, {block.pose.z * 1000:.0f} mm up"
             )
-            ctx.journal.noticed("fallen", None, block.id, detail)
+            ctx.journal.noticed("fallen", None, block.id, detail, block.pose.position)
             set_aside(ctx, block, thickness, width / 2, others)

@@ -68,3 +68,19 @@ def test_a_leaning_block_the_fingers_cannot_come_down_to_is_left_for_the_next_lo
     assert arm.log[at + 1] == "rise to look again"
     assert "carry block D2 aside" in arm.log[at:]
     assert {s for _, s in done.order} == {"L1-a", "L1-b"}
+
+
+def test_blocks_seen_lying_awkwardly_in_the_last_search_are_straightened_and_looked_for_again():
+    # D2 leans after a drop, seen in the second search and again in the fourth, the last
+    # of `max_looks`: it is straightened once more and the next search finds it flat (it
+    # used to end the episode: the blocks a search saw lying were not counted as found)
+    leaning = Leaned(BlockPose("D2", Pose(-0.2, 0.08, 0.02, 1.5)), math.radians(30))
+    views = 3  # a search short of a block: the pick area, then the two views beyond it
+    looks = [blocks("D1", "D2"), *[[]] * (4 * views), blocks("D2")]
+    seen = [[]] * (1 + views) + [[leaning]] + [[]] * (2 * views - 1) + [[leaning]]
+    arm = FakeArm(drops=(1,))
+    done, *_ = run(arm=arm, eyes=FakeEyes(looks, leaning=seen))
+    triggers = [r.trigger for r in done.recoveries]
+    assert done.failure is None, (done.failure, triggers)
+    assert triggers.count("leaning") == 2 and "cannot finish" not in triggers
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}

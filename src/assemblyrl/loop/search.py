@@ -81,9 +81,14 @@ class _Short(Exception):
 def _look(ctx: Context, recovery: bool, first: Sequence[Pose]) -> None:
     problem = ""
     looks = ctx.settings.max_looks if ctx.config.inspect else 1
+    # the last search saw blocks lying awkwardly: straightened, one more look (at most as
+    # many more as `max_looks`: a block straightened may be one of those still short)
+    more = ctx.settings.max_looks if ctx.config.inspect else 0
     short: list[str] = []  # the blocks the whole searches in a row came short by
     checked: set[str] = set()  # placed slots looked at again for what a frame showed
-    for attempt in range(looks):
+    attempt = -1
+    while attempt + 1 < looks:
+        attempt += 1
         found = search(ctx, recovery or attempt > 0, first if attempt == 0 else ())
         problem = found.problem
         if problem and found.unlike and ctx.config.inspect and attempt + 1 < looks:
@@ -106,7 +111,9 @@ def _look(ctx: Context, recovery: bool, first: Sequence[Pose]) -> None:
                 "of the whole pick area in a row",
                 problem,
             )
-        if problem and found.awkward and attempt + 1 < looks and ctx.config.inspect:
+        if problem and found.awkward and ctx.config.inspect and (attempt + 1 < looks or more):
+            if attempt + 1 == looks:
+                looks, more = looks + 1, more - 1
             ctx.world.sighted(found.sighting)
             straighten(ctx)
             continue

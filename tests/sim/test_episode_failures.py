@@ -4,8 +4,10 @@ Validation now refuses the structures below; with it bypassed, they are the phys
 that used to end with success "no" and an empty failure column.
 """
 
+import math
 import re
 
+import numpy as np
 import pytest
 
 import assemblyrl.episode as episode
@@ -120,3 +122,23 @@ def test_blocks_are_judged_at_rest_and_a_block_still_moving_is_not_judged():
         assert unsettled is None and steps < 5.0 / cell.clock.dt
     finally:
         cell.close()
+
+
+def test_rest_is_measured_from_the_poses_not_read_from_the_solver():
+    # a block resting on another's edge can report 13 deg/s from the solver while it turns
+    # 0.01 deg/s: the motion between two poses a control step apart is what is judged
+    import pybullet as pb
+
+    from assemblyrl.sim.scorer import _fastest
+
+    dt = 0.04
+    here = (np.zeros(3), np.asarray(pb.getQuaternionFromEuler((0.0, 0.0, 0.0))))
+    crept = (np.array([2e-7, 0.0, 0.0]), np.asarray(pb.getQuaternionFromEuler((4e-6, 0.0, 0.0))))
+    assert _fastest({"B1": here}, {"B1": crept}, dt) is None
+    slid = (np.array([0.001, 0.0, 0.0]), here[1])  # 1 mm in a step: 25 mm/s
+    block, speed, turn = _fastest({"B1": here}, {"B1": slid}, dt)
+    assert block == "B1" and speed == pytest.approx(0.025) and turn == pytest.approx(0.0)
+    rolled = (here[0], np.asarray(pb.getQuaternionFromEuler((math.radians(2.0), 0.0, 0.0))))
+    block, speed, turn = _fastest({"B1": here}, {"B1": rolled}, dt)
+    assert turn == pytest.approx(math.radians(2.0) / dt, rel=1e-6)
+    assert _fastest({}, {"B1": slid}, dt) is None  # a block added since: not judged

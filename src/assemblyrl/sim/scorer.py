@@ -29,24 +29,54 @@ def settle_blocks(cell: Cell, most_seconds: float) -> tuple[int, str | None]:
     """Wait until the blocks are measured at rest before the check (the assembly is over by
     then): the control steps waited, and why the blocks cannot be judged, or None. A block
     still moving after `most_seconds` is not judged where it happens to be: the episode has
-    not built its structure."""
+    not built its structure.
+
+    A block's motion is measured from its poses a control step apart, not read from the
+    solver's velocities: those of a block resting on another's edge can read 13 deg/s while
+    it turns 0.01 deg/s (a wall's top block on seed 30836 of the drop runs)."""
     cell.controller.stop()
-    steps, still = 0, 0
+    steps, still, moving = 0, 0, None
     limit = math.ceil(most_seconds / cell.clock.dt - 1e-9)
+    before = _poses(cell)
     while steps < limit and still < REST_STEPS:
         cell.clock.tick()
         steps += 1
-        still = still + 1 if cell.blocks_at_rest(REST_SPEED, REST_TURN) else 0
-    if still >= REST_STEPS:
-        return steps, None
-    moving = cell.moving_block(REST_SPEED, REST_TURN)
-    if moving is None:  # at rest only for the last steps waited: at rest all the same
+        now = _poses(cell)
+        moving = _fastest(before, now, cell.clock.dt)
+        before = now
+        still = still + 1 if moving is None else 0
+    if moving is None:  # at rest (if only for the last steps waited: at rest all the same)
         return steps, None
     block, speed, turn = moving
     return steps, (
         f"the blocks were not at rest {most_seconds:g} s after the assembly ended: block "
         f"{block} moved at {speed * 1000:.0f} mm/s, turning {math.degrees(turn):.0f} deg/s"
     )
+
+
+def _poses(cell: Cell) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each block's position and orientation (quaternion) now."""
+    out = {}
+    for block in cell.blocks:
+        position, orientation = cell.client.getBasePositionAndOrientation(cell.block_body(block))
+        out[block] = np.asarray(position), np.asarray(orientation)
+    return out
+
+
+def _fastest(before, after, dt: float) -> tuple[str, float, float] | None:
+    """The first block that moved faster than `REST_SPEED` or turned faster than `REST_TURN`
+    between two `_poses` taken `dt` apart, with its speed (m/s) and turn rate (rad/s); None
+    when none did (a block added or taken away between them is not judged)."""
+    for block, (position, orientation) in after.items():
+        if block not in before:
+            continue
+        start, turned = before[block]
+        speed = float(np.linalg.norm(position - start)) / dt
+        cosine = min(1.0, abs(float(np.dot(orientation, turned))))
+        turn = 2.0 * math.acos(cosine) / dt
+        if speed > REST_SPEED or turn > REST_TURN:
+            return block, speed, turn
+    return None
 
 
 def verify(

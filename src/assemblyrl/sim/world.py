@@ -319,21 +319,6 @@ class Cell:
                 return block
         return None
 
-    def blocks_at_rest(self, speed: float, turn: float) -> bool:
-        """True if no block moves faster than `speed` (m/s) nor turns faster than `turn` (rad/s)."""
-        return self.moving_block(speed, turn) is None
-
-    def moving_block(self, speed: float, turn: float) -> tuple[str, float, float] | None:
-        """The first block moving faster than `speed` (m/s) or turning faster than `turn`
-        (rad/s), with its speed and turn rate; None when every block is at rest."""
-        for block_id in self.blocks:
-            body = self.sim._bodies_idx[f"block:{block_id}"]
-            linear, angular = self.client.getBaseVelocity(body)
-            v, w = float(np.linalg.norm(linear)), float(np.linalg.norm(angular))
-            if v > speed or w > turn:
-                return block_id, v, w
-        return None
-
     def true_poses(self) -> list[BlockPose]:
         """Every block's pose as the simulator knows it (the `truth` state source)."""
         return [BlockPose(b, self.block_state(b)[0], spec) for b, spec in self.blocks.items()]

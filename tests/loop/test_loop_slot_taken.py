@@ -71,3 +71,24 @@ def test_a_block_that_slips_out_on_its_way_aside_has_the_build_looked_at_again()
     assert done.recoveries[taken + 1].trigger == "dropped"
     _, held = views_of_slot_a(drops=())
     assert slipped == held + 1  # the recheck's view of D1
+
+
+def test_a_block_placed_that_did_not_stay_in_its_slot_has_the_next_search_look_there_first():
+    # D1, just placed in L1-a, is seen 30 mm off with something over 30 % of its top; the
+    # look over the build finds nothing resting there to take off, and L1-a, looked at again,
+    # is still not in place: it is emptied, and what D1 came down on (a block lying in or
+    # beside the slot, outside the pick area) is looked for from over the slot first
+    from assemblyrl.viewpoints import recentred
+
+    slot = CellLayout().slot_pose(STRUCTURE.slot("L1-a"))
+    looks = [blocks("D1", "D2"), [], blocks("D1", "D2")]
+    arm = FakeArm()
+    eyes = FakeEyes(looks, offsets=[0.03] * 3, hidden=[0.3] * 3)
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    assert [r.trigger for r in done.recoveries] == ["covered", "knocked"]
+    # the pick area's view, the one over the build (nothing rests on D1), then over the slot
+    over = recentred(eyes.looked_from[0], (slot.x, slot.y), arm.mount)
+    assert eyes.looked_from[2].position == pytest.approx(over.position)
+    assert eyes.looked_from[2].yaw == pytest.approx(over.yaw)
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}

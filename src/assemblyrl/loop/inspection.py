@@ -19,7 +19,7 @@ from assemblyrl.loop.context import Context
 from assemblyrl.loop.journal import GiveUp
 from assemblyrl.loop.recovery.set_aside import set_aside_flat
 from assemblyrl.loop.recovery.uncover import uncover
-from assemblyrl.loop.search import OCCLUSION, look
+from assemblyrl.loop.search import OCCLUSION, look, over_slot
 from assemblyrl.loop.tasks import Inspect
 from assemblyrl.metrics import Verdict
 from assemblyrl.perception import Build, Inspection
@@ -74,7 +74,9 @@ def inspect(
         recheck(ctx, only=[slot_id])
         if len(ctx.world.placed) == standing:
             return None
-        look(ctx, recovery=True)
+        # not in place under what rested on it: what it lay on, in or beside the slot (a
+        # block a person dropped that fell off the build), the search sees first
+        look(ctx, recovery=True, first=(over_slot(ctx, slot_id),))
         return REPLAN
     lies_flat = verdict.whole and verdict.tilt <= math.radians(ctx.config.tolerances.tilt_deg)
     if lies_flat:
@@ -83,7 +85,8 @@ def inspect(
     ctx.journal.noticed("missing", slot_id, block.id, verdict.reason)
     ctx.world.went_missing(slot_id, block)
     recheck(ctx)  # where it went, it may have knocked others
-    look(ctx, recovery=True)
+    # where it went, and what it may have landed on in or beside the slot, seen first
+    look(ctx, recovery=True, first=(over_slot(ctx, slot_id),))
     return REPLAN
 
 

@@ -55,7 +55,9 @@ class Search:
 def look(ctx: Context, recovery: bool, first: Sequence[Pose] = ()) -> None:
     """Look until every empty slot has a loose block of its size (or give up); blocks seen
     lying awkwardly are straightened (`recovery.straighten`), and the robot looks again.
-    The first search looks from `first` before the pick area (a slot found taken). Searches
+    Each search looks from `first` before the pick area (over a slot found taken, or one a
+    block placed in did not stay in: what lies there, and what is left there once what lay
+    awkwardly there is straightened). Searches
     that come short of blocks lost from the build have those picked where they were placed
     (`recovery.dismantle`: a heap no look makes out may hold them), and look again."""
     from assemblyrl.loop.recovery.dismantle import dismantle  # (it imports this module)
@@ -89,7 +91,9 @@ def _look(ctx: Context, recovery: bool, first: Sequence[Pose]) -> None:
     attempt = -1
     while attempt + 1 < looks:
         attempt += 1
-        found = search(ctx, recovery or attempt > 0, first if attempt == 0 else ())
+        # each search looks from `first` first: what was straightened there may have left
+        # another thing to see there
+        found = search(ctx, recovery or attempt > 0, first)
         problem = found.problem
         if problem and found.unlike and ctx.config.inspect and attempt + 1 < looks:
             # blocks short, and a placed block seen elsewhere than believed (it may be the
@@ -195,6 +199,14 @@ def search(ctx: Context, recovery: bool, first: Sequence[Pose] = ()) -> Search:
     stacked = tuple(b for b in seen if b.pose.z - b.spec.size[2] / 2 > RESTING_ON)
     sighting = Sighting(tuple(seen), tuple(fallen), tuple(leaning), stacked, tuple(clutter))
     return Search(sighting, noisy, problem, not (unreachable or cuts_left), tuple(odd))
+
+
+def over_slot(ctx: Context, slot_id: str) -> Pose:
+    """The first search view moved over `slot_id`, at its height and yaw (loose blocks are
+    located through the calibration made there): where a search looks first for what lies in
+    or beside a slot a block could not be put in (`look`'s `first`)."""
+    target = ctx.layout.slot_pose(ctx.structure.slot(slot_id))
+    return recentred(ctx.agent.views()[0], (target.x, target.y), ctx.agent.arm.mount)
 
 
 def look_once(ctx: Context, view: Pose, recovery: bool) -> Perception:

@@ -14,9 +14,9 @@ from assemblyrl.backends.base import Executed
 from assemblyrl.loop.carrying import LOWER
 from assemblyrl.loop.context import Context
 from assemblyrl.loop.recovery.set_aside import put_aside_held
+from assemblyrl.loop.search import over_slot
 from assemblyrl.loop.tasks import Carry
 from assemblyrl.types import Pose
-from assemblyrl.viewpoints import recentred
 
 
 @dataclass(frozen=True)
@@ -39,5 +39,4 @@ def slot_taken(ctx: Context, task: Carry, done: Executed) -> Taken | None:
     target = ctx.layout.slot_pose(ctx.structure.slot(task.slot))
     shift = (lower.pose.x - target.x, lower.pose.y - target.y)
     dropped = put_aside_held(ctx, task.block, shift)
-    slot = (target.x, target.y)
-    return Taken(recentred(ctx.agent.views()[0], slot, ctx.agent.arm.mount), dropped)
+    return Taken(over_slot(ctx, task.slot), dropped)

@@ -89,3 +89,18 @@ def test_a_block_with_no_room_in_the_pick_area_is_set_down_beside_it_clear_of_th
     half = 0.075 / 2
     for pose, spec in full + [(layout.slot_pose(s), s.block) for s in structure.slots]:
         assert math.dist(spot, pose.position[:2]) - half - max(spec.size[:2]) / 2 >= ASIDE_CLEARANCE
+
+
+def test_a_block_is_never_set_aside_where_it_lies():
+    # the wall's slip seed 30837: a block seen resting on another (hidden under it, merged
+    # with it in the image: no block the robot knows) lay at the pick area's free corner, was
+    # set aside to that same corner, onto the same block, and seen there again, search after
+    # search, until the structure was given up. Where it lies is taken as no room
+    layout = CellLayout()
+    (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
+    half = 0.0375
+    corner = (cx - sx / 2 + half, cy - sy / 2 + half)  # the first spot of the grid
+    on_top = BlockPose("D4", Pose(*corner, 0.0225, 0.0), BlockSpec())
+    spot = free_spot(layout, on_top, [])
+    assert spot is not None
+    assert math.dist(spot, corner) >= 2 * half + ASIDE_CLEARANCE - 1e-9

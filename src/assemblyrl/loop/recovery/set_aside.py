@@ -13,7 +13,7 @@ from assemblyrl.loop.context import Context
 from assemblyrl.loop.journal import GiveUp
 from assemblyrl.loop.recovery.held import let_go_if_held
 from assemblyrl.loop.tasks import Handle
-from assemblyrl.loop.world import SAME_BLOCK, Obstacle
+from assemblyrl.loop.world import Obstacle
 from assemblyrl.skills import grip_yaw, put_down, set_down
 from assemblyrl.structures.spec import Structure
 from assemblyrl.types import BlockPose, Pose
@@ -48,8 +48,10 @@ def free_spot(
 ) -> tuple[float, float] | None:
     """The point of the pick area (grown by `beyond`, m, each way) farthest from every other
     block that the arm `reaches`, if it is far enough that `block` set down there, at any
-    yaw, touches none (None otherwise)."""
+    yaw, touches none (None otherwise). Where `block` lies now is no such point: a block set
+    aside because it rests on another, seen nowhere else, would be set down on it again."""
     half = max(block.spec.size[:2]) / 2
+    obstacles = [*others, (block.pose, block.spec)]
     (cx, cy), (sx, sy) = layout.pick_center, layout.pick_size
     sx, sy = sx + 2 * beyond, sy + 2 * beyond
     xs = np.arange(cx - sx / 2 + half, cx + sx / 2 - half + 1e-9, ASIDE_GRID)
@@ -60,8 +62,7 @@ def free_spot(
             gap = min(
                 (
                     math.dist((x, y), pose.position[:2]) - half - max(spec.size[:2]) / 2
-                    for pose, spec in others
-                    if math.dist(pose.position[:2], block.pose.position[:2]) > SAME_BLOCK
+                    for pose, spec in obstacles
                 ),
                 default=math.inf,
             )

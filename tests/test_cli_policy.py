@@ -1,6 +1,7 @@
 """`--policy` and `train --planner policy` on the command line."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -9,9 +10,9 @@ import pytest
 pytest.importorskip("torch")
 
 
-def cli(*args):
+def cli(*args, env=None):
     return subprocess.run(
-        [sys.executable, "-m", "assemblyrl.cli", *args], capture_output=True, text=True
+        [sys.executable, "-m", "assemblyrl.cli", *args], capture_output=True, text=True, env=env
     )
 
 
@@ -52,8 +53,14 @@ def test_damaged_policy_file_is_refused_before_any_work(tmp_path):
 def test_train_writes_checkpoint_curve_report_and_resumes(tmp_path):
     pytest.importorskip("sb3_contrib")
     out = tmp_path / "policy"
-    first = cli("train", "--planner", "policy", "--timesteps", "256", "--out", str(out), "--json")
+    temporary = tmp_path / "tmp"  # the run's temporary directory
+    temporary.mkdir()
+    env = {**os.environ, "TMPDIR": str(temporary)}
+    args = ["--timesteps", "256", "--out", str(out), "--json"]
+    first = cli("train", "--planner", "policy", *args, env=env)
     assert first.returncode == 0, first.stderr
+    # no empty SB3-<time> folder from SB3's own logger (torch keeps its compile cache there)
+    assert not list(temporary.glob("SB3-*"))
     report = json.loads(first.stdout)
     for name in ("checkpoint.zip", "policy.pt", "learning_curve.png", "curve.json"):
         assert (out / name).stat().st_size > 0, name

@@ -119,6 +119,7 @@ def train_policy(request: PolicyTrainRequest) -> dict:
 
 def _train_in(request: PolicyTrainRequest, out: Path) -> dict:
     from sb3_contrib import MaskablePPO
+    from stable_baselines3.common.logger import Logger
 
     from assemblyrl.envs.pairs import PairEnv
     from assemblyrl.experiments.policy_sb3 import PairActorCritic, TrainingCallback
@@ -141,6 +142,9 @@ def _train_in(request: PolicyTrainRequest, out: Path) -> dict:
             PairActorCritic, env, seed=request.seed, device="cpu", verbose=0, **PPO_SETTINGS
         )
         env.reset(seed=request.seed)
+    # its progress goes to `out` (`TrainingCallback`); SB3's own logger would make an empty
+    # folder in the temporary directory for each run
+    model.set_logger(Logger(None, []))
     done_before = model.num_timesteps
     callback = TrainingCallback(out, curve, request.checkpoint_every, request.timesteps)
     start = time.perf_counter()

@@ -33,3 +33,20 @@ def test_something_no_block_explains_standing_high_is_gripped_at_its_top_and_let
     # its lowest point may be a block's length below the fingers: let go half a length up
     assert let_go.z >= 0.075 + 0.075 / 2
     assert {s for _, s in done.order} == {"L1-a", "L1-b"}
+
+
+def test_something_standing_where_the_arm_cannot_reach_is_left_not_tried():
+    # the wall's slip seed 30910: something 145 mm high seen by the arm's own base, where the
+    # grip's first move took a joint past its limit and the episode ended; it is noticed and
+    # left where it is, and the run goes on
+    near = FakeArm().base_position[:2]
+    standing = Clutter(Pose(near[0] + 0.04, near[1], 0.145, 0.0), 0.015, 0.004)
+    looks = [blocks("D1", "D2"), [], [], [], blocks("D2")]
+    eyes = FakeEyes(looks, clutter=[[], [standing], [standing], [standing]])
+    arm = FakeArm(drops=(1,), min_reach=0.15)
+    done, *_ = run(arm=arm, eyes=eyes)
+    assert done.failure is None
+    reach = [r for r in done.recoveries if r.trigger == "clutter"]
+    assert reach and all("out of the arm's reach" in r.detail for r in reach)
+    assert not any("block clutter" in label for label in arm.log)
+    assert {s for _, s in done.order} == {"L1-a", "L1-b"}

@@ -16,9 +16,9 @@ CLUTTER_GRIP = 0.01
 
 
 def clear_clutter(ctx: Context, thing: Clutter, others: list[Obstacle]) -> None:
-    """Grip `thing` across its top, where the open fingers come down clear of the placed
-    blocks, lift it as high as the longest block hangs and let it go over a clear spot (from
-    that high it falls over)."""
+    """Grip `thing` across its top, where the arm reaches it and the open fingers come down
+    clear of the placed blocks, lift it as high as the longest block hangs and let it go over
+    a clear spot (from that high it falls over)."""
     x, y = thing.top.x, thing.top.y
     where = f"at ({x:.3f}, {y:.3f}), {thing.top.z * 1000:.0f} mm high"
     specs = ctx.specs
@@ -27,6 +27,12 @@ def clear_clutter(ctx: Context, thing: Clutter, others: list[Obstacle]) -> None:
     grip = Pose(x, y, thing.top.z - CLUTTER_GRIP, thing.top.yaw)
     tool = Pose(x, y, grip.z + skills.grasp_above_center, grip.yaw)
     opening = thing.width + skills.pregrasp_margin
+    above = Pose(x, y, max(ctx.agent.clear_z, tool.z), grip.yaw)
+    if not (ctx.agent.reaches(tool) and ctx.agent.reaches(above)):
+        # where the arm cannot grip it (by its own base, say): left where it is, not tried
+        detail = f"something no block explains {where}, out of the arm's reach"
+        ctx.journal.noticed("clutter", None, None, detail, thing.top.position)
+        return
     if not fingers_clear(tool, opening, ctx.agent.hand, ctx.world.standing):
         detail = f"something no block explains {where}, with no room to grip it"
         ctx.journal.noticed("clutter", None, None, detail, thing.top.position)

@@ -29,6 +29,7 @@ from assemblyrl.sim.faults import SYMPTOMS, FaultyManipulator, Injected
 from assemblyrl.sim.lab import MoveLab, model_key, scene_key
 from assemblyrl.sim.robots import ARMS
 from assemblyrl.sim.scorer import (
+    blocks_short,
     in_place,
     lies_at,
     settle_blocks,
@@ -325,10 +326,13 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
         def claimed(recovery) -> None:  # the scorer's truth on the claim, then
             filled = SLOT_CLAIMS.get(recovery.trigger)
             judged = recovery.slot is not None and filled is not None
+            args = (cell, config.structure, config.layout, config.tolerances)
+            if recovery.trigger in COUNT_CLAIMS:
+                confirmed.append(blocks_short(*args) is not None)
+                return
             if not judged and recovery.where is None:
                 confirmed.append(None)
                 return
-            args = (cell, config.structure, config.layout, config.tolerances)
             trouble = judged and slot_trouble(*args, recovery.slot, filled) is not None
             seen = recovery.where is not None and lies_at(*args, recovery.where) is not None
             confirmed.append(trouble or seen)
@@ -421,6 +425,9 @@ SLOT_CLAIMS = {
     "in slot": False,
     "slot taken": False,
 }
+#: the robot's claims that the cell holds too few blocks for the empty slots, which the
+#: scorer can count (`sim.scorer.blocks_short`)
+COUNT_CLAIMS = frozenset({"too few blocks", "cannot finish"})
 #: faults that can leave their block within tolerance, so that nothing is wrong to notice
 MAYBE_HARMLESS = frozenset({"slip", "nudge"})
 #: a fault is noticed only by a symptom this many timesteps after it at most (a look again

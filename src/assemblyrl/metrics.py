@@ -74,8 +74,9 @@ class Recovery:
             lying on the build or in an empty slot, clutter); None for the others.
         confirmed: in simulation, the scorer's truth on the claim at that moment: about a
             slot (`episode.SLOT_CLAIMS`), True where something was wrong there; about a
-            point (`where`), True where a block out of every slot lay there; False where the
-            truth found neither (a false alarm); None for a claim no truth judges.
+            point (`where`), True where a block out of every slot lay there; that the cell
+            holds too few blocks (`episode.COUNT_CLAIMS`), True where it did; False where the
+            truth found none of these (a false alarm); None for a claim no truth judges.
     """
 
     trigger: str

@@ -170,6 +170,33 @@ def test_the_truth_checks_a_claim_that_something_lies_at_a_point():
         assert seen(slot.x, slot.y, 0.015) is None  # B1 stands in its slot: nothing wrong
 
 
+def test_the_truth_counts_a_claim_that_the_cell_holds_too_few_blocks():
+    from assemblyrl.sim.scorer import blocks_short
+    from assemblyrl.structures.library import tower
+    from assemblyrl.tasks import Tolerances
+    from assemblyrl.workcell import CellLayout
+
+    structure, layout = tower(), CellLayout()  # 6 slots of one size
+    with Cell() as cell:
+        cell.add_block("B1", BlockSpec(), layout.slot_pose(structure.slot("L1-a")))
+        for i in range(4):  # 4 loose for the 5 empty slots: one short
+            cell.add_block(f"B{i + 2}", BlockSpec(), Pose(-0.3 + 0.06 * i, -0.2, 0.0075, 0.0))
+
+        def short():
+            return blocks_short(cell, structure, layout, Tolerances())
+
+        assert "5 slots need" in short() and "4 lie about" in short()
+        cell.add_block("B6", BlockSpec(), Pose(0.1, -0.25, 0.0075, 0.0))  # one more, anywhere
+        assert short() is None
+        # B1 pushed out of L1-a: 6 empty slots, 6 blocks standing in none
+        cell.client.resetBasePositionAndOrientation(
+            cell.block_body("B1"), (-0.2 + 0.02, 0.125, 0.0075), (0, 0, 0, 1)
+        )
+        assert short() is None
+        cell.remove_block("B6")  # a person takes one away: short again
+        assert "6 slots need" in short()
+
+
 def test_a_hand_over_the_view_is_seen_and_the_frame_taken_again():
     with Cell(depth="stereo") as cell:
         arm = FaultyManipulator(cell, (), 0.0, np.random.default_rng(0))

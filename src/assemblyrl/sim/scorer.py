@@ -193,6 +193,23 @@ def slot_trouble(
     return None
 
 
+def blocks_short(
+    cell: Cell, structure: Structure, layout: CellLayout, tolerances: Tolerances
+) -> str | None:
+    """What the truth finds of the robot's claim that the cell holds too few blocks for the
+    empty slots, in words, or None: for some block size, the slots with no block standing in
+    them within tolerance outnumber the blocks of that size standing in none (held or
+    loose, anywhere in the cell)."""
+    standing = in_place(cell, structure, layout, tolerances)
+    filled = set(standing.values())
+    for size in dict.fromkeys(slot.block.size for slot in structure.slots):
+        empty = sum(s.block.size == size and s.id not in filled for s in structure.slots)
+        spare = sum(spec.size == size and b not in standing for b, spec in cell.blocks.items())
+        if spare < empty:
+            return f"{empty} slots need blocks of {size} and {spare} lie about"
+    return None
+
+
 #: a block lies at a point the robot saw something at where the point is this close (m) to
 #: the block's box: the tolerance a placement is judged by, for a reading near an edge
 SEEN_NEAR = 0.005

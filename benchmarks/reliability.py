@@ -4,12 +4,12 @@ Every episode is `assemblyrl run` on its defaults (from vision, the paper's Q-le
 measured costs, the stereo depth sensor's errors, 5 mm and 5 degrees at rest) on a layout
 drawn from a seed no test, tuning or earlier measurement used:
 
-- `no_faults/<robot>/<structure>`: seeds 11400.. (`--layouts`, 100 by default);
-- `faults/<kind>/<structure>`: the Panda, one fault kind at rate 0.2, seeds 30900..
+- `no_faults/<robot>/<structure>`: seeds 11500.. (`--layouts`, 100 by default);
+- `faults/<kind>/<structure>`: the Panda, one fault kind at rate 0.2, seeds 31000..
   (`--fault-layouts`, 50 by default); `remove` takes blocks no spare replaces, so its
   episodes cannot build: `ended_cannot_finish` counts those that end saying so;
 - `sizes/<structure file>/<vision|truth>`: structures of other block sizes, the Panda, no
-  faults, seeds 20900.. (`--size-layouts`, 10 by default): the cube staircase and the
+  faults, seeds 21000.. (`--size-layouts`, 10 by default): the cube staircase and the
   mixed-size structure the loop was developed on, and the cube columns and the bridge it was
   not; the runs whose looks read the simulator (`truth`) report no verdicts (theirs agree by
   construction, and are no evidence of the robot's own).
@@ -57,13 +57,13 @@ from assemblyrl.metrics import (
 from assemblyrl.provenance import behaviour_version
 
 #: the first seed of each part: ranges nothing else in the repository uses. Every range run
-#: before (no faults 10000-10099, 11000-11204, 11300-11304; faults 30000-30011, 30100-30111,
-#: 30300-30305, 30400-30403, 30500-30504, 30600-30606, 30700-30725, 30800-30849; sizes
-#: 20000-20011, 20500-20604, 20700-20704, 20800-20801) has been reported once, and what failed
-#: there studied to change the loop: none is held out any more
-NO_FAULT_SEEDS = 11_400
-FAULT_SEEDS = 30_900
-SIZE_SEEDS = 20_900
+#: before (no faults 10000-10099, 11000-11204, 11300-11304, 11400-11404; faults 30000-30011,
+#: 30100-30111, 30300-30305, 30400-30403, 30500-30504, 30600-30606, 30700-30725, 30800-30849,
+#: 30900-30915; sizes 20000-20011, 20500-20604, 20700-20704, 20800-20801, 20900-20901) has been
+#: reported once, and what failed there studied to change the loop: none is held out any more
+NO_FAULT_SEEDS = 11_500
+FAULT_SEEDS = 31_000
+SIZE_SEEDS = 21_000
 #: structures of other block sizes: two the loop was developed on, two it was not
 SIZES = (
     "examples/cube_stairs.yaml",

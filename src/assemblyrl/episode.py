@@ -334,7 +334,12 @@ def run_episode(config: RunConfig, seed: int, hooks: Hooks | None = None) -> Epi
                 confirmed.append(None)
                 return
             trouble = judged and slot_trouble(*args, recovery.slot, filled) is not None
-            seen = recovery.where is not None and lies_at(*args, recovery.where) is not None
+            # the point is looked at only where the slot's truth did not confirm the claim
+            seen = (
+                not trouble
+                and recovery.where is not None
+                and lies_at(*args, recovery.where) is not None
+            )
             confirmed.append(trouble or seen)
 
         observers = Observers(

@@ -158,10 +158,11 @@ def slot_trouble(
     (`NEAR_SLOT`: that slot's trouble, not this one's).
     """
     checks = verify(cell, structure, layout, tolerances)
+    held = cell.between_fingers()
     own = next((c.block for c in checks if c.slot == slot_id and c.ok), None)
     if filled and own is None:
         return f"no block stands in slot {slot_id} within tolerance"
-    if not filled and own is not None and own != cell.between_fingers():
+    if not filled and own is not None and own != held:
         return f"block {own} stands in slot {slot_id}"
     standing = {c.block for c in checks if c.ok}
     near = {  # the blocks a little off a slot's place (`NEAR_SLOT`): those slots' blocks
@@ -176,12 +177,8 @@ def slot_trouble(
     above = {s for s, under in structure.supports.items() if slot_id in under}
     size = slot.block.size
     low, top_face = target.z - size[2] / 2, target.z + size[2] / 2
-    held = cell.between_fingers()
-    for block, spec in cell.blocks.items():
-        if block in standing or block == held:
-            continue
-        body = cell.block_body(block)
-        (_, _, bottom), (_, _, top) = cell.client.getAABB(body)
+    for block, spec in _out_of_place(cell, standing, held):
+        (_, _, bottom), (_, _, top) = cell.client.getAABB(cell.block_body(block))
         if bottom >= top_face + INTRUDES_REACH or top <= low + INTRUDES_REACH:
             continue
         if bottom >= top_face - INTRUDES_REACH and near.get(block) in above:
@@ -223,10 +220,7 @@ def lies_at(
     in an empty slot), in words, or None: a block standing in no slot within tolerance, not
     the one between the fingers, whose box comes within `SEEN_NEAR` of the point."""
     standing = set(in_place(cell, structure, layout, tolerances))
-    held = cell.between_fingers()
-    for block, spec in cell.blocks.items():
-        if block in standing or block == held:
-            continue
+    for block, spec in _out_of_place(cell, standing, cell.between_fingers()):
         position, orientation = cell.client.getBasePositionAndOrientation(cell.block_body(block))
         rotation = np.reshape(cell.client.getMatrixFromQuaternion(orientation), (3, 3))
         local = rotation.T @ (np.asarray(point, float) - np.asarray(position))
@@ -235,6 +229,12 @@ def lies_at(
             x, y, z = point
             return f"block {block} lies at ({x:.3f}, {y:.3f}, {z:.3f})"
     return None
+
+
+def _out_of_place(cell: Cell, standing, held: str | None):
+    """The blocks (id, size) standing in no slot within tolerance (`standing`: those that
+    do), less the one between the fingers (`held`): what can be something wrong somewhere."""
+    return [(b, spec) for b, spec in cell.blocks.items() if b not in standing and b != held]
 
 
 def _footprint(pose: Pose, size) -> np.ndarray:
